@@ -1,0 +1,104 @@
+"""The RenderEngine: export the depsgraph, run the core tile by tile, write the passes."""
+from __future__ import annotations
+
+import time
+
+import bpy
+import numpy as np
+
+import manylights
+
+from . import export
+from .properties import core_settings
+
+ENGINE = "MANYLIGHTS"
+AOVS = (("CutSize", 1, "X"), ("Error", 1, "X"))
+
+
+class Hooks:
+    """For the command line, which runs the same render through bpy.ops.render.render():
+    a progress callback, and the outcome of the last render."""
+
+    progress = None  # callable(fraction) or None
+    last_frame: manylights.Frame | None = None
+    last_error: str | None = None
+    last_warnings: list[str] = []
+
+
+class ManyLightsRenderEngine(bpy.types.RenderEngine):
+    bl_idname = ENGINE
+    bl_label = "Many Lights"
+    bl_use_preview = False
+    bl_use_postprocess = True
+    bl_use_shading_nodes_custom = False
+
+    def update_render_passes(self, scene=None, renderlayer=None):
+        self.register_pass(scene, renderlayer, "Combined", 4, "RGBA", "COLOR")
+        for name, channels, chanid in AOVS:
+            self.register_pass(scene, renderlayer, name, channels, chanid, "VALUE")
+
+    def render(self, depsgraph):
+        Hooks.last_frame, Hooks.last_error, Hooks.last_warnings = None, None, []
+        scene = depsgraph.scene
+        try:
+            self.update_stats("", "Many Lights | exporting the scene")
+            ml_scene = export.export(depsgraph)
+            settings = core_settings(scene)
+            for text in ml_scene.warnings:
+                self.report({"WARNING"}, text)
+            Hooks.last_warnings = list(ml_scene.warnings)
+            t0 = time.perf_counter()
+
+            def progress(fraction, tile):
+                self.update_progress(fraction)
+                elapsed = time.perf_counter() - t0
+                self.update_stats("", f"Many Lights | {settings.method} | {100 * fraction:.0f}% | {elapsed:.1f} s")
+                if Hooks.progress is not None:
+                    Hooks.progress(fraction)
+
+            frame = manylights.render(ml_scene, settings, progress=progress, cancelled=self.test_break)
+        except manylights.Cancelled:
+            self.update_stats("", "Many Lights | cancelled")
+            Hooks.last_error = "cancelled"
+            return
+        except manylights.RenderError as exc:
+            Hooks.last_error = str(exc)
+            self.report({"ERROR"}, f"Many Lights: {exc}")
+            self.update_stats("", f"Many Lights | {exc}")
+            return
+        self.write_frame(frame, scene, ml_scene)
+        Hooks.last_frame = frame
+        st = frame.stats
+        self.update_stats("", f"Many Lights | {st['method']} | {st['lights']} lights | {st['seconds']:.2f} s")
+
+    def write_frame(self, frame: manylights.Frame, scene, ml_scene):
+        """Copy the frame into the render result: Blender's rows run bottom to top."""
+        # With a render border Blender hands the engine a result the size of the border (it places
+        # it in the full frame itself), so the frame always starts at the result's corner.
+        w, h = frame.width, frame.height
+        result = self.begin_result(0, 0, w, h)
+        if result is None:
+            raise manylights.RenderError(f"Blender refused a {w}×{h} render result")
+        layer = result.layers[0]
+        for name, data in frame.passes().items():
+            p = layer.passes.find_by_name(name, "") if hasattr(layer.passes, "find_by_name") else None
+            if p is None:
+                p = layer.passes.get(name)
+            if p is None:
+                continue
+            flipped = np.ascontiguousarray(data[::-1].reshape(w * h, data.shape[2]), np.float32)
+            p.rect = flipped
+        self.end_result(result)
+
+
+classes = (ManyLightsRenderEngine,)
+
+
+def register():
+    for c in classes:
+        bpy.utils.register_class(c)
+
+
+def unregister():
+    for c in reversed(classes):
+        bpy.utils.unregister_class(c)

@@ -1,0 +1,239 @@
+"""The evaluated depsgraph → `manylights.Scene` (flat arrays in world space).
+
+Every object instance is exported with modifiers applied (collection and geometry-nodes
+instancing included, as the depsgraph lists them). What the core does not model is named once
+per render in a warning.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+import manylights
+from manylights.scene import AreaLight, Camera, PointLight, SunLight, World, clean_geometry
+
+from .shaders import convert_material
+
+GEOMETRY_TYPES = {"MESH", "CURVE", "SURFACE", "META", "FONT"}
+# Coordinates beyond this (metres) lose too much float32 precision for ray offsets to work.
+MAX_COORD = 1e7
+
+
+class Warnings:
+    """Collects warnings, each text once."""
+
+    def __init__(self):
+        self.items: list[str] = []
+
+    def __call__(self, text: str):
+        if text not in self.items:
+            self.items.append(text)
+
+
+def _matrix(m) -> np.ndarray:
+    return np.array([list(row) for row in m], np.float64)
+
+
+def resolution(scene) -> tuple[int, int]:
+    r = scene.render
+    return (max(1, int(r.resolution_x * r.resolution_percentage / 100)),
+            max(1, int(r.resolution_y * r.resolution_percentage / 100)))
+
+
+def border(scene, width, height):
+    """The render border in pixels, row 0 at the top; None for the full frame."""
+    r = scene.render
+    if not r.use_border:
+        return None
+    x0 = int(round(r.border_min_x * width))
+    x1 = int(round(r.border_max_x * width))
+    # Blender's border y runs bottom-up; the core's rows run top-down.
+    y0 = int(round((1 - r.border_max_y) * height))
+    y1 = int(round((1 - r.border_min_y) * height))
+    return (x0, y0, x1, y1)
+
+
+def export_camera(scene, depsgraph, warn) -> Camera | None:
+    ob = scene.camera
+    if ob is None:
+        return None
+    ob = ob.evaluated_get(depsgraph)
+    data = ob.data
+    if data.type not in {"PERSP", "ORTHO"}:
+        raise manylights.RenderError(f"camera '{ob.name}' is {data.type.lower()}; Many Lights renders "
+                                     "perspective and orthographic cameras only")
+    m = _matrix(ob.matrix_world)
+    if not np.all(np.isfinite(m)):
+        raise manylights.RenderError(f"camera '{ob.name}' has a non-finite transform")
+    rot = m[:3, :3]
+    norms = np.linalg.norm(rot, axis=0)
+    if np.any(norms < 1e-12):
+        raise manylights.RenderError(f"camera '{ob.name}' has a zero scale")
+    m[:3, :3] = rot / norms  # Blender ignores the camera object's scale for projection
+    if getattr(data, "dof", None) is not None and data.dof.use_dof:
+        warn(f"camera '{ob.name}': depth of field is not modelled yet")
+    if scene.render.pixel_aspect_x != scene.render.pixel_aspect_y:
+        warn("non-square pixel aspect is not modelled")
+    return Camera(matrix=m, type=data.type, lens=data.lens, sensor_width=data.sensor_width,
+                  sensor_height=data.sensor_height, sensor_fit=data.sensor_fit, ortho_scale=data.ortho_scale,
+                  shift_x=data.shift_x, shift_y=data.shift_y, clip_start=data.clip_start, clip_end=data.clip_end)
+
+
+def _mesh_arrays(ob):
+    """(vertices (T,3,3), corner normals (T,3,3), slot index (T,)) in object space, or None."""
+    mesh = ob.to_mesh()
+    try:
+        if mesh is None or len(mesh.polygons) == 0:
+            return None
+        mesh.calc_loop_triangles()
+        nt = len(mesh.loop_triangles)
+        if nt == 0:
+            return None
+        co = np.empty(len(mesh.vertices) * 3, np.float32)
+        mesh.vertices.foreach_get("co", co)
+        tv = np.empty(nt * 3, np.int32)
+        mesh.loop_triangles.foreach_get("vertices", tv)
+        tl = np.empty(nt * 3, np.int32)
+        mesh.loop_triangles.foreach_get("loops", tl)
+        mi = np.empty(nt, np.int32)
+        mesh.loop_triangles.foreach_get("material_index", mi)
+        cn = np.empty(len(mesh.loops) * 3, np.float32)
+        mesh.corner_normals.foreach_get("vector", cn)
+        return co.reshape(-1, 3)[tv].reshape(nt, 3, 3), cn.reshape(-1, 3)[tl].reshape(nt, 3, 3), mi
+    finally:
+        ob.to_mesh_clear()
+
+
+def _light_power(data) -> np.ndarray:
+    exposure = getattr(data, "exposure", 0.0) or 0.0
+    return np.array(data.color[:3], np.float64) * data.energy * (2.0 ** exposure)
+
+
+def export_light(ob, matrix, scene_out, warn):
+    data = ob.data
+    name = ob.name
+    if getattr(data, "use_nodes", False):
+        warn(f"light '{name}': light node trees are not modelled")
+    if not getattr(data, "use_shadow", True):
+        warn(f"light '{name}': 'Cast Shadow' off is not modelled; it casts shadows")
+    if getattr(data, "use_temperature", False):
+        warn(f"light '{name}': colour temperature is not modelled")
+    pos = matrix[:3, 3].copy()
+    col = matrix[:3, :3]
+    power = _light_power(data)
+    if data.type in {"POINT", "SPOT"}:
+        light = PointLight(position=pos, power=power, radius=float(data.shadow_soft_size),
+                           soft_falloff=bool(getattr(data, "use_soft_falloff", True)))
+        if data.type == "SPOT":
+            axis = -col[:, 2]
+            light.spot_axis = axis / np.linalg.norm(axis)
+            light.spot_size = float(data.spot_size)
+            light.spot_blend = float(data.spot_blend)
+            s = np.linalg.norm(col, axis=0)
+            if not np.allclose(s, s[0], rtol=1e-3):
+                warn(f"light '{name}': a non-uniformly scaled spot cone is not modelled; the cone stays round")
+        scene_out.points.append(light)
+    elif data.type == "AREA":
+        sx = float(data.size)
+        sy = float(data.size_y) if data.shape in {"RECTANGLE", "ELLIPSE"} else sx
+        u, v = col[:, 0] * sx, col[:, 1] * sy
+        n = -col[:, 2]
+        n = n / np.linalg.norm(n)
+        if getattr(data, "spread", math.pi) < math.pi - 1e-4:
+            warn(f"light '{name}': area light spread below 180° is not modelled")
+        light = AreaLight(position=pos, axis_u=u, axis_v=v, normal=n, power=power, shape=data.shape)
+        if not getattr(data, "normalize", True):
+            light.power = power * light.area  # 'Normalize' off: the power is per square metre
+        if light.area <= 0:
+            return
+        if getattr(ob, "visible_camera", False):
+            warn(f"light '{name}': the light's own shape is not drawn for the camera")
+        scene_out.areas.append(light)
+    elif data.type == "SUN":
+        d = col[:, 2] / np.linalg.norm(col[:, 2])
+        scene_out.suns.append(SunLight(direction=d, strength=power, angle=float(data.angle)))
+
+
+def export_world(scene, warn) -> World:
+    w = scene.world
+    out = World(transparent=bool(scene.render.film_transparent))
+    if w is None:
+        return out
+    tree = w.node_tree
+    if tree is None:
+        out.color = np.array(w.color[:3], np.float32)
+        return out
+    outs = [n for n in tree.nodes if n.bl_idname == "ShaderNodeOutputWorld"]
+    out_node = next((n for n in outs if n.is_active_output), outs[0] if outs else None)
+    if out_node is None or not out_node.inputs["Surface"].is_linked:
+        return out
+    node = out_node.inputs["Surface"].links[0].from_node
+    if node.bl_idname != "ShaderNodeBackground":
+        warn(f"world '{w.name}': node '{node.name}' ({node.bl_idname}) is not modelled; the world is black")
+        return out
+    col = node.inputs["Color"]
+    strength = node.inputs["Strength"]
+    if col.is_linked or strength.is_linked:
+        src = (col.links or strength.links)[0].from_node
+        warn(f"world '{w.name}': '{src.name}' ({src.bl_idname}) is not modelled yet; "
+             "using the Background node's own colour")
+    out.color = (np.array(col.default_value[:3], np.float64) * float(strength.default_value)).astype(np.float32)
+    return out
+
+
+def export(depsgraph) -> manylights.Scene:
+    """The scene the core renders. Raises manylights.RenderError for what cannot be rendered."""
+    scene = depsgraph.scene
+    warn = Warnings()
+    width, height = resolution(scene)
+    camera = export_camera(scene, depsgraph, warn)
+    materials: list[dict] = []
+    mat_index: dict = {}
+    verts, norms, mats = [], [], []
+    out = manylights.Scene(np.zeros((0, 3, 3)), np.zeros((0, 3, 3)), np.zeros(0), manylights.Materials.make([]),
+                           camera, width, height, border=border(scene, width, height), frame=scene.frame_current)
+
+    def material_id(mat):
+        key = mat.name_full if mat is not None else None
+        if key not in mat_index:
+            mat_index[key] = len(materials)
+            materials.append(convert_material(mat, warn))
+        return mat_index[key]
+
+    for inst in depsgraph.object_instances:
+        ob = inst.object
+        if ob.type not in GEOMETRY_TYPES and ob.type != "LIGHT":
+            continue
+        m = _matrix(inst.matrix_world)
+        if not np.all(np.isfinite(m)):
+            warn(f"object '{ob.name}' has a non-finite transform; skipped")
+            continue
+        if ob.type == "LIGHT":
+            export_light(ob, m, out, warn)
+            continue
+        if not (getattr(ob, "visible_camera", True) and getattr(ob, "visible_shadow", True)):
+            warn(f"object '{ob.name}': per-object ray visibility is not modelled; it is fully visible")
+        arrays = _mesh_arrays(ob)
+        if arrays is None:
+            continue
+        v, n, slot = arrays
+        slots = [s.material for s in ob.material_slots] or [None]
+        lut = np.array([material_id(mat) for mat in slots], np.int32)
+        v = v.astype(np.float64) @ m[:3, :3].T + m[:3, 3]
+        if np.any(np.abs(v) > MAX_COORD):
+            warn(f"object '{ob.name}' reaches beyond {MAX_COORD:g} m, too far to render in float32; skipped")
+            continue
+        nm = np.linalg.inv(m[:3, :3]).T if abs(np.linalg.det(m[:3, :3])) > 1e-30 else m[:3, :3]
+        verts.append(v.astype(np.float32))
+        norms.append((n.astype(np.float64) @ nm.T).astype(np.float32))
+        mats.append(lut[np.clip(slot, 0, len(lut) - 1)])
+    if verts:
+        v, n, mt, _dropped = clean_geometry(np.concatenate(verts), np.concatenate(norms), np.concatenate(mats))
+    else:
+        v, n, mt = np.zeros((0, 3, 3), np.float32), np.zeros((0, 3, 3), np.float32), np.zeros(0, np.int32)
+    out.vertices, out.normals, out.material = v, n, mt
+    out.materials = manylights.Materials.make(materials)
+    out.world = export_world(scene, warn)
+    out.warnings = warn.items
+    return out

@@ -1,0 +1,82 @@
+"""Blender materials → the core's material rows, one small converter per shader node type.
+
+A converter takes the node that feeds the Material Output's Surface and a `warn(message)`
+callback, and returns a dict of the core's material fields (see `manylights.Materials.make`).
+A node type without a converter *is* the "not modelled" warning: the surface falls back to grey
+diffuse. Adding a node type is adding one module here.
+"""
+from manylights.scene import default_material
+
+CONVERTERS = {}
+
+
+def converter(bl_idname):
+    def wrap(fn):
+        CONVERTERS[bl_idname] = fn
+        return fn
+    return wrap
+
+
+def input_value(node, name, warn, default=None):
+    """An input's own value; a linked input (a texture, a math node) is not modelled."""
+    sock = node.inputs.get(name)
+    if sock is None:
+        return default
+    if sock.is_linked:
+        src = sock.links[0].from_node
+        warn(f"input '{name}' of '{node.name}' is driven by node '{src.name}' ({src.bl_idname}), "
+             f"which Many Lights does not model; using the input's own value")
+    value = sock.default_value
+    try:
+        return tuple(value)
+    except TypeError:
+        return float(value)
+
+
+def _follow(socket):
+    """The node feeding a socket, through reroutes."""
+    while socket is not None and socket.is_linked:
+        node = socket.links[0].from_node
+        if node.bl_idname == "NodeReroute":
+            socket = node.inputs[0]
+            continue
+        return node
+    return None
+
+
+def _output_node(tree):
+    outs = [n for n in tree.nodes if n.bl_idname == "ShaderNodeOutputMaterial"]
+    for n in outs:
+        if n.is_active_output and n.target in {"ALL", "CYCLES"}:
+            return n
+    return outs[0] if outs else None
+
+
+def convert_material(mat, warn):
+    """The core's description of a Blender material; `warn(text)` names what is not modelled."""
+    if mat is None:
+        return default_material()
+    name = mat.name
+    def w(text):
+        warn(f"material '{name}': {text}")
+    tree = mat.node_tree
+    if tree is None:
+        row = dict(default_material(name))
+        row["base_color"] = tuple(mat.diffuse_color[:3])
+        return row
+    out = _output_node(tree)
+    node = _follow(out.inputs["Surface"]) if out is not None else None
+    if node is None:
+        # Cycles renders a material without a surface shader black.
+        return {"name": name, "base_color": (0.0, 0.0, 0.0), "emission": (0.0, 0.0, 0.0)}
+    fn = CONVERTERS.get(node.bl_idname)
+    if fn is None:
+        w(f"shader node '{node.name}' ({node.bl_idname}) is not modelled; rendered as grey diffuse")
+        return default_material(name)
+    row = dict(default_material(name))
+    row.update(fn(node, w))
+    row["name"] = name
+    return row
+
+
+from . import diffuse, emission, principled  # noqa: E402,F401  (register the converters)

@@ -1,0 +1,91 @@
+"""Render-properties panels, shown only when Many Lights is the render engine."""
+import bpy
+
+ENGINE = "MANYLIGHTS"
+# Blender's own panels that make sense for this engine (output, dimensions, colour management,
+# light and camera data, material and world surfaces); we add our engine to them and take it away.
+_BORROWED_FROM = ("BLENDER_RENDER",)
+_BORROWED_NAMES = ("EEVEE_MATERIAL_PT_context_material", "EEVEE_MATERIAL_PT_surface", "EEVEE_WORLD_PT_surface",
+                   "DATA_PT_EEVEE_light", "DATA_PT_spot")
+_borrowed = []
+
+
+class _Panel:
+    bl_space_type = "PROPERTIES"
+    bl_region_type = "WINDOW"
+    bl_context = "render"
+    COMPAT_ENGINES = {ENGINE}
+
+    @classmethod
+    def poll(cls, context):
+        return context.engine in cls.COMPAT_ENGINES
+
+
+class RENDER_PT_manylights(_Panel, bpy.types.Panel):
+    bl_label = "Many Lights"
+
+    def draw(self, context):
+        s = context.scene.manylights
+        layout = self.layout
+        layout.use_property_split = True
+        layout.prop(s, "method")
+        layout.prop(s, "light_budget")
+        layout.prop(s, "bounces")
+        layout.prop(s, "clamp")
+        layout.prop(s, "seed")
+
+
+class RENDER_PT_manylights_lightcuts(_Panel, bpy.types.Panel):
+    bl_label = "Lightcuts"
+    bl_parent_id = "RENDER_PT_manylights"
+
+    @classmethod
+    def poll(cls, context):
+        return super().poll(context) and context.scene.manylights.method in {"lightcuts", "mdlc"}
+
+    def draw(self, context):
+        s = context.scene.manylights
+        self.layout.use_property_split = True
+        self.layout.prop(s, "threshold")
+        self.layout.prop(s, "max_cut")
+        if s.method == "mdlc":
+            self.layout.prop(s, "samples")
+
+
+class RENDER_PT_manylights_mrcs(_Panel, bpy.types.Panel):
+    bl_label = "Row-Column Sampling"
+    bl_parent_id = "RENDER_PT_manylights"
+
+    @classmethod
+    def poll(cls, context):
+        return super().poll(context) and context.scene.manylights.method == "mrcs"
+
+    def draw(self, context):
+        s = context.scene.manylights
+        self.layout.use_property_split = True
+        self.layout.prop(s, "rows")
+        self.layout.prop(s, "columns")
+
+
+classes = (RENDER_PT_manylights, RENDER_PT_manylights_lightcuts, RENDER_PT_manylights_mrcs)
+
+
+def register():
+    for c in classes:
+        bpy.utils.register_class(c)
+    for name in dir(bpy.types):
+        panel = getattr(bpy.types, name, None)
+        engines = getattr(panel, "COMPAT_ENGINES", None)
+        if not isinstance(engines, set) or ENGINE in engines:
+            continue
+        if name in _BORROWED_NAMES or engines.intersection(_BORROWED_FROM):
+            engines.add(ENGINE)
+            _borrowed.append(panel)
+
+
+def unregister():
+    for panel in _borrowed:
+        panel.COMPAT_ENGINES.discard(ENGINE)
+    _borrowed.clear()
+    for c in reversed(classes):
+        bpy.utils.unregister_class(c)

@@ -1,0 +1,103 @@
+"""Eye rays on Cycles' pixel grid, and the shading points where they hit.
+
+Blender's model: the image plane's extent along the *fit* axis is sensor/lens (perspective, at
+unit distance) or ortho_scale (orthographic); AUTO fits the sensor width to the larger image
+side. Shift moves the plane by a fraction of that extent. Clipping is planar, along the view axis.
+Pixel (x, y), row 0 at the top, is sampled at its centre — one sample per pixel.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .scene import Camera
+
+
+@dataclass
+class ShadingPoints:
+    """Surface points seen through pixels. All (K, ...) float32 unless noted."""
+
+    P: np.ndarray  # positions
+    Ng: np.ndarray  # geometric normal, flipped towards the viewer
+    N: np.ndarray  # shading normal, flipped to the viewer's side
+    wo: np.ndarray  # unit direction towards the viewer
+    material: np.ndarray  # (K,) int32
+    pixel: np.ndarray  # (K,) int64 index into the tile's pixels
+    weight: np.ndarray  # (K,) sample weight within its pixel (1 for one sample per pixel)
+
+    def __len__(self) -> int:
+        return len(self.P)
+
+
+def _plane_extent(cam: Camera, width: int, height: int) -> tuple[float, float]:
+    """Half extents (x, y) of the image plane: at unit distance (persp) or in metres (ortho)."""
+    fit = cam.sensor_fit
+    if fit == "AUTO":
+        fit = "HORIZONTAL" if width >= height else "VERTICAL"
+        sensor = cam.sensor_width
+    else:
+        sensor = cam.sensor_width if fit == "HORIZONTAL" else cam.sensor_height
+    full = cam.ortho_scale if cam.type == "ORTHO" else sensor / cam.lens
+    if fit == "HORIZONTAL":
+        return full / 2, full / 2 * height / width
+    return full / 2 * width / height, full / 2
+
+
+def eye_rays(cam: Camera, width: int, height: int, xs: np.ndarray, ys: np.ndarray):
+    """World-space rays through the centres of pixels (xs, ys) of a width×height frame.
+
+    Returns origins (K,3), unit directions (K,3), and the far distance (K,) per ray; origins are
+    already on the near clipping plane.
+    """
+    hx, hy = _plane_extent(cam, width, height)
+    fit_full = 2 * max(hx, hy) if cam.sensor_fit == "AUTO" else (2 * hx if cam.sensor_fit == "HORIZONTAL" else 2 * hy)
+    px = ((xs + 0.5) / width * 2 - 1) * hx + cam.shift_x * fit_full
+    py = (1 - (ys + 0.5) / height * 2) * hy + cam.shift_y * fit_full
+    m = np.asarray(cam.matrix, np.float64)
+    rot, loc = m[:3, :3], m[:3, 3]
+    # Camera axes carry the object's scale; rays need unit directions in world space.
+    k = len(px)
+    if cam.type == "ORTHO":
+        local_o = np.stack([px, py, np.full(k, -cam.clip_start)], axis=1)
+        local_d = np.tile([0.0, 0.0, -1.0], (k, 1))
+        far = np.full(k, cam.clip_end - cam.clip_start)
+        o = local_o @ rot.T + loc
+        d = local_d @ rot.T
+        dn = np.linalg.norm(d, axis=1, keepdims=True)
+        o_len = 1.0
+    else:
+        local_d = np.stack([px, py, -np.ones(k)], axis=1)
+        d = local_d @ rot.T
+        dn = np.linalg.norm(d, axis=1, keepdims=True)
+        o_len = np.linalg.norm(local_d, axis=1)  # distance along the ray per unit of view depth
+        o = loc + d / dn * (cam.clip_start * o_len)[:, None]
+        far = (cam.clip_end - cam.clip_start) * o_len
+    d = d / np.where(dn > 0, dn, 1)
+    return o.astype(np.float32), d.astype(np.float32), np.asarray(far, np.float32)
+
+
+def shade_hits(scene, prim, u, v, origins, directions, dist) -> tuple[np.ndarray, ShadingPoints]:
+    """Shading points for the rays that hit. Returns (hit mask, points in pixel order)."""
+    hit = prim >= 0
+    idx = np.nonzero(hit)[0]
+    t = prim[idx]
+    tri = scene.vertices[t].astype(np.float64)
+    bu = u[idx].astype(np.float64)[:, None]
+    bv = v[idx].astype(np.float64)[:, None]
+    P = origins[idx].astype(np.float64) + directions[idx].astype(np.float64) * dist[idx, None]
+    Ng = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    Ng /= np.maximum(np.linalg.norm(Ng, axis=1, keepdims=True), 1e-30)
+    nrm = scene.normals[t].astype(np.float64)
+    N = (1 - bu - bv) * nrm[:, 0] + bu * nrm[:, 1] + bv * nrm[:, 2]
+    N /= np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-30)
+    wo = -directions[idx].astype(np.float64)
+    # Surfaces are two-sided, as in Cycles: face both normals towards the viewer.
+    flip = np.sum(Ng * wo, axis=1) < 0
+    Ng[flip] *= -1
+    N[np.sum(N * Ng, axis=1) < 0] *= -1
+    pts = ShadingPoints(
+        P=P.astype(np.float32), Ng=Ng.astype(np.float32), N=N.astype(np.float32), wo=wo.astype(np.float32),
+        material=scene.material[t].astype(np.int32), pixel=idx.astype(np.int64),
+        weight=np.ones(len(idx), np.float32))
+    return hit, pts

@@ -1,0 +1,254 @@
+"""Point lights of the three kinds, and the conversion of Blender's light sources into them.
+
+Kinds (METHODS.md): omni (G = 1/d², an optional spot cone), oriented (G = max(cos φ, 0)/d²) and
+directional (G = 1). Intensities are RGB, in Cycles' units (see DESIGN.md, measured):
+
+- point / spot of power P: intensity P/4π W/sr in total. With a radius and soft falloff (Cycles'
+  default) Cycles treats the light as a disk of that radius facing the receiver; points drawn in a
+  ball with density ∝ 1/√(r² − s²) project onto *every* plane as a uniform disk of radius r, so
+  they reproduce that disk from any side. Without soft falloff it is a sphere of uniform radiance
+  P/(4π² r²): oriented lights on its surface. A spot's cone attenuation is smoothstep((cos θ −
+  cos(size/2)) / ((1 − cos(size/2)) · blend)), evaluated per point light.
+- area light of power P and area A: a one-sided Lambertian emitter of radiance P/(πA); N oriented
+  lights of intensity P/(πN) each, stratified over the square, rectangle, disk or ellipse.
+- sun of strength S and angular diameter α: N directions uniform within the cone α/2, S/N each.
+- emissive triangles of radiance L (both faces, as Cycles): points ∝ power, one oriented light per
+  face at each point.
+- uniform world of radiance L: N directions over the sphere (spherical Fibonacci), 4πL/N each.
+
+A light budget splits across sources in proportion to the power they bring into the scene; a
+point light without radius or a sun without angle is exactly one light.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import sampling
+from .scene import Scene
+
+KINDS = ("omni", "oriented", "directional")
+NO_CONE = -2.0  # spot_cos for a light without a cone: every direction passes
+
+
+@dataclass
+class LightSet:
+    omni_pos: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
+    omni_I: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
+    omni_axis: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
+    omni_cos: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))  # cos(size/2)
+    omni_smooth: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))  # 1/((1-cos)·blend)
+    ori_pos: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
+    ori_normal: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
+    ori_I: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
+    dir_dir: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))  # towards the light
+    dir_E: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
+
+    def count(self, kind: str) -> int:
+        return len({"omni": self.omni_I, "oriented": self.ori_I, "directional": self.dir_E}[kind])
+
+    def __len__(self) -> int:
+        return sum(self.count(k) for k in KINDS)
+
+    @staticmethod
+    def concat(parts: list["LightSet"]) -> "LightSet":
+        out = LightSet()
+        for name in out.__dataclass_fields__:
+            arrays = [getattr(p, name) for p in parts]
+            setattr(out, name, np.ascontiguousarray(np.concatenate(arrays), np.float32))
+        return out
+
+
+def spot_attenuation(cos_angle, spot_cos, spot_smooth):
+    """Cycles' spot mask for the cosine between the spot axis and the direction to the receiver."""
+    x = np.clip((cos_angle - spot_cos) * spot_smooth, 0.0, 1.0)
+    return np.where(spot_cos <= NO_CONE, 1.0, x * x * (3 - 2 * x))
+
+
+def _lum(rgb) -> float:
+    return float(np.mean(np.maximum(np.asarray(rgb, np.float64), 0)))
+
+
+def _ball_radius(u: np.ndarray) -> np.ndarray:
+    """Inverse CDF of the radius for density ∝ 1/√(1 − s²) in the unit ball: s = sin θ with
+    CDF(θ) = (θ − sin θ cos θ) / (π/2)."""
+    theta = np.linspace(0, np.pi / 2, 2049)
+    cdf = (theta - np.sin(theta) * np.cos(theta)) / (np.pi / 2)
+    return np.sin(np.interp(u, cdf, theta))
+
+
+def _point_lights(src, n: int, gen) -> LightSet:
+    power = np.asarray(src.power, np.float64)
+    pos = np.asarray(src.position, np.float64)
+    has_cone = src.spot_axis is not None and src.spot_size < np.pi - 1e-6
+    if has_cone:
+        axis = np.asarray(src.spot_axis, np.float64)
+        axis = axis / np.linalg.norm(axis)
+        cos_half = float(np.cos(src.spot_size / 2))
+        smooth = 1.0 / max((1 - cos_half) * src.spot_blend, 1e-6)
+    else:
+        axis, cos_half, smooth = np.array([0, 0, -1.0]), NO_CONE, 0.0
+    if src.radius <= 0 or n <= 1:
+        p = pos[None]
+        n = 1
+    elif src.soft_falloff or has_cone:
+        h = sampling.halton3(n, gen)
+        p = pos + sampling.square_to_sphere(h[:, :2]) * (src.radius * _ball_radius(h[:, 2]))[:, None]
+    else:  # a sphere of uniform radiance: oriented lights on its surface
+        nrm = sampling.square_to_sphere(sampling.r2(n, gen))
+        f = np.float32
+        return LightSet(ori_pos=(pos + src.radius * nrm).astype(f), ori_normal=nrm.astype(f),
+                        ori_I=np.tile(power / (np.pi * n), (n, 1)).astype(f))
+    f = np.float32
+    return LightSet(omni_pos=p.astype(f), omni_I=np.tile(power / (4 * np.pi * n), (n, 1)).astype(f),
+                    omni_axis=np.tile(axis, (n, 1)).astype(f), omni_cos=np.full(n, cos_half, f),
+                    omni_smooth=np.full(n, smooth, f))
+
+
+def _area_lights(src, n: int, gen) -> LightSet:
+    uv = sampling.r2(n, gen)
+    if src.shape in ("DISK", "ELLIPSE"):
+        local = sampling.square_to_disk(uv) * 0.5
+    else:
+        local = uv - 0.5
+    u = np.asarray(src.axis_u, np.float64)
+    v = np.asarray(src.axis_v, np.float64)
+    p = np.asarray(src.position, np.float64) + local[:, :1] * u + local[:, 1:] * v
+    f = np.float32
+    return LightSet(ori_pos=p.astype(f), ori_normal=np.tile(np.asarray(src.normal, f), (n, 1)),
+                    ori_I=np.tile(np.asarray(src.power, np.float64) / (np.pi * n), (n, 1)).astype(f))
+
+
+def _sun_lights(src, n: int, gen) -> LightSet:
+    if src.angle <= 0 or n <= 1:
+        d, n = np.asarray(src.direction, np.float64)[None], 1
+    else:
+        local = sampling.square_to_cone(sampling.r2(n, gen), float(np.cos(src.angle / 2)))
+        d = local @ sampling.frame_from(src.direction).T
+    f = np.float32
+    return LightSet(dir_dir=d.astype(f), dir_E=np.tile(np.asarray(src.strength, np.float64) / n, (n, 1)).astype(f))
+
+
+def _world_lights(world, n: int, gen) -> LightSet:
+    # Spherical Fibonacci points, randomly rotated: near-uniform and stratified.
+    k = np.arange(n) + 0.5
+    z = 1 - 2 * k / n
+    phi = 2 * np.pi * k / ((1 + 5**0.5) / 2) + 2 * np.pi * gen.random()
+    s = np.sqrt(np.maximum(0, 1 - z * z))
+    d = np.stack([s * np.cos(phi), s * np.sin(phi), z], axis=1)
+    q, _ = np.linalg.qr(gen.normal(size=(3, 3)))
+    d = d @ q.T
+    f = np.float32
+    return LightSet(dir_dir=d.astype(f), dir_E=np.tile(np.asarray(world.color, np.float64) * 4 * np.pi / n, (n, 1)).astype(f))
+
+
+def _emissive_lights(scene: Scene, tris: np.ndarray, n_points: int, gen) -> LightSet:
+    v = scene.vertices[tris].astype(np.float64)
+    cross = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
+    area = 0.5 * np.linalg.norm(cross, axis=1)
+    normal = cross / np.maximum(2 * area, 1e-30)[:, None]
+    L = scene.materials.emission[scene.material[tris]].astype(np.float64)
+    weight = area * np.mean(L, axis=1)
+    pick = sampling.stratified_choice(weight, n_points, gen)
+    b = sampling.square_to_triangle(sampling.r2(n_points, gen))
+    vp = v[pick]
+    p = vp[:, 0] + b[:, :1] * (vp[:, 1] - vp[:, 0]) + b[:, 1:] * (vp[:, 2] - vp[:, 0])
+    prob = weight[pick] / weight.sum()
+    # One sample stands for area/(n·p) of surface; an oriented light's intensity is L·area.
+    I = L[pick] * (area[pick] / (n_points * prob))[:, None]
+    f = np.float32
+    return LightSet(ori_pos=np.concatenate([p, p]).astype(f),
+                    ori_normal=np.concatenate([normal[pick], -normal[pick]]).astype(f),
+                    ori_I=np.concatenate([I, I]).astype(f))
+
+
+def source_powers(scene: Scene) -> list[tuple[str, object, float, bool]]:
+    """(kind, source, power into the scene in W, extended?) for every light source."""
+    R = scene.size / 2
+    out = []
+    for p in scene.points:
+        frac = 1.0 if p.spot_axis is None else (1 - np.cos(min(p.spot_size, np.pi) / 2)) / 2
+        out.append(("point", p, _lum(p.power) * max(frac, 1e-3), p.radius > 0))
+    for a in scene.areas:
+        out.append(("area", a, _lum(a.power), True))
+    for s in scene.suns:
+        out.append(("sun", s, _lum(s.strength) * np.pi * R * R, s.angle > 0))
+    tris = scene.emissive_triangles()
+    if len(tris):
+        v = scene.vertices[tris].astype(np.float64)
+        area = 0.5 * np.linalg.norm(np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]), axis=1)
+        L = np.mean(scene.materials.emission[scene.material[tris]], axis=1)
+        out.append(("emission", tris, float(2 * np.pi * np.sum(area * L)), True))
+    if not scene.world.is_black:
+        out.append(("world", scene.world, _lum(scene.world.color) * np.pi * 4 * np.pi * R * R, True))
+    return [o for o in out if o[2] > 0]
+
+
+def allocate(powers: list[float], extended: list[bool], budget: int) -> list[int]:
+    """Point lights per source: 1 for each point-like source, the rest ∝ power (at least 1)."""
+    counts = [1] * len(powers)
+    ext = [i for i, e in enumerate(extended) if e]
+    rest = max(budget - (len(powers) - len(ext)), len(ext))
+    total = sum(powers[i] for i in ext)
+    for i in ext:
+        counts[i] = max(1, int(round(rest * powers[i] / total))) if total > 0 else 1
+    return counts
+
+
+def build_light_set(scene: Scene, budget: int, seed: int = 0) -> LightSet:
+    """Turn every light source of the scene into point lights, `budget` in all (approximately)."""
+    sources = source_powers(scene)
+    counts = allocate([s[2] for s in sources], [s[3] for s in sources], max(1, int(budget)))
+    parts = []
+    for i, ((kind, src, _, _), n) in enumerate(zip(sources, counts)):
+        gen = sampling.rng(seed, scene.frame, f"lights/{kind}/{i}")
+        if kind == "point":
+            parts.append(_point_lights(src, n, gen))
+        elif kind == "area":
+            parts.append(_area_lights(src, n, gen))
+        elif kind == "sun":
+            parts.append(_sun_lights(src, n, gen))
+        elif kind == "emission":
+            parts.append(_emissive_lights(scene, src, max(1, n // 2), gen))
+        elif kind == "world":
+            parts.append(_world_lights(src, n, gen))
+    return LightSet.concat(parts) if parts else LightSet()
+
+
+def incident(ls: LightSet, kind: str, sl: slice, P: np.ndarray, far: float):
+    """Unshadowed incident light from lights `sl` of one kind at points P (K, 3).
+
+    Returns wi (K, L, 3) unit directions to the lights, dist (K, L) shadow-ray lengths, and
+    I·G (K, L, 3): intensity times the geometric term, RGB, float32.
+    """
+    if kind == "directional":
+        d = ls.dir_dir[sl]
+        K, L = len(P), len(d)
+        wi = np.broadcast_to(d[None], (K, L, 3))
+        dist = np.full((K, L), far, np.float32)
+        return wi, dist, np.broadcast_to(ls.dir_E[sl][None], (K, L, 3))
+    pos = ls.omni_pos[sl] if kind == "omni" else ls.ori_pos[sl]
+    diff = pos[None, :, :] - P[:, None, :]
+    d2 = np.einsum("kld,kld->kl", diff, diff)
+    np.maximum(d2, np.float32(1e-20), out=d2)
+    dist = np.sqrt(d2)
+    wi = diff / dist[..., None]
+    if kind == "omni":
+        g = 1.0 / d2
+        if np.any(ls.omni_cos[sl] > NO_CONE):
+            c = -np.einsum("kld,ld->kl", wi, ls.omni_axis[sl])
+            g = g * spot_attenuation(c, ls.omni_cos[sl][None], ls.omni_smooth[sl][None])
+        IG = g[..., None] * ls.omni_I[sl][None]
+    else:
+        c = np.maximum(-np.einsum("kld,ld->kl", wi, ls.ori_normal[sl]), 0.0)
+        IG = (c / d2)[..., None] * ls.ori_I[sl][None]
+    return wi, dist, IG.astype(np.float32, copy=False)
+
+
+def light_slices(ls: LightSet, block: int):
+    """(kind, slice) blocks covering every light, in a fixed order."""
+    for kind in KINDS:
+        n = ls.count(kind)
+        for i in range(0, n, block):
+            yield kind, slice(i, min(i + block, n))

@@ -1,0 +1,167 @@
+"""The one entry point: `render(scene, settings, progress, cancelled) -> Frame`.
+
+Tiles of pixels are traced from the camera; each tile's shading points go to the chosen
+integrator with the scene's point lights. Progress and cancellation are checked per tile (and
+inside the integrators, per block, so a cancel is honoured within a fraction of a second).
+"""
+from __future__ import annotations
+
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field, asdict
+
+import numpy as np
+
+from . import brute
+from .camera import eye_rays, shade_hits
+from .frame import Frame
+from .lights import build_light_set, LightSet
+from .materials import MaterialTable
+from .scene import Scene
+from .tracer import Tracer, default_threads
+
+METHODS = {"brute": brute.integrate}
+
+
+class RenderError(Exception):
+    """A problem with the scene or the settings, said in one line for the user."""
+
+
+Cancelled = brute.Cancelled
+
+
+@dataclass
+class Settings:
+    method: str = "brute"
+    threshold: float = 0.02  # lightcuts' relative error threshold ε
+    max_cut: int = 1000
+    lights: int = 10000  # the total point-light budget
+    bounces: int = 0  # indirect diffuse bounces (0 = direct light only)
+    clamp: float = 0.0  # VPL contribution clamp, 0 = off
+    rows: int = 300  # MRCS
+    columns: int = 900  # MRCS
+    samples: int = 1  # gather samples per pixel
+    seed: int = 0
+    threads: int = 0  # 0 = every core
+    tile_size: int = 64
+
+    def validate(self) -> "Settings":
+        if self.method not in METHODS:
+            known = ", ".join(sorted(METHODS))
+            raise RenderError(f"method {self.method!r} is not available (available: {known})")
+        if not self.lights >= 1:
+            raise RenderError(f"the light budget must be at least 1, got {self.lights}")
+        if not (self.threshold > 0):
+            raise RenderError(f"the error threshold must be positive, got {self.threshold}")
+        if self.max_cut < 1:
+            raise RenderError(f"the maximum cut size must be at least 1, got {self.max_cut}")
+        if self.bounces < 0:
+            raise RenderError(f"bounces must be 0 or more, got {self.bounces}")
+        if self.tile_size < 1:
+            raise RenderError(f"the tile size must be at least 1, got {self.tile_size}")
+        return self
+
+
+@dataclass
+class Context:
+    """What an integrator needs besides its shading points."""
+
+    scene: Scene
+    settings: Settings
+    tracer: Tracer
+    lights: LightSet
+    materials: MaterialTable
+    far: float
+    cancelled: callable
+    pool: ThreadPoolExecutor | None = None
+    stats: dict = field(default_factory=dict)
+
+    def map(self, fn, items):
+        """fn over items on every core, results in item order (so sums are deterministic)."""
+        if self.pool is None or len(items) <= 1:
+            return [fn(i) for i in items]
+        return list(self.pool.map(fn, items))
+
+
+def _tiles(x0, y0, x1, y1, size):
+    for ty in range(y0, y1, size):
+        for tx in range(x0, x1, size):
+            yield tx, ty, min(tx + size, x1), min(ty + size, y1)
+
+
+def render(scene: Scene, settings: Settings | None = None, progress=None, cancelled=None) -> Frame:
+    """Render the scene (or its border region). `progress(fraction, message)` is called per tile;
+    `cancelled()` returning True stops the render by raising `Cancelled`."""
+    settings = (settings or Settings()).validate()
+    cancelled = cancelled or (lambda: False)
+    if scene.camera is None:
+        raise RenderError("the scene has no camera: add one and make it the scene's active camera")
+    if scene.width < 1 or scene.height < 1:
+        raise RenderError(f"the resolution {scene.width}×{scene.height} has no pixels")
+    t_start = time.perf_counter()
+    threads = settings.threads or default_threads()
+    tracer = Tracer(scene.vertices, scene.size, threads)
+    t_lights = time.perf_counter()
+    lights = build_light_set(scene, settings.lights, settings.seed)
+    t_lights = time.perf_counter() - t_lights
+    pool = ThreadPoolExecutor(threads) if threads > 1 else None
+    ctx = Context(scene, settings, tracer, lights, MaterialTable(scene.materials), far=4 * scene.size,
+                  cancelled=cancelled, pool=pool)
+    x0, y0, x1, y1 = scene.border or (0, 0, scene.width, scene.height)
+    x0, y0 = max(0, x0), max(0, y0)
+    x1, y1 = min(scene.width, x1), min(scene.height, y1)
+    if x1 <= x0 or y1 <= y0:
+        raise RenderError("the render border is empty")
+    frame = Frame.empty(x1 - x0, y1 - y0, (x0, y0))
+    integrate = METHODS[settings.method]
+    tiles = list(_tiles(x0, y0, x1, y1, settings.tile_size))
+    rays = 0
+    world = np.asarray(scene.world.color, np.float32)
+    try:
+        for i, (tx0, ty0, tx1, ty1) in enumerate(tiles):
+            if cancelled():
+                raise Cancelled()
+            ys, xs = np.mgrid[ty0:ty1, tx0:tx1]
+            xs, ys = xs.ravel(), ys.ravel()
+            o, d, far = eye_rays(scene.camera, scene.width, scene.height, xs, ys)
+            prim, dist, u, v = tracer.intersect(o, d, far)
+            hit, pts = shade_hits(scene, prim, u, v, o, d, dist)
+            rgb = np.zeros((len(xs), 3), np.float64)
+            cut = np.zeros(len(xs), np.float32)
+            err = np.zeros(len(xs), np.float32)
+            # What the camera sees directly: emitting surfaces, and the world where rays miss.
+            rgb[pts.pixel] += ctx.materials.emission[pts.material]
+            if not scene.world.transparent:
+                rgb[~hit] += world
+            if len(pts):
+                c, cs, e, r = integrate(pts, ctx)
+                np.add.at(rgb, pts.pixel, c * pts.weight[:, None])
+                np.maximum.at(cut, pts.pixel, cs)
+                np.maximum.at(err, pts.pixel, e)
+                rays += r
+            alpha = np.where(hit | (not scene.world.transparent), 1.0, 0.0)
+            sy, sx = slice(ty0 - y0, ty1 - y0), slice(tx0 - x0, tx1 - x0)
+            h, w = ty1 - ty0, tx1 - tx0
+            frame.rgb[sy, sx] = np.nan_to_num(rgb, nan=0.0, posinf=0.0, neginf=0.0).reshape(h, w, 3)
+            frame.alpha[sy, sx] = alpha.reshape(h, w)
+            frame.cut_size[sy, sx] = cut.reshape(h, w)
+            frame.error[sy, sx] = err.reshape(h, w)
+            if progress is not None:
+                progress((i + 1) / len(tiles), (tx0, ty0, tx1, ty1))
+    finally:
+        if pool is not None:
+            pool.shutdown(wait=True)
+        tracer.close()
+    seconds = time.perf_counter() - t_start
+    npx = frame.width * frame.height
+    frame.stats = {
+        "method": settings.method, "width": frame.width, "height": frame.height,
+        "seconds": round(seconds, 4), "light_seconds": round(t_lights, 4),
+        "lights": len(lights), "lights_by_kind": {k: lights.count(k) for k in ("omni", "oriented", "directional")},
+        "shadow_rays": int(rays), "shadow_rays_per_pixel": rays / max(npx, 1),
+        "mean_cut_size": float(frame.cut_size.mean()) if npx else 0.0,
+        "max_cut_size": float(frame.cut_size.max()) if npx else 0.0,
+        "triangles": scene.triangle_count, "threads": threads, "settings": asdict(settings),
+        "warnings": list(scene.warnings),
+    }
+    return frame

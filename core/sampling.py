@@ -1,0 +1,90 @@
+"""Stratified point sets and the seeded random generators everything draws from.
+
+Randomness comes only from `rng(seed, frame, purpose)`: the same (seed, frame, purpose) gives
+the same numbers whatever the tile size or thread count.
+"""
+from __future__ import annotations
+
+import zlib
+
+import numpy as np
+
+_PLASTIC = 1.32471795724474602596  # the R2 sequence's generator (Roberts 2018)
+
+
+def rng(seed: int, frame: int, purpose: str) -> np.random.Generator:
+    key = zlib.crc32(purpose.encode("utf-8"))
+    return np.random.Generator(np.random.PCG64([int(seed) & 0xFFFFFFFF, int(frame) & 0xFFFFFFFF, key]))
+
+
+def r2(n: int, gen: np.random.Generator) -> np.ndarray:
+    """n points of the R2 low-discrepancy sequence in [0,1)², with a random toroidal shift."""
+    k = np.arange(1, n + 1, dtype=np.float64)[:, None]
+    a = np.array([1 / _PLASTIC, 1 / _PLASTIC**2])
+    return np.mod(gen.random(2)[None, :] + k * a, 1.0)
+
+
+def halton3(n: int, gen: np.random.Generator) -> np.ndarray:
+    """n points of the Halton sequence (bases 2, 3, 5) in [0,1)³, randomly shifted."""
+    out = np.zeros((n, 3))
+    idx = np.arange(1, n + 1, dtype=np.int64)
+    for d, base in enumerate((2, 3, 5)):  # a loop over 3 dimensions, vectorised over points
+        i = idx.copy()
+        f, r = 1.0, np.zeros(n)
+        while np.any(i > 0):
+            f /= base
+            r += f * (i % base)
+            i //= base
+        out[:, d] = r
+    return np.mod(out + gen.random(3)[None, :], 1.0)
+
+
+def square_to_disk(uv: np.ndarray) -> np.ndarray:
+    """Shirley–Chiu concentric map of [0,1)² onto the unit disk (area preserving)."""
+    a = 2 * uv[:, 0] - 1
+    b = 2 * uv[:, 1] - 1
+    use_a = np.abs(a) > np.abs(b)
+    r = np.where(use_a, a, b)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        phi = np.where(use_a, np.pi / 4 * (b / a), np.pi / 2 - np.pi / 4 * (a / b))
+    phi = np.where((a == 0) & (b == 0), 0.0, phi)
+    return np.stack([r * np.cos(phi), r * np.sin(phi)], axis=1)
+
+
+def square_to_sphere(uv: np.ndarray) -> np.ndarray:
+    z = 1 - 2 * uv[:, 0]
+    s = np.sqrt(np.maximum(0, 1 - z * z))
+    phi = 2 * np.pi * uv[:, 1]
+    return np.stack([s * np.cos(phi), s * np.sin(phi), z], axis=1)
+
+
+def square_to_cone(uv: np.ndarray, cos_max: float) -> np.ndarray:
+    """Uniform directions within angle acos(cos_max) of +Z."""
+    z = 1 - uv[:, 0] * (1 - cos_max)
+    s = np.sqrt(np.maximum(0, 1 - z * z))
+    phi = 2 * np.pi * uv[:, 1]
+    return np.stack([s * np.cos(phi), s * np.sin(phi), z], axis=1)
+
+
+def square_to_triangle(uv: np.ndarray) -> np.ndarray:
+    """Uniform barycentric (b1, b2) on a triangle."""
+    su = np.sqrt(uv[:, 0])
+    return np.stack([su * (1 - uv[:, 1]), su * uv[:, 1]], axis=1)
+
+
+def frame_from(z: np.ndarray) -> np.ndarray:
+    """A rotation (3, 3) whose third column is the unit vector z."""
+    z = np.asarray(z, np.float64)
+    z = z / np.linalg.norm(z)
+    helper = np.array([1.0, 0, 0]) if abs(z[0]) < 0.9 else np.array([0, 1.0, 0])
+    x = np.cross(helper, z)
+    x /= np.linalg.norm(x)
+    return np.stack([x, np.cross(z, x), z], axis=1)
+
+
+def stratified_choice(weights: np.ndarray, n: int, gen: np.random.Generator) -> np.ndarray:
+    """n indices drawn ∝ weights, stratified: one draw per 1/n of the CDF."""
+    cdf = np.cumsum(np.asarray(weights, np.float64))
+    cdf /= cdf[-1]
+    u = (np.arange(n) + gen.random(n)) / n
+    return np.minimum(np.searchsorted(cdf, u, side="right"), len(cdf) - 1)

@@ -1,0 +1,195 @@
+"""The scene as the core sees it: flat NumPy arrays in Blender world space (Z up, metres).
+
+Nothing here knows about Blender. The add-on's exporter fills a `Scene`; tests build them by hand.
+Light *sources* are kept as Blender describes them (point, spot, area, sun, emissive triangles,
+a uniform world); `lights.build_light_set` turns them into point lights of the three kinds.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class Materials:
+    """One row per material. The BRDF model is described in `materials.py`."""
+
+    base_color: np.ndarray  # (M, 3) linear RGB albedo
+    metallic: np.ndarray  # (M,)
+    roughness: np.ndarray  # (M,) Blender's perceptual roughness
+    specular: np.ndarray  # (M,) reflectance at normal incidence of the dielectric layer (F0)
+    emission: np.ndarray  # (M, 3) emitted radiance, W/(m² sr), both faces (as Cycles)
+    names: list[str] = field(default_factory=list)
+
+    @staticmethod
+    def make(rows: list[dict]) -> "Materials":
+        """Build from dicts with keys name, base_color, metallic, roughness, specular, emission."""
+        if not rows:
+            rows = [default_material()]
+        f = np.float32
+        return Materials(
+            base_color=np.array([r.get("base_color", (0.8, 0.8, 0.8)) for r in rows], f).reshape(-1, 3),
+            metallic=np.array([r.get("metallic", 0.0) for r in rows], f),
+            roughness=np.array([r.get("roughness", 0.5) for r in rows], f),
+            specular=np.array([r.get("specular", 0.0) for r in rows], f),
+            emission=np.array([r.get("emission", (0.0, 0.0, 0.0)) for r in rows], f).reshape(-1, 3),
+            names=[str(r.get("name", f"material{i}")) for i, r in enumerate(rows)],
+        )
+
+    def __len__(self) -> int:
+        return len(self.base_color)
+
+
+def default_material(name: str = "default") -> dict:
+    """Cycles' look for a surface without a material: grey diffuse, albedo 0.8."""
+    return {"name": name, "base_color": (0.8, 0.8, 0.8), "metallic": 0.0, "roughness": 0.5,
+            "specular": 0.0, "emission": (0.0, 0.0, 0.0)}
+
+
+@dataclass
+class Camera:
+    """Blender's camera model. `matrix` is camera-to-world (the camera looks down its local -Z)."""
+
+    matrix: np.ndarray  # (4, 4)
+    type: str = "PERSP"  # 'PERSP' or 'ORTHO'
+    lens: float = 50.0  # focal length, mm
+    sensor_width: float = 36.0  # mm
+    sensor_height: float = 24.0  # mm
+    sensor_fit: str = "AUTO"  # 'AUTO', 'HORIZONTAL', 'VERTICAL'
+    ortho_scale: float = 6.0
+    shift_x: float = 0.0
+    shift_y: float = 0.0
+    clip_start: float = 0.1
+    clip_end: float = 100.0
+
+
+@dataclass
+class PointLight:
+    position: np.ndarray  # (3,)
+    power: np.ndarray  # (3,) W, colour × energy
+    radius: float = 0.0
+    soft_falloff: bool = True  # Cycles: soft falloff ⇒ a disk facing the receiver, else a sphere
+    # A spot is a point light with a cone; `spot_axis` is the direction it shines along.
+    spot_axis: np.ndarray | None = None
+    spot_size: float = np.pi  # full cone angle, radians
+    spot_blend: float = 0.0
+
+
+@dataclass
+class AreaLight:
+    position: np.ndarray  # (3,) centre
+    axis_u: np.ndarray  # (3,) world vector of the full size along local X (scale included)
+    axis_v: np.ndarray  # (3,) world vector of the full size along local Y
+    normal: np.ndarray  # (3,) unit, the emitting side (local -Z)
+    power: np.ndarray  # (3,) W
+    shape: str = "SQUARE"  # SQUARE, RECTANGLE, DISK, ELLIPSE
+
+    @property
+    def area(self) -> float:
+        a = float(np.linalg.norm(np.cross(self.axis_u, self.axis_v)))
+        return a * (np.pi / 4.0 if self.shape in ("DISK", "ELLIPSE") else 1.0)
+
+
+@dataclass
+class SunLight:
+    direction: np.ndarray  # (3,) unit, from the scene towards the sun
+    strength: np.ndarray  # (3,) irradiance at normal incidence, W/m², colour × strength
+    angle: float = 0.0  # angular diameter, radians
+
+
+@dataclass
+class World:
+    color: np.ndarray = field(default_factory=lambda: np.zeros(3, np.float32))  # radiance, colour × strength
+    transparent: bool = False  # film transparent: camera rays that miss show alpha 0 and no colour
+
+    @property
+    def is_black(self) -> bool:
+        return not np.any(np.asarray(self.color) > 0)
+
+
+@dataclass
+class Scene:
+    vertices: np.ndarray  # (T, 3, 3) float32 world-space triangle corners
+    normals: np.ndarray  # (T, 3, 3) float32 world-space shading normals per corner
+    material: np.ndarray  # (T,) int32 index into materials
+    materials: Materials
+    camera: Camera | None
+    width: int
+    height: int
+    points: list[PointLight] = field(default_factory=list)
+    areas: list[AreaLight] = field(default_factory=list)
+    suns: list[SunLight] = field(default_factory=list)
+    world: World = field(default_factory=World)
+    # Render border in pixels of the full frame: (x0, y0, x1, y1), row 0 = top, exclusive ends.
+    border: tuple[int, int, int, int] | None = None
+    frame: int = 1
+    warnings: list[str] = field(default_factory=list)
+
+    def __post_init__(self):
+        self.vertices = np.ascontiguousarray(self.vertices, np.float32).reshape(-1, 3, 3)
+        if self.normals is None or len(self.normals) != len(self.vertices):
+            self.normals = np.repeat(face_normals(self.vertices)[:, None, :], 3, axis=1)
+        self.normals = np.ascontiguousarray(self.normals, np.float32).reshape(-1, 3, 3)
+        self.material = np.ascontiguousarray(self.material, np.int32).reshape(-1)
+
+    @property
+    def triangle_count(self) -> int:
+        return len(self.vertices)
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Axis-aligned box of the geometry (and of the lights and camera, so empty scenes work)."""
+        pts = [self.vertices.reshape(-1, 3)]
+        pts += [p.position[None] for p in self.points] + [a.position[None] for a in self.areas]
+        if self.camera is not None:
+            pts.append(np.asarray(self.camera.matrix, np.float64)[:3, 3][None])
+        allp = np.concatenate([np.asarray(p, np.float64).reshape(-1, 3) for p in pts])
+        if len(allp) == 0:
+            return np.zeros(3), np.ones(3)
+        return allp.min(axis=0), allp.max(axis=0)
+
+    @property
+    def size(self) -> float:
+        """The scene's diagonal, in metres; the scale for ray offsets and 'far away'."""
+        lo, hi = self.bounds()
+        return float(max(np.linalg.norm(hi - lo), 1e-3))
+
+    def emissive_triangles(self) -> np.ndarray:
+        """Indices of triangles whose material emits."""
+        emits = np.any(self.materials.emission > 0, axis=1)
+        return np.nonzero(emits[self.material])[0] if len(self.material) else np.zeros(0, np.int64)
+
+
+def face_normals(vertices: np.ndarray) -> np.ndarray:
+    """Unit geometric normals (counter-clockwise winding); zero for degenerate triangles."""
+    v = np.asarray(vertices, np.float64).reshape(-1, 3, 3)
+    n = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
+    ln = np.linalg.norm(n, axis=1, keepdims=True)
+    return np.divide(n, ln, out=np.zeros_like(n), where=ln > 0).astype(np.float32)
+
+
+def clean_geometry(vertices, normals, material):
+    """Drop triangles that cannot be hit or shaded: non-finite corners and zero area.
+
+    Returns the kept arrays and how many were dropped. Shading normals that are zero or not
+    finite are replaced by the face normal, so interpolation never yields NaN.
+    """
+    v = np.asarray(vertices, np.float32).reshape(-1, 3, 3)
+    n = np.asarray(normals, np.float32).reshape(-1, 3, 3)
+    finite = np.all(np.isfinite(v.reshape(len(v), -1)), axis=1)
+    with np.errstate(all="ignore"):
+        cross = np.cross((v[:, 1] - v[:, 0]).astype(np.float64), (v[:, 2] - v[:, 0]).astype(np.float64))
+        area2 = np.linalg.norm(cross, axis=1)
+        scale = np.max(np.abs(v.reshape(len(v), -1)), axis=1).astype(np.float64) + 1e-30
+    # Relative test: a sliver whose area is at float32 round-off of its size is degenerate.
+    keep = finite & np.isfinite(area2) & (area2 > 1e-12 * scale * scale)
+    v, n, m = v[keep], n[keep], np.asarray(material, np.int32).reshape(-1)[keep]
+    fn = face_normals(v)
+    nlen = np.linalg.norm(n, axis=2)
+    bad = ~np.isfinite(nlen) | (nlen < 1e-8)
+    if np.any(bad):
+        n = n.copy()
+        n[bad] = np.repeat(fn[:, None, :], 3, axis=1)[bad]
+        nlen = np.linalg.norm(n, axis=2)
+    n = n / nlen[..., None]
+    return v, n.astype(np.float32), m, int(np.count_nonzero(~keep))

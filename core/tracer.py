@@ -1,0 +1,104 @@
+"""Ray queries over one Embree scene (embreex), in large batches split across a thread pool.
+
+embreex releases the GIL inside `run`, so a batch split into one chunk per worker runs on all
+cores. Results do not depend on the split: each ray's answer is its own.
+"""
+from __future__ import annotations
+
+import os
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+try:
+    from embreex import rtcore_scene as _rtcs
+    from embreex.mesh_construction import TriangleMesh as _TriangleMesh
+except ImportError as exc:  # pragma: no cover - a broken install, reported clearly
+    raise ImportError("manylights needs embreex (pip install embreex): " + str(exc)) from exc
+
+# Rays per Embree call per worker: big enough that Python overhead vanishes, small enough that
+# memory stays bounded (a chunk costs ~60 bytes per ray in and out).
+CHUNK = 1 << 18
+
+
+def default_threads() -> int:
+    return max(1, os.cpu_count() or 1)
+
+
+class Tracer:
+    """Closest-hit and occlusion queries. `epsilon` is the ray offset, scaled to the scene size."""
+
+    def __init__(self, vertices: np.ndarray, scene_size: float, threads: int | None = None):
+        self.triangle_count = int(len(vertices))
+        self.epsilon = float(max(scene_size, 1e-3) * 1e-5)
+        self.threads = max(1, int(threads or default_threads()))
+        self._pool = ThreadPoolExecutor(self.threads) if self.threads > 1 else None
+        self._scene = None
+        if self.triangle_count:
+            self._scene = _rtcs.EmbreeScene()
+            _TriangleMesh(self._scene, np.ascontiguousarray(vertices, np.float32).reshape(-1, 3, 3))
+            # Commit now (the first run commits), so a first query on two threads cannot race.
+            z = np.zeros((1, 3), np.float32)
+            self._scene.run(z, np.array([[0, 0, 1]], np.float32), dists=np.ones(1, np.float32), query="OCCLUDED")
+
+    def close(self):
+        if self._pool is not None:
+            self._pool.shutdown(wait=False)
+            self._pool = None
+
+    def __del__(self):
+        self.close()
+
+    def _map(self, fn, n: int, parallel: bool = True):
+        """Run fn(slice) over [0, n) in chunks, on the pool; results in slice order.
+
+        parallel=False runs on the calling thread: for callers that already spread their own
+        work across the cores (a nested submit to the same pool could starve it)."""
+        step = min(CHUNK, max(1, -(-n // self.threads)))
+        slices = [slice(i, min(i + step, n)) for i in range(0, n, step)]
+        if self._pool is None or len(slices) == 1 or not parallel:
+            return [fn(s) for s in slices]
+        return list(self._pool.map(fn, slices))
+
+    def occluded(self, origins: np.ndarray, directions: np.ndarray, tmax: np.ndarray,
+                 parallel: bool = True) -> np.ndarray:
+        """True where something lies on the segment origin + t·dir, 0 < t < tmax (dir unit)."""
+        n = len(origins)
+        if n == 0 or self._scene is None:
+            return np.zeros(n, bool)
+        o = np.ascontiguousarray(origins, np.float32)
+        d = np.ascontiguousarray(directions, np.float32)
+        t = np.ascontiguousarray(tmax, np.float32)
+        out = np.empty(n, bool)
+
+        def run(s):
+            # embreex overwrites the distance buffer it is given, so pass a copy.
+            out[s] = self._scene.run(o[s], d[s], dists=t[s].copy(), query="OCCLUDED") != -1
+
+        self._map(run, n, parallel)
+        return out
+
+    def intersect(self, origins: np.ndarray, directions: np.ndarray, tmax: np.ndarray | float = 1e30):
+        """Closest hits: (triangle index or -1, distance, barycentric u, v)."""
+        n = len(origins)
+        prim = np.full(n, -1, np.int32)
+        dist = np.full(n, np.inf, np.float32)
+        u = np.zeros(n, np.float32)
+        v = np.zeros(n, np.float32)
+        if n == 0 or self._scene is None:
+            return prim, dist, u, v
+        o = np.ascontiguousarray(origins, np.float32)
+        d = np.ascontiguousarray(directions, np.float32)
+        t = np.broadcast_to(np.asarray(tmax, np.float32), (n,))
+
+        def run(s):
+            r = self._scene.run(o[s], d[s], dists=np.array(t[s], np.float32), query="INTERSECT", output=1)
+            p = r["primID"]
+            prim[s] = p
+            hit = p >= 0
+            dist[s] = np.where(hit, r["tfar"], np.inf)
+            u[s] = r["u"]
+            v[s] = r["v"]
+
+        self._map(run, n)
+        return prim, dist, u, v
