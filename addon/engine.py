@@ -20,6 +20,7 @@ class Hooks:
     a progress callback, and the outcome of the last render."""
 
     progress = None  # callable(fraction) or None
+    cancel = False  # set (e.g. on Ctrl-C) to stop the render as Blender's Esc does
     last_frame: manylights.Frame | None = None
     last_error: str | None = None
     last_warnings: list[str] = []
@@ -39,14 +40,12 @@ class ManyLightsRenderEngine(bpy.types.RenderEngine):
 
     def render(self, depsgraph):
         Hooks.last_frame, Hooks.last_error, Hooks.last_warnings = None, None, []
+        Hooks.cancel = False
         scene = depsgraph.scene
         try:
             self.update_stats("", "Many Lights | exporting the scene")
             ml_scene = export.export(depsgraph)
             settings = core_settings(scene)
-            for text in ml_scene.warnings:
-                self.report({"WARNING"}, text)
-            Hooks.last_warnings = list(ml_scene.warnings)
             t0 = time.perf_counter()
 
             def progress(fraction, tile):
@@ -56,7 +55,7 @@ class ManyLightsRenderEngine(bpy.types.RenderEngine):
                 if Hooks.progress is not None:
                     Hooks.progress(fraction)
 
-            frame = manylights.render(ml_scene, settings, progress=progress, cancelled=self.test_break)
+            frame = manylights.render(ml_scene, settings, progress=progress, cancelled=self._cancelled)
         except manylights.Cancelled:
             self.update_stats("", "Many Lights | cancelled")
             Hooks.last_error = "cancelled"
@@ -66,12 +65,18 @@ class ManyLightsRenderEngine(bpy.types.RenderEngine):
             self.report({"ERROR"}, f"Many Lights: {exc}")
             self.update_stats("", f"Many Lights | {exc}")
             return
-        self.write_frame(frame, scene, ml_scene)
+        for text in frame.stats["warnings"]:
+            self.report({"WARNING"}, f"Many Lights: {text}")
+        Hooks.last_warnings = list(frame.stats["warnings"])
+        self.write_frame(frame)
         Hooks.last_frame = frame
         st = frame.stats
         self.update_stats("", f"Many Lights | {st['method']} | {st['lights']} lights | {st['seconds']:.2f} s")
 
-    def write_frame(self, frame: manylights.Frame, scene, ml_scene):
+    def _cancelled(self) -> bool:
+        return Hooks.cancel or self.test_break()
+
+    def write_frame(self, frame: manylights.Frame):
         """Copy the frame into the render result: Blender's rows run bottom to top."""
         # With a render border Blender hands the engine a result the size of the border (it places
         # it in the full frame itself), so the frame always starts at the result's corner.

@@ -99,6 +99,10 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
     if scene.width < 1 or scene.height < 1:
         raise RenderError(f"the resolution {scene.width}×{scene.height} has no pixels")
     t_start = time.perf_counter()
+    warnings = list(scene.warnings)
+    if settings.bounces > 0:
+        warnings.append(f"indirect light ({settings.bounces} diffuse bounces) is not implemented yet; "
+                        "rendering direct light only")
     threads = settings.threads or default_threads()
     tracer = Tracer(scene.vertices, scene.size, threads)
     t_lights = time.perf_counter()
@@ -162,6 +166,6 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
         "mean_cut_size": float(frame.cut_size.mean()) if npx else 0.0,
         "max_cut_size": float(frame.cut_size.max()) if npx else 0.0,
         "triangles": scene.triangle_count, "threads": threads, "settings": asdict(settings),
-        "warnings": list(scene.warnings),
+        "warnings": warnings,
     }
     return frame

@@ -1,0 +1,236 @@
+"""`manylights render SCENE.blend …`: open a .blend with the bpy module and render it through the
+same engine code path as F12, then write a multilayer EXR (and optionally a PNG preview).
+
+Flags left out take the scene's own settings (scene.manylights, and Light Paths for bounces).
+Exit codes: 0 done, 1 the render failed, 2 bad arguments or input.
+"""
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import os
+import signal
+import sys
+import time
+
+
+class UserError(Exception):
+    pass
+
+
+def _resolution(text: str):
+    try:
+        w, h = text.lower().split("x")
+        w, h = int(w), int(h)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT, e.g. 320x240, got {text!r}") from None
+    if w < 1 or h < 1 or w > 65536 or h > 65536:
+        raise argparse.ArgumentTypeError(f"resolution {text} is out of range")
+    return w, h
+
+
+def _positive(kind):
+    def parse(text):
+        try:
+            v = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+        if not v > 0:
+            raise argparse.ArgumentTypeError(f"must be positive, got {text}")
+        return v
+    return parse
+
+
+def _non_negative_int(text):
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"must be 0 or more, got {text}")
+    return v
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit code 2
+        sys.stderr.write(f"manylights: error: {message}\n")
+        sys.exit(2)
+
+
+def parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="manylights", description="Render .blend files with Many Lights.")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    r = sub.add_parser("render", help="render a .blend file to a multilayer EXR")
+    r.add_argument("scene", help="the .blend file")
+    r.add_argument("-o", "--output", help="output EXR (default: SCENE.exr beside the .blend)")
+    r.add_argument("--method", help="brute, lightcuts, mdlc or mrcs (those the core provides)")
+    r.add_argument("--threshold", type=_positive(float), help="lightcuts error threshold (default 0.02)")
+    r.add_argument("--max-cut", type=_positive(int), help="lightcuts maximum cut size (default 1000)")
+    r.add_argument("--lights", type=_positive(int), help="total point-light budget")
+    r.add_argument("--bounces", type=_non_negative_int, help="indirect diffuse bounces (0 = direct only)")
+    r.add_argument("--rows", type=_positive(int), help="MRCS rows")
+    r.add_argument("--columns", type=_positive(int), help="MRCS columns")
+    r.add_argument("--samples", type=_positive(int), help="gather samples per pixel")
+    r.add_argument("--resolution", type=_resolution, help="WIDTHxHEIGHT (at 100%%)")
+    r.add_argument("--frame", type=int, help="frame number")
+    r.add_argument("--seed", type=_non_negative_int, help="random seed")
+    r.add_argument("--stats", help="write render statistics as JSON to this file")
+    r.add_argument("--preview", help="also write a PNG preview (the scene's colour management)")
+    return p
+
+
+def _progress_bar():
+    """tqdm on a terminal, nothing otherwise."""
+    if not sys.stderr.isatty():
+        return None, lambda: None
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return None, lambda: None
+    bar = tqdm(total=100, unit="%", desc="rendering", leave=False, file=sys.stderr,
+               bar_format="{desc} {bar} {n:.0f}% [{elapsed}<{remaining}]")
+
+    def update(fraction):
+        bar.n = 100 * fraction
+        bar.refresh()
+    return update, bar.close
+
+
+def _apply(scene, args, core):
+    s = scene.manylights
+    if args.method is not None:
+        if args.method not in core.METHODS:
+            raise UserError(f"method {args.method!r} is not available (available: {', '.join(core.METHODS)})")
+        s.method = args.method
+    for flag, prop in (("threshold", "threshold"), ("max_cut", "max_cut"), ("lights", "light_budget"),
+                       ("bounces", "bounces"), ("rows", "rows"), ("columns", "columns"),
+                       ("samples", "samples"), ("seed", "seed")):
+        value = getattr(args, flag)
+        if value is not None:
+            try:
+                setattr(s, prop, value)
+            except (TypeError, ValueError, OverflowError) as exc:
+                raise UserError(f"--{flag.replace('_', '-')} {value}: {exc}") from None
+            if getattr(s, prop) != value and not isinstance(value, float):
+                raise UserError(f"--{flag.replace('_', '-')} {value} is out of range")
+    if args.resolution is not None:
+        scene.render.resolution_x, scene.render.resolution_y = args.resolution
+        scene.render.resolution_percentage = 100
+    if args.frame is not None:
+        scene.frame_set(args.frame)
+
+
+@contextlib.contextmanager
+def _quiet_stdout():
+    """Blender logs file loading and render progress to stdout; the command line prints one
+    summary line instead. (Errors are still caught and reported in one line.)"""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+        yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+def run(args) -> int:
+    path = os.path.abspath(args.scene)
+    if not os.path.isfile(path):
+        raise UserError(f"no such file: {args.scene}")
+    with open(path, "rb") as f:
+        magic = f.read(7)
+    if magic != b"BLENDER" and magic[:2] not in (b"\x1f\x8b", b"\x28\xb5"):  # plain, gzip, zstd
+        raise UserError(f"{args.scene} is not a .blend file")
+    out = os.path.abspath(args.output or os.path.splitext(path)[0] + ".exr")
+    if not os.path.isdir(os.path.dirname(out)):
+        raise UserError(f"the output folder {os.path.dirname(out)} does not exist")
+
+    import bpy  # noqa: F401  (slow: load Blender only for valid input)
+    import manylights
+    import manylights.exr
+    from . import engine
+    from . import register
+
+    if not hasattr(bpy.types.Scene, "manylights"):
+        register()
+    try:
+        with _quiet_stdout():
+            bpy.ops.wm.open_mainfile(filepath=path, load_ui=False)
+    except RuntimeError as exc:
+        raise UserError(f"cannot open {args.scene}: {str(exc).strip().splitlines()[-1]}") from None
+    scene = bpy.context.scene
+    _apply(scene, args, manylights)
+    scene.render.engine = engine.ENGINE
+    if scene.camera is None:
+        raise UserError(f"{args.scene}: the scene has no camera; add one and make it the active camera")
+    update, close = _progress_bar()
+    engine.Hooks.progress = update
+    t0 = time.perf_counter()
+
+    def on_interrupt(signum, frame):  # Ctrl-C cancels the render the way Esc does in Blender
+        engine.Hooks.cancel = True
+    previous = signal.signal(signal.SIGINT, on_interrupt)
+    try:
+        with _quiet_stdout():
+            bpy.ops.render.render()
+    except RuntimeError as exc:
+        raise UserError(str(exc).strip().splitlines()[-1]) from None
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        engine.Hooks.progress = None
+        close()
+    if engine.Hooks.last_error == "cancelled":
+        sys.stderr.write("manylights: cancelled\n")
+        return 130
+    if engine.Hooks.last_frame is None:
+        reason = engine.Hooks.last_error or "the render produced no image"
+        sys.stderr.write(f"manylights: error: {reason}\n")
+        return 1
+    frame = engine.Hooks.last_frame
+    for text in engine.Hooks.last_warnings:
+        sys.stderr.write(f"manylights: warning: {text}\n")
+    layer = scene.view_layers[0].name if len(scene.view_layers) else "ViewLayer"
+    manylights.exr.write(out, frame, layer=layer)
+    if args.preview:
+        _write_preview(bpy, scene, os.path.abspath(args.preview))
+    st = dict(frame.stats)
+    st["wall_seconds"] = round(time.perf_counter() - t0, 4)
+    st["scene"] = path
+    st["output"] = out
+    if args.stats:
+        with open(args.stats, "w") as f:
+            json.dump(st, f, indent=2)
+    print(f"manylights: {os.path.basename(path)} {st['width']}x{st['height']} {st['method']}: "
+          f"{st['lights']} lights, {st['shadow_rays'] / 1e6:.2f}M shadow rays, mean cut {st['mean_cut_size']:.0f}, "
+          f"{st['seconds']:.2f} s -> {out}")
+    return 0
+
+
+def _write_preview(bpy, scene, png):
+    """Save Blender's Render Result as PNG, through the scene's view transform (what F12 shows)."""
+    settings = scene.render.image_settings
+    if hasattr(settings, "media_type"):
+        settings.media_type = "IMAGE"
+    settings.file_format = "PNG"
+    settings.color_mode = "RGBA"
+    bpy.data.images["Render Result"].save_render(filepath=png, scene=scene)
+
+
+def main(argv=None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        return run(args)
+    except UserError as exc:
+        sys.stderr.write(f"manylights: error: {exc}\n")
+        return 2
+    except KeyboardInterrupt:
+        sys.stderr.write("manylights: interrupted\n")
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,111 @@
+"""Converged Cycles references for the bundled scenes (and the tests' small scenes).
+
+    .venv/bin/python blend_scenes/cycles_reference.py blend_scenes/cornell_box.blend \
+        --samples 4096 --bounces 4 --resolution 128x128 -o blend_scenes/references/cornell_box_gi.exr
+
+Settings that make Cycles comparable with Many Lights, pixel for pixel:
+- a Gaussian pixel filter of width 0.01 px: Cycles then samples each pixel at its centre, as
+  Many Lights does with one sample per pixel (the default 1.5 px Blackman-Harris filter blurs
+  edges; the Box filter ignores the width and always averages over the whole pixel — measured);
+- no adaptive sampling, no denoising, no light or sample clamping, caustics off;
+- `bounces` sets max and diffuse bounces (0 = direct light only); glossy, transmission, volume
+  and transparent bounces are 0, as the core models none of them.
+A JSON file beside the EXR records every setting used and the render time.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+import time
+
+import bpy
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+
+
+def configure(scene, samples: int, seed: int, bounces: int, threads: int = 0) -> dict:
+    scene.render.engine = "CYCLES"
+    c = scene.cycles
+    c.device = "CPU"
+    c.samples = samples
+    c.seed = seed
+    c.use_adaptive_sampling = False
+    c.use_denoising = False
+    c.pixel_filter_type = "GAUSSIAN"
+    c.filter_width = 0.01
+    c.max_bounces = bounces
+    c.diffuse_bounces = bounces
+    c.glossy_bounces = 0
+    c.transmission_bounces = 0
+    c.volume_bounces = 0
+    c.transparent_max_bounces = 0
+    c.sample_clamp_direct = 0.0
+    c.sample_clamp_indirect = 0.0
+    c.blur_glossy = 0.0
+    c.caustics_reflective = False
+    c.caustics_refractive = False
+    if threads:
+        scene.render.threads_mode = "FIXED"
+        scene.render.threads = threads
+    return {"engine": "CYCLES", "device": "CPU", "samples": samples, "seed": seed, "adaptive_sampling": False,
+            "denoising": False, "pixel_filter": "GAUSSIAN", "filter_width": 0.01, "max_bounces": bounces,
+            "diffuse_bounces": bounces, "glossy_bounces": 0, "clamp_direct": 0, "clamp_indirect": 0,
+            "blender": bpy.app.version_string}
+
+
+def render_to_array(scene) -> np.ndarray:
+    """Render the scene with its current engine; returns Combined RGBA (H, W, 4), row 0 = top."""
+    from manylights import exr
+    settings = scene.render.image_settings
+    settings.media_type = "MULTI_LAYER_IMAGE"
+    settings.file_format = "OPEN_EXR_MULTILAYER"
+    settings.color_depth = "32"
+    with tempfile.TemporaryDirectory() as tmp:
+        path = os.path.join(tmp, "render.exr")
+        scene.render.filepath = path
+        bpy.ops.render.render(write_still=True)
+        return exr.read_pass(path, "Combined")
+
+
+def render_cycles(scene, samples: int, seed: int = 0, bounces: int = 0) -> tuple[np.ndarray, dict]:
+    meta = configure(scene, samples, seed, bounces)
+    t0 = time.perf_counter()
+    img = render_to_array(scene)
+    meta["seconds"] = round(time.perf_counter() - t0, 3)
+    meta["width"], meta["height"] = img.shape[1], img.shape[0]
+    return img, meta
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("scene")
+    p.add_argument("-o", "--output", required=True)
+    p.add_argument("--samples", type=int, default=4096)
+    p.add_argument("--bounces", type=int, default=4)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--resolution", default=None, help="WxH")
+    a = p.parse_args(argv)
+    sys.path.insert(0, os.path.dirname(HERE))
+    from manylights import exr
+    from manylights.frame import Frame
+    bpy.ops.wm.open_mainfile(filepath=os.path.abspath(a.scene), load_ui=False)
+    scene = bpy.context.scene
+    if a.resolution:
+        scene.render.resolution_x, scene.render.resolution_y = (int(v) for v in a.resolution.split("x"))
+        scene.render.resolution_percentage = 100
+    img, meta = render_cycles(scene, a.samples, a.seed, a.bounces)
+    h, w = img.shape[:2]
+    f = Frame(img[..., :3].copy(), img[..., 3].copy(), np.zeros((h, w), np.float32), np.zeros((h, w), np.float32))
+    exr.write(a.output, f)
+    meta["scene"] = os.path.basename(a.scene)
+    with open(os.path.splitext(a.output)[0] + ".json", "w") as fh:
+        json.dump(meta, fh, indent=2)
+    print(f"wrote {a.output} ({w}x{h}, {a.samples} spp, {meta['seconds']} s)")
+
+
+if __name__ == "__main__":
+    main()
