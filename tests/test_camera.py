@@ -1,0 +1,66 @@
+"""Blender's camera model: field of view, sensor fit, shift, orthographic extent, pixel centres."""
+import numpy as np
+import pytest
+
+import manylights as ml
+from manylights.camera import eye_rays
+
+
+def cam(**kw):
+    return ml.Camera(matrix=np.eye(4), **kw)
+
+
+def angle_x(d):
+    return np.arctan2(d[:, 0], -d[:, 2])
+
+
+def test_centre_ray_looks_down_minus_z():
+    o, d, far = eye_rays(cam(), 2, 2, np.array([0.5]), np.array([0.5]))  # the frame's centre point
+    assert np.allclose(d[0], [0, 0, -1], atol=1e-6)
+
+
+@pytest.mark.parametrize("w,h", [(64, 48), (48, 64)])
+def test_auto_fit_puts_sensor_width_on_the_larger_side(w, h):
+    c = cam(lens=50, sensor_width=36)
+    half = np.arctan(18 / 50)
+    # pixel edges at x = 0 and x = w (sample "pixel" -0.5 and w-0.5 centres are at the edges)
+    if w >= h:
+        o, d, _ = eye_rays(c, w, h, np.array([-0.5, w - 0.5]), np.array([h / 2 - 0.5] * 2))
+        assert np.allclose(angle_x(d), [-half, half], atol=1e-6)
+    else:
+        o, d, _ = eye_rays(c, w, h, np.array([w / 2 - 0.5] * 2), np.array([-0.5, h - 0.5]))
+        ang = np.arctan2(d[:, 1], -d[:, 2])
+        assert np.allclose(ang, [half, -half], atol=1e-6)
+
+
+def test_vertical_fit_uses_sensor_height():
+    c = cam(lens=50, sensor_height=24, sensor_fit="VERTICAL")
+    o, d, _ = eye_rays(c, 64, 48, np.array([31.5, 31.5]), np.array([-0.5, 47.5]))
+    ang = np.arctan2(d[:, 1], -d[:, 2])
+    assert np.allclose(ang, [np.arctan(12 / 50), -np.arctan(12 / 50)], atol=1e-6)
+
+
+def test_shift_is_a_fraction_of_the_larger_side():
+    c = cam(lens=50, sensor_width=36, shift_x=0.25)
+    o, d, _ = eye_rays(c, 64, 32, np.array([31.5]), np.array([15.5]))
+    # at unit depth the plane is 36/50 wide; a shift of 0.25 moves it by a quarter of that
+    assert np.isclose(d[0, 0] / -d[0, 2], 0.25 * 36 / 50, atol=1e-6)
+
+
+def test_ortho_extent_and_clipping():
+    c = cam(type="ORTHO", ortho_scale=4.0, clip_start=0.5, clip_end=10)
+    o, d, far = eye_rays(c, 40, 20, np.array([-0.5, 39.5]), np.array([9.5, 9.5]))
+    assert np.allclose(o[:, 0], [-2, 2], atol=1e-6)
+    assert np.allclose(o[:, 2], -0.5) and np.allclose(far, 9.5)
+    assert np.allclose(d, [[0, 0, -1]] * 2)
+
+
+def test_perspective_near_clip_is_planar():
+    c = cam(lens=50, sensor_width=36, clip_start=1.0)
+    o, d, far = eye_rays(c, 64, 64, np.array([-0.5]), np.array([31.5]))
+    assert np.isclose(o[0, 2], -1.0, atol=1e-6)  # on the plane z = -clip_start
+
+
+def test_rows_run_top_down():
+    o, d, _ = eye_rays(cam(), 8, 8, np.array([3.5, 3.5]), np.array([0, 7]))
+    assert d[0, 1] > 0 > d[1, 1]
