@@ -10,7 +10,10 @@ Settings that make Cycles comparable with Many Lights, pixel for pixel:
 - no adaptive sampling, no denoising, no light or sample clamping, caustics off;
 - `bounces` sets max and diffuse bounces (0 = direct light only); glossy, transmission, volume
   and transparent bounces are 0, as the core models none of them.
-A JSON file beside the EXR records every setting used and the render time.
+The reference is rendered as two halves with different seeds; the EXR holds their mean, and the
+JSON beside it records every setting, the render time, and the reference's own noise: the mean
+squared error of the mean image, estimated as mean((A − B)²)/4 per channel-averaged pixel, so a
+comparison can subtract it (E[(x − ref)²] = (x − truth)² + var(ref)).
 """
 from __future__ import annotations
 
@@ -92,12 +95,25 @@ def main(argv=None):
     sys.path.insert(0, os.path.dirname(HERE))
     from manylights import exr
     from manylights.frame import Frame
+    try:  # files saved with Many Lights as their engine open quietly when it is registered
+        import manylights_addon
+        manylights_addon.register()
+    except Exception:  # noqa: BLE001 - Cycles renders the file either way
+        pass
     bpy.ops.wm.open_mainfile(filepath=os.path.abspath(a.scene), load_ui=False)
     scene = bpy.context.scene
     if a.resolution:
         scene.render.resolution_x, scene.render.resolution_y = (int(v) for v in a.resolution.split("x"))
         scene.render.resolution_percentage = 100
-    img, meta = render_cycles(scene, a.samples, a.seed, a.bounces)
+    half_a, meta = render_cycles(scene, a.samples // 2, a.seed, a.bounces)
+    half_b, meta_b = render_cycles(scene, a.samples // 2, a.seed + 1, a.bounces)
+    img = (half_a + half_b) / 2
+    meta["samples"] = 2 * (a.samples // 2)
+    meta["seeds"] = [a.seed, a.seed + 1]
+    meta["seconds"] = round(meta["seconds"] + meta_b["seconds"], 3)
+    diff = half_a[..., :3].mean(-1) - half_b[..., :3].mean(-1)
+    meta["noise_mse_luminance"] = float(np.mean(diff ** 2) / 4)
+    meta["mean_luminance"] = float(img[..., :3].mean())
     h, w = img.shape[:2]
     f = Frame(img[..., :3].copy(), img[..., 3].copy(), np.zeros((h, w), np.float32), np.zeros((h, w), np.float32))
     exr.write(a.output, f)

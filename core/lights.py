@@ -4,9 +4,12 @@ Kinds (METHODS.md): omni (G = 1/d², an optional spot cone), oriented (G = max(c
 directional (G = 1). Intensities are RGB, in Cycles' units (see DESIGN.md, measured):
 
 - point / spot of power P: intensity P/4π W/sr in total. With a radius and soft falloff (Cycles'
-  default) Cycles treats the light as a disk of that radius facing the receiver; points drawn in a
-  ball with density ∝ 1/√(r² − s²) project onto *every* plane as a uniform disk of radius r, so
-  they reproduce that disk from any side. Without soft falloff it is a sphere of uniform radiance
+  default) Cycles treats the light as a disk of that radius facing the receiver, radiance
+  P/(4π² r²): on axis at distance d it gives E = P/(4π(d² + r²)). Points drawn in a ball with
+  density ∝ 1/√(r² − s²) project onto *every* plane as a uniform disk of radius r, so they cast
+  that disk's penumbra from any side; their spread in depth makes the mean of 1/t² exceed 1/d² by
+  r²/4d² (to second order), so each gets the softened term G = 1/(t² + 5r²/4), which matches the
+  disk's 1/(d² + r²) to second order in r/d. Without soft falloff it is a sphere of uniform radiance
   P/(4π² r²): oriented lights on its surface. A spot's cone attenuation is smoothstep((cos θ −
   cos(size/2)) / ((1 − cos(size/2)) · blend)), evaluated per point light.
 - area light of power P and area A: a one-sided Lambertian emitter of radiance P/(πA); N oriented
@@ -39,6 +42,7 @@ class LightSet:
     omni_axis: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
     omni_cos: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))  # cos(size/2)
     omni_smooth: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))  # 1/((1-cos)·blend)
+    omni_soft2: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))  # G = 1/(d² + soft2)
     ori_pos: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
     ori_normal: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
     ori_I: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
@@ -89,12 +93,15 @@ def _point_lights(src, n: int, gen) -> LightSet:
         smooth = 1.0 / max((1 - cos_half) * src.spot_blend, 1e-6)
     else:
         axis, cos_half, smooth = np.array([0, 0, -1.0]), NO_CONE, 0.0
+    soft2 = 0.0
     if src.radius <= 0 or n <= 1:
         p = pos[None]
         n = 1
+        soft2 = src.radius ** 2 if src.radius > 0 and (src.soft_falloff or has_cone) else 0.0
     elif src.soft_falloff or has_cone:
         h = sampling.halton3(n, gen)
         p = pos + sampling.square_to_sphere(h[:, :2]) * (src.radius * _ball_radius(h[:, 2]))[:, None]
+        soft2 = 1.25 * src.radius ** 2
     else:  # a sphere of uniform radiance: oriented lights on its surface
         nrm = sampling.square_to_sphere(sampling.r2(n, gen))
         f = np.float32
@@ -103,7 +110,7 @@ def _point_lights(src, n: int, gen) -> LightSet:
     f = np.float32
     return LightSet(omni_pos=p.astype(f), omni_I=np.tile(power / (4 * np.pi * n), (n, 1)).astype(f),
                     omni_axis=np.tile(axis, (n, 1)).astype(f), omni_cos=np.full(n, cos_half, f),
-                    omni_smooth=np.full(n, smooth, f))
+                    omni_smooth=np.full(n, smooth, f), omni_soft2=np.full(n, soft2, f))
 
 
 def _area_lights(src, n: int, gen) -> LightSet:
@@ -235,7 +242,7 @@ def incident(ls: LightSet, kind: str, sl: slice, P: np.ndarray, far: float):
     dist = np.sqrt(d2)
     wi = diff / dist[..., None]
     if kind == "omni":
-        g = 1.0 / d2
+        g = 1.0 / (d2 + ls.omni_soft2[sl][None])
         if np.any(ls.omni_cos[sl] > NO_CONE):
             c = -np.einsum("kld,ld->kl", wi, ls.omni_axis[sl])
             g = g * spot_attenuation(c, ls.omni_cos[sl][None], ls.omni_smooth[sl][None])

@@ -1,0 +1,144 @@
+"""Small scenes built with bpy for the add-on and accuracy tests, and ways to render them."""
+import math
+import os
+import tempfile
+
+import bpy
+import numpy as np
+
+import cycles_reference
+from manylights import exr
+
+
+def diffuse_material(name, color):
+    mat = bpy.data.materials.new(name)
+    tree = mat.node_tree
+    tree.nodes.clear()
+    out = tree.nodes.new("ShaderNodeOutputMaterial")
+    node = tree.nodes.new("ShaderNodeBsdfDiffuse")
+    node.inputs["Color"].default_value = (*color, 1.0)
+    tree.links.new(node.outputs[0], out.inputs["Surface"])
+    return mat
+
+
+def shader_material(name, bl_idname, **inputs):
+    mat = bpy.data.materials.new(name)
+    tree = mat.node_tree
+    tree.nodes.clear()
+    out = tree.nodes.new("ShaderNodeOutputMaterial")
+    node = tree.nodes.new(bl_idname)
+    for key, value in inputs.items():
+        node.inputs[key].default_value = value
+    tree.links.new(node.outputs[0], out.inputs["Surface"])
+    return mat
+
+
+def mesh(name, verts, faces, mat=None, location=(0, 0, 0)):
+    me = bpy.data.meshes.new(name)
+    me.from_pydata(verts, [], faces)
+    me.update()
+    ob = bpy.data.objects.new(name, me)
+    if mat is not None:
+        ob.data.materials.append(mat)
+    ob.location = location
+    bpy.context.scene.collection.objects.link(ob)
+    return ob
+
+
+def box(name, center, size, mat):
+    cx, cy, cz = center
+    sx, sy, sz = (s / 2 for s in size)
+    v = [(cx + x * sx, cy + y * sy, cz + z * sz) for z in (-1, 1) for y in (-1, 1) for x in (-1, 1)]
+    f = [(0, 2, 3, 1), (4, 5, 7, 6), (0, 1, 5, 4), (2, 6, 7, 3), (0, 4, 6, 2), (1, 3, 7, 5)]
+    return mesh(name, v, f, mat)
+
+
+def camera(location, rotation_deg, lens=35.0, **kw):
+    cam = bpy.data.cameras.new("Camera")
+    cam.lens = lens
+    for k, v in kw.items():
+        setattr(cam, k, v)
+    ob = bpy.data.objects.new("Camera", cam)
+    ob.location = location
+    ob.rotation_euler = tuple(math.radians(a) for a in rotation_deg)
+    bpy.context.scene.collection.objects.link(ob)
+    bpy.context.scene.camera = ob
+    return ob
+
+
+def light(kind, location=(0, 0, 2), rotation_deg=(0, 0, 0), **props):
+    data = bpy.data.lights.new(kind.lower(), kind)
+    for k, v in props.items():
+        setattr(data, k, v)
+    ob = bpy.data.objects.new(kind.lower(), data)
+    ob.location = location
+    ob.rotation_euler = tuple(math.radians(a) for a in rotation_deg)
+    ob.visible_camera = False
+    bpy.context.scene.collection.objects.link(ob)
+    return ob
+
+
+def black_world(color=(0, 0, 0), strength=1.0):
+    w = bpy.data.worlds.new("World")
+    bg = w.node_tree.nodes["Background"]
+    bg.inputs["Color"].default_value = (*color, 1)
+    bg.inputs["Strength"].default_value = strength
+    bpy.context.scene.world = w
+    return w
+
+
+def stage(width=64, height=48):
+    """A floor, a back wall and a box casting shadows, seen from above at an angle."""
+    scene = bpy.context.scene
+    floor = diffuse_material("Floor", (0.8, 0.8, 0.8))
+    wall = diffuse_material("Wall", (0.5, 0.6, 0.7))
+    mesh("Floor", [(-3, -3, 0), (3, -3, 0), (3, 3, 0), (-3, 3, 0)], [(0, 1, 2, 3)], floor)
+    mesh("Wall", [(-3, 2, 0), (3, 2, 0), (3, 2, 3), (-3, 2, 3)], [(0, 1, 2, 3)], wall)
+    box("Box", (-0.4, 0.3, 0.4), (0.8, 0.8, 0.8), diffuse_material("Box", (0.7, 0.4, 0.3)))
+    camera((0.3, -4.6, 3.1), (58, 0, 3))
+    black_world()
+    scene.render.resolution_x, scene.render.resolution_y = width, height
+    scene.render.resolution_percentage = 100
+    return scene
+
+
+def render_passes(scene, engine="MANYLIGHTS"):
+    """Render through bpy.ops.render.render(write_still=True) to a multilayer EXR; every channel."""
+    scene.render.engine = engine
+    settings = scene.render.image_settings
+    settings.media_type = "MULTI_LAYER_IMAGE"
+    settings.file_format = "OPEN_EXR_MULTILAYER"
+    settings.color_depth = "32"
+    with tempfile.TemporaryDirectory() as tmp:
+        path = os.path.join(tmp, "render.exr")
+        scene.render.filepath = path
+        bpy.ops.render.render(write_still=True)
+        return {"Combined": exr.read_pass(path, "Combined"), "channels": exr.read(path)}
+
+
+def render_manylights(scene, lights=4096, bounces=0, method="brute"):
+    s = scene.manylights
+    s.method, s.light_budget, s.bounces = method, lights, bounces
+    return render_passes(scene)
+
+
+def cycles_pair(scene, samples, bounces=0):
+    """Two Cycles renders with different seeds (direct light only by default)."""
+    a, _ = cycles_reference.render_cycles(scene, samples, 0, bounces)
+    b, _ = cycles_reference.render_cycles(scene, samples, 1, bounces)
+    return a, b
+
+
+def compare(ours, a, b):
+    """Mean ratio and relative RMSE of `ours` against the mean of two Cycles renders, with the
+    reference's own noise taken out: E[(x − ref)²] = (x − truth)² + var(ref), and var(ref) of a
+    two-render mean is estimated per pixel as (A − B)²/4, so it is subtracted from the MSE.
+    Errors are on the RGB mean; relative RMSE is RMSE / mean of the reference."""
+    lum = lambda im: im[..., :3].astype(np.float64).mean(-1)
+    x, ra, rb = lum(ours), lum(a), lum(b)
+    ref = (ra + rb) / 2
+    mse = np.mean((x - ref) ** 2)
+    noise = np.mean((ra - rb) ** 2) / 4
+    m = ref.mean()
+    return {"mean_ratio": x.mean() / m, "rel_rmse": np.sqrt(max(mse - noise, 0.0)) / m,
+            "rel_rmse_raw": np.sqrt(mse) / m, "ref_noise": np.sqrt(noise) / m}

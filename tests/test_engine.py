@@ -1,0 +1,213 @@
+"""The add-on through bpy: export, passes, AOVs, border and resolution, warnings, bad input, cancel."""
+import math
+import os
+
+import numpy as np
+import pytest
+
+import blender_scenes as bs
+from manylights import exr
+
+pytestmark = pytest.mark.blender
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+CORNELL = os.path.join(ROOT, "blend_scenes", "cornell_box.blend")
+
+
+def hooks():
+    from manylights_addon.engine import Hooks
+    return Hooks
+
+
+def test_aovs_arrive_in_the_multilayer_exr_and_cutsize_is_the_light_count(bpy):
+    scene = bs.stage(32, 24)
+    bs.light("AREA", location=(0, -0.5, 2), energy=100.0, size=0.5)
+    scene.render.film_transparent = True  # alpha tells which pixels see a surface
+    out = bs.render_manylights(scene, lights=777)
+    chans = out["channels"]
+    for name in ("ViewLayer.CutSize.X", "ViewLayer.Error.X", "ViewLayer.Combined.R", "ViewLayer.Combined.A"):
+        assert name in chans, sorted(chans)
+    cut = chans["ViewLayer.CutSize.X"]
+    hit = chans["ViewLayer.Combined.A"] > 0
+    assert cut.shape == (24, 32) and hit.mean() > 0.8
+    assert np.all(cut[hit] == 777) and np.all(cut[~hit] == 0)
+    assert np.all(chans["ViewLayer.Error.X"] == 0)
+    assert hooks().last_frame.stats["lights"] == 777
+
+
+def test_passes_are_registered_for_the_compositor(bpy):
+    scene = bs.stage(8, 8)
+    scene.render.engine = "MANYLIGHTS"
+    tree = bpy.data.node_groups.new("Compositor", "CompositorNodeTree")
+    scene.compositing_node_group = tree
+    node = tree.nodes.new("CompositorNodeRLayers")  # Blender asks update_render_passes for its sockets
+    outputs = [o.name for o in node.outputs if o.enabled]
+    assert "CutSize" in outputs and "Error" in outputs, outputs
+
+
+def test_image_is_the_right_way_up(bpy):
+    scene = bs.stage(32, 24)
+    bs.light("SUN", rotation_deg=(0, 0, 0), energy=2.0)
+    img = bs.render_manylights(scene, lights=1)["Combined"]
+    ref, _ = __import__("cycles_reference").render_cycles(scene, 16)
+    # the floor (bottom rows) is lit by a sun overhead, the wall (top rows) is not
+    assert img[-1, :, 0].mean() > img[0, :, 0].mean()
+    assert np.allclose(img[..., :3].mean(), ref[..., :3].mean(), rtol=0.02)
+
+
+def test_resolution_percentage_and_border(bpy):
+    scene = bs.stage(40, 30)
+    bs.light("POINT", location=(0, -1, 2), energy=200.0)
+    full = bs.render_manylights(scene, lights=1)["Combined"]
+    scene.render.resolution_percentage = 50
+    assert bs.render_manylights(scene, lights=1)["Combined"].shape[:2] == (15, 20)
+    scene.render.resolution_percentage = 100
+    r = scene.render
+    r.use_border, r.border_min_x, r.border_max_x, r.border_min_y, r.border_max_y = True, 0.25, 0.75, 0.5, 1.0
+    r.use_crop_to_border = False
+    part = bs.render_manylights(scene, lights=1)["Combined"]
+    assert part.shape == full.shape
+    assert np.array_equal(part[0:15, 10:30], full[0:15, 10:30])  # top half (Blender y is up)
+    assert np.all(part[15:] == 0) and np.all(part[:, :10] == 0)
+    r.use_crop_to_border = True
+    crop = bs.render_manylights(scene, lights=1)["Combined"]
+    assert np.array_equal(crop, full[0:15, 10:30])
+
+
+def test_modifiers_and_instancing_are_exported(bpy):
+    from manylights_addon import export
+    scene = bs.stage(8, 8)
+    cube = bs.box("Sub", (2, 0, 0.5), (0.5, 0.5, 0.5), None)
+    cube.modifiers.new("subsurf", "SUBSURF").levels = 1  # 6 quads → 24 quads → 48 triangles
+    # collection instancing: an empty instancing a collection holding one 12-triangle box
+    coll = bpy.data.collections.new("Props")
+    prop = bs.box("Prop", (0, 0, 0), (0.2, 0.2, 0.2), None)
+    scene.collection.objects.unlink(prop)
+    coll.objects.link(prop)
+    for i in range(3):
+        e = bpy.data.objects.new(f"Inst{i}", None)
+        e.instance_type, e.instance_collection = "COLLECTION", coll
+        e.location = (i, -1, 0.1)
+        scene.collection.objects.link(e)
+    # geometry nodes: a cube instanced on the 4 points of a line
+    gn = bs.mesh("GN", [(0, 0, 0)], [], None)
+    mod = gn.modifiers.new("gn", "NODES")
+    tree = bpy.data.node_groups.new("Scatter", "GeometryNodeTree")
+    tree.interface.new_socket("Geometry", in_out="OUTPUT", socket_type="NodeSocketGeometry")
+    line = tree.nodes.new("GeometryNodeMeshLine")
+    line.inputs["Count"].default_value = 4
+    pts = tree.nodes.new("GeometryNodeMeshToPoints")
+    inst = tree.nodes.new("GeometryNodeInstanceOnPoints")
+    cubegn = tree.nodes.new("GeometryNodeMeshCube")
+    out = tree.nodes.new("NodeGroupOutput")
+    tree.links.new(line.outputs["Mesh"], pts.inputs["Mesh"])
+    tree.links.new(pts.outputs["Points"], inst.inputs["Points"])
+    tree.links.new(cubegn.outputs["Mesh"], inst.inputs["Instance"])
+    tree.links.new(inst.outputs["Instances"], out.inputs[0])
+    mod.node_group = tree
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    s = export.export(depsgraph)
+    stage_tris = 2 + 2 + 12
+    assert s.triangle_count == stage_tris + 48 + 3 * 12 + 4 * 12
+
+
+def test_unmodelled_shader_node_warns_by_name_and_renders_grey(bpy):
+    scene = bs.stage(16, 12)
+    bs.light("SUN", rotation_deg=(20, 0, 0), energy=2.0)
+    glass = bs.shader_material("Glassy", "ShaderNodeBsdfGlass")
+    bpy.data.objects["Box"].data.materials[0] = glass
+    img = bs.render_manylights(scene, lights=1)["Combined"]
+    assert np.all(np.isfinite(img))
+    warnings = hooks().last_warnings
+    assert any("Glassy" in w and "ShaderNodeBsdfGlass" in w for w in warnings), warnings
+
+
+def test_linked_texture_input_warns(bpy):
+    scene = bs.stage(8, 8)
+    bs.light("SUN", energy=1.0)
+    mat = bpy.data.objects["Floor"].data.materials[0]
+    tex = mat.node_tree.nodes.new("ShaderNodeTexChecker")
+    bsdf = mat.node_tree.nodes["Diffuse BSDF"]
+    mat.node_tree.links.new(tex.outputs["Color"], bsdf.inputs["Color"])
+    bs.render_manylights(scene, lights=1)
+    assert any("ShaderNodeTexChecker" in w for w in hooks().last_warnings)
+
+
+def test_bad_geometry_and_transforms_render_without_nan(bpy):
+    scene = bs.stage(16, 12)
+    bs.light("POINT", location=(0, -1, 2), energy=200.0)
+    bs.mesh("Loose", [(0, 0, 0), (1, 1, 1)], [], None)  # vertices, no faces
+    bs.mesh("Degenerate", [(0, 0, 1), (1, 0, 1), (2, 0, 1), (3, 3, 3)], [(0, 1, 2), (3, 3, 3)], None)
+    nan = bs.box("NaNBox", (0, 0, 0), (1, 1, 1), None)
+    nan.location = (float("nan"), 0, 0)
+    huge = bs.box("HugeBox", (0, 0, 0), (1, 1, 1), None)
+    huge.scale = (1e30, 1e30, 1e30)
+    img = bs.render_manylights(scene, lights=1)["Combined"]
+    assert np.all(np.isfinite(img)) and img[..., :3].max() > 0
+    w = hooks().last_warnings
+    assert any("NaNBox" in x for x in w) and any("HugeBox" in x for x in w), w
+
+
+def test_no_lights_black_world_is_black_without_error(bpy):
+    scene = bs.stage(16, 12)
+    img = bs.render_manylights(scene)["Combined"]
+    assert np.all(img[..., :3] == 0) and hooks().last_error is None
+
+
+def test_no_camera_is_refused_with_a_message(bpy):
+    scene = bs.stage(8, 8)
+    scene.camera = None
+    scene.render.engine = "MANYLIGHTS"
+    with pytest.raises(RuntimeError, match="(?i)camera"):
+        bpy.ops.render.render()
+
+
+def test_cancel_stops_within_a_second(bpy):
+    import time
+    scene = bs.stage(256, 192)  # 12 tiles of 64×64
+    bs.light("AREA", location=(0, -0.5, 2), energy=100.0, size=0.5)
+    scene.manylights.light_budget = 20000  # a minute of work if it ran to the end
+    scene.render.engine = "MANYLIGHTS"
+    H = hooks()
+    stamp = {}
+
+    def progress(fraction):
+        if "t" not in stamp:
+            stamp["t"] = time.perf_counter()
+            H.cancel = True
+    H.progress = progress
+    try:
+        bpy.ops.render.render()
+    finally:
+        H.progress = None
+    assert "t" in stamp and time.perf_counter() - stamp["t"] < 1.0
+    assert H.last_error == "cancelled" and H.last_frame is None
+
+
+def test_blender_command_line_equivalent_writes_the_exr(bpy, tmp_path):
+    """`blender --background cornell_box.blend -E MANYLIGHTS -f 1`, through bpy."""
+    bpy.ops.wm.open_mainfile(filepath=CORNELL)
+    scene = bpy.context.scene
+    scene.render.engine = "MANYLIGHTS"
+    scene.render.resolution_x = scene.render.resolution_y = 32
+    scene.manylights.light_budget, scene.manylights.bounces = 64, 0
+    scene.render.image_settings.media_type = "MULTI_LAYER_IMAGE"
+    scene.render.image_settings.file_format = "OPEN_EXR_MULTILAYER"
+    scene.render.filepath = str(tmp_path / "frame_")
+    scene.frame_set(1)
+    bpy.ops.render.render(write_still=True)
+    files = list(tmp_path.iterdir())
+    assert len(files) == 1 and files[0].suffix == ".exr"
+    chans = exr.read(files[0])
+    cut = chans["ViewLayer.CutSize.X"]
+    assert set(np.unique(cut)) == {0, 64}  # pixels that see the box, and the open front
+    assert chans["ViewLayer.Combined.R"].max() > 0
+
+
+def test_panels_show_only_for_this_engine(bpy):
+    from manylights_addon import ui
+
+    class Ctx:
+        engine = "CYCLES"
+    assert not ui.RENDER_PT_manylights.poll(Ctx)
+    Ctx.engine = "MANYLIGHTS"
+    assert ui.RENDER_PT_manylights.poll(Ctx)
