@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from .lights import light_slices, incident
-from .materials import material_term, reflect
+from .materials import material_term
 
 # Pairs per block: (points × lights) evaluated in one vectorised step (~100 bytes per pair).
 PAIRS_PER_BLOCK = 1 << 19
@@ -15,10 +15,10 @@ class Cancelled(Exception):
     pass
 
 
-def shade_block(ctx, P, N, Ng, R, pm, kind, sl):
+def shade_block(ctx, P, N, Ng, wo, pm, kind, sl):
     """Shadowed contribution (K, 3) of lights `sl` of `kind` at K points; returns (rgb, rays)."""
     wi, dist, IG = incident(ctx.lights, kind, sl, P, ctx.far)
-    c = material_term(pm, N, R, wi) * IG
+    c = material_term(pm, N, wo, wi) * IG
     live = np.any(c > 0, axis=2)
     k_idx, l_idx = np.nonzero(live)
     rays = len(k_idx)
@@ -41,8 +41,7 @@ def integrate(points, ctx):
     n_lights = len(ctx.lights)
     if K == 0 or n_lights == 0:
         return rgb, np.full(K, n_lights, np.float32), np.zeros(K, np.float32), 0
-    pm_all = ctx.materials.shading(points.material)
-    R_all = reflect(points.wo, points.N) if pm_all.any_glossy else None
+    pm_all = ctx.materials.shading(points.material, points.N, points.wo)
     kb = max(1, PAIRS_PER_BLOCK // LIGHTS_PER_BLOCK)
     jobs = [slice(i, min(i + kb, K)) for i in range(0, K, kb)]
 
@@ -51,13 +50,13 @@ def integrate(points, ctx):
             raise Cancelled()
         P, N, Ng = points.P[ps], points.N[ps], points.Ng[ps]
         pm = pm_all.take(ps)
-        R = None if R_all is None else R_all[ps]
+        wo = points.wo[ps]
         out = np.zeros((len(P), 3), np.float64)
         rays = 0
         for kind, sl in light_slices(ctx.lights, LIGHTS_PER_BLOCK):
             if ctx.cancelled():
                 raise Cancelled()
-            c, r = shade_block(ctx, P, N, Ng, R, pm, kind, sl)
+            c, r = shade_block(ctx, P, N, Ng, wo, pm, kind, sl)
             out += c
             rays += r
         return ps, out, rays

@@ -1,29 +1,89 @@
-"""The BRDF model: Lambert diffuse plus one normalised Phong lobe about the mirror direction.
+"""The BRDF model: Lambert diffuse plus one GGX microfacet lobe (Cycles' Principled BSDF, simplified).
 
-    f(wi, wo) = kd / π  +  ks · (e + 2) / (2π) · max(0, wi · r)^e,     r = reflect(wo, N)
+    f(wi, wo) = kd / π  +  F(wo·h) · D(h) · G2(wi, wo) / (4 (N·wi)(N·wo)),     h = (wi + wo)/|wi + wo|
 
-with kd = base_color · (1 − metallic) · (1 − F0), ks = F0 = mix(specular, base_color, metallic)
-and the exponent e from Blender's roughness ρ: Cycles' GGX uses α = ρ², and a Blinn lobe of
-exponent n ≈ 2/α² − 2 about the half vector is a Phong lobe of exponent n/4 about the mirror
-direction (θ_r ≈ 2 θ_h near the peak), so e = (1/α² − 1) / 2, capped at `MAX_EXPONENT`.
+with kd = base_color · (1 − metallic) · (1 − F_dielectric(N·wo)): diffuse sits under the dielectric
+coat and gets what the coat does not reflect towards the viewer. D is GGX with α = roughness² (Cycles' mapping),
+G2 Smith's height-correlated masking-shadowing. F mixes, by metallic, the exact dielectric Fresnel
+of the IOR that gives the dielectric F0 (Cycles' Principled uses the real Fresnel equations) and
+Schlick's curve from the base colour for metal. Cycles' default "Multiscatter GGX" keeps the
+energy single scattering loses; that is approximated by Turquin's compensation: the lobe times
+1 + F0 (1 − E)/E, with E(N·wo, α) the single-scattering albedo, tabulated once by quadrature.
+Not modelled: the coat's exact (roughness-dependent) albedo, and anisotropy.
+The material term returned here already includes the receiver's cosine:
 
-Why this lobe: lightcuts needs an upper bound of the material term over a box of light
-positions, and the Phong lobe has one of the form METHODS.md describes (the largest cosine to r
-over the box, raised to e). Fresnel's angular variation and GGX's shadowing are not modelled.
-The material term returned here already includes the receiver's cosine max(0, N · wi).
+    M(wi) = f · (N·wi) = kd/π · (N·wi) + F · D · G2 · C / (4 (N·wo)),   C the compensation.
+
+An upper bound over a box of light positions exists (lightcuts needs one): reflection about h is a
+rotation by π, so the angle between wi and the mirror direction r is at most twice the angle
+between h and N; D falls with that angle, so D(θ_h ≥ ∠(wi, r)/2) bounds it, with G2 ≤ 1, F ≤ 1,
+and N·wo and C fixed per shading point.
 """
 from __future__ import annotations
 
 import numpy as np
 
-MAX_EXPONENT = 10000.0
-# Below this roughness the lobe is a near-mirror that point lights cannot sample; the exponent cap
-# keeps it finite. Rougher than MIN_GLOSSY_ROUGHNESS..1 is the range the model is meant for.
+MIN_ALPHA = 1e-3  # below this the lobe is a mirror that point lights cannot sample
 
 
-def phong_exponent(roughness: np.ndarray) -> np.ndarray:
-    a2 = np.maximum(np.asarray(roughness, np.float64), 1e-3) ** 4  # α² with α = ρ²
-    return np.clip((1.0 / a2 - 1.0) / 2.0, 0.0, MAX_EXPONENT).astype(np.float32)
+def ggx_alpha(roughness: np.ndarray) -> np.ndarray:
+    return np.maximum(np.asarray(roughness, np.float32) ** 2, MIN_ALPHA).astype(np.float32)
+
+
+def fresnel_dielectric(cos, eta):
+    """Unpolarised Fresnel reflectance of a dielectric of relative IOR eta ≥ 1, from outside."""
+    c = np.abs(cos)
+    g2 = eta * eta - 1 + c * c
+    g = np.sqrt(np.maximum(g2, 0))
+    a = (g - c) / np.maximum(g + c, 1e-12)
+    b = (c * (g + c) - 1) / np.maximum(c * (g - c) + 1, 1e-12)
+    return np.where(g2 > 0, 0.5 * a * a * (1 + b * b), 1.0)
+
+
+def eta_from_f0(f0):
+    r = np.sqrt(np.clip(f0, 0, 0.999))
+    return (1 + r) / (1 - r)
+
+
+_ALBEDO = None
+
+
+def _albedo_table():
+    """E(μo, α): directional albedo of the single-scattering GGX lobe with F = 1, on a 32×32 grid
+    (μo in [0.02, 1], α in [0, 1]), by midpoint quadrature over the hemisphere of wi."""
+    global _ALBEDO
+    if _ALBEDO is None:
+        mus = np.linspace(0.02, 1, 32)
+        alphas = np.linspace(0, 1, 32)
+        n = 192
+        ct = (np.arange(n) + 0.5) / n  # cos θi, uniform in solid angle
+        ph = (np.arange(2 * n) + 0.5) / (2 * n) * 2 * np.pi
+        CT, PH = np.meshgrid(ct, ph, indexing="ij")
+        st = np.sqrt(1 - CT * CT)
+        wi = np.stack([st * np.cos(PH), st * np.sin(PH), CT], -1).reshape(-1, 3)
+        table = np.ones((32, 32))
+        for i, mu in enumerate(mus):  # 32 × 32 small quadratures, once per process
+            wo = np.array([np.sqrt(1 - mu * mu), 0, mu])
+            h = wi + wo
+            h /= np.linalg.norm(h, axis=1, keepdims=True)
+            for j, al in enumerate(alphas):
+                a2 = max(al * al, 0.0025)  # α below 0.05 loses no energy worth modelling
+                g2 = 1 / (1 + smith_lambda(wi[:, 2], a2) + smith_lambda(mu, a2))
+                val = ggx_d(h[:, 2], a2) * g2 / (4 * mu)  # f·cos_i with F = 1
+                table[i, j] = min(val.mean() * 2 * np.pi, 1.0)
+        _ALBEDO = (mus, alphas, table)
+    return _ALBEDO
+
+
+def single_scatter_albedo(mu, alpha):
+    mus, alphas, table = _albedo_table()
+    x = np.interp(np.clip(mu, mus[0], 1), mus, np.arange(32))
+    y = np.interp(np.clip(alpha, 0, 1), alphas, np.arange(32))
+    x0, y0 = np.minimum(x.astype(int), 30), np.minimum(y.astype(int), 30)
+    fx, fy = x - x0, y - y0
+    t = table
+    return ((1 - fx) * (1 - fy) * t[x0, y0] + fx * (1 - fy) * t[x0 + 1, y0]
+            + (1 - fx) * fy * t[x0, y0 + 1] + fx * fy * t[x0 + 1, y0 + 1])
 
 
 class MaterialTable:
@@ -34,48 +94,86 @@ class MaterialTable:
         metal = np.asarray(materials.metallic, np.float32)[:, None]
         spec = np.asarray(materials.specular, np.float32)[:, None]
         f0 = spec * (1 - metal) + base * metal
-        self.kd = base * (1 - metal) * (1 - spec)  # (M, 3)
-        self.ks = f0.astype(np.float32)  # (M, 3)
-        self.exponent = phong_exponent(materials.roughness)  # (M,)
+        self.kd = base * (1 - metal) * (1 - spec)  # (M, 3), at normal incidence
+        self.base, self.metal = base, metal
+        self.ks = f0.astype(np.float32)  # (M, 3) reflectance at normal incidence
+        self.metal_f0 = (base * metal).astype(np.float32)  # (M, 3) Schlick part
+        self.dielectric = (1 - metal[:, 0]).astype(np.float32)  # (M,) weight of the dielectric part
+        self.eta = eta_from_f0(spec[:, 0]).astype(np.float32)  # (M,)
+        self.alpha = ggx_alpha(materials.roughness)  # (M,)
         self.glossy = np.any(self.ks > 0, axis=1)  # (M,)
         self.emission = np.asarray(materials.emission, np.float32)
 
-    def shading(self, mat_idx: np.ndarray) -> "PointMaterial":
-        return PointMaterial(self.kd[mat_idx], self.ks[mat_idx], self.exponent[mat_idx], self.glossy[mat_idx])
+    def shading(self, mat_idx: np.ndarray, N: np.ndarray, wo: np.ndarray) -> "PointMaterial":
+        """Coefficients at K shading points with shading normals N and view directions wo."""
+        m = mat_idx
+        pm = PointMaterial(self.kd[m], self.ks[m], self.metal_f0[m], self.dielectric[m], self.eta[m],
+                           self.alpha[m], self.glossy[m], np.ones(len(m), np.float32))
+        if pm.any_glossy:
+            mu = np.sum(N * wo, axis=1)
+            E = single_scatter_albedo(mu, pm.alpha)
+            f_avg = np.mean(pm.ks, axis=1)
+            pm.compensation = (1 + f_avg * (1 - E) / np.maximum(E, 1e-3)).astype(np.float32)
+            # Diffuse sits under the dielectric coat: it gets what the coat does not reflect.
+            coat = pm.dielectric * fresnel_dielectric(np.clip(mu, 0, 1), pm.eta)
+            pm.kd = (self.base[m] * (1 - self.metal[m]) * (1 - coat)[:, None]).astype(np.float32)
+        return pm
 
 
 class PointMaterial:
     """BRDF coefficients of K shading points."""
 
-    def __init__(self, kd, ks, exponent, glossy):
-        self.kd, self.ks, self.exponent, self.glossy = kd, ks, exponent, glossy
+    FIELDS = ("kd", "ks", "metal_f0", "dielectric", "eta", "alpha", "glossy", "compensation")
+
+    def __init__(self, kd, ks, metal_f0, dielectric, eta, alpha, glossy, compensation):
+        self.kd, self.ks, self.metal_f0, self.dielectric, self.eta = kd, ks, metal_f0, dielectric, eta
+        self.alpha, self.glossy, self.compensation = alpha, glossy, compensation
         self.any_glossy = bool(np.any(glossy))
 
     def take(self, idx):
-        return PointMaterial(self.kd[idx], self.ks[idx], self.exponent[idx], self.glossy[idx])
+        return PointMaterial(*(getattr(self, f)[idx] for f in self.FIELDS))
 
 
 def reflect(wo: np.ndarray, n: np.ndarray) -> np.ndarray:
     return 2 * np.sum(wo * n, axis=-1, keepdims=True) * n - wo
 
 
-def material_term(pm: PointMaterial, N: np.ndarray, R: np.ndarray | None, wi: np.ndarray,
-                  rows: np.ndarray | None = None) -> np.ndarray:
+def ggx_d(cos_h, a2):
+    t = cos_h * cos_h * (a2 - 1) + 1
+    return a2 / (np.float32(np.pi) * t * t)
+
+
+def smith_lambda(cos_t, a2):
+    c2 = np.maximum(cos_t * cos_t, 1e-12)
+    return 0.5 * (np.sqrt(1 + a2 * (1 - c2) / c2) - 1)
+
+
+def material_term(pm: PointMaterial, N: np.ndarray, wo: np.ndarray, wi: np.ndarray) -> np.ndarray:
     """f(wi, wo) · max(0, N·wi), RGB, for unit directions wi (K, L, 3) or (K, 3).
 
-    N and R (the mirror directions) are per shading point, broadcast over the light axis.
-    Returns float32 (K, L, 3) or (K, 3).
+    N and wo are per shading point (K, 3), broadcast over the light axis. Returns float32.
     """
     two_d = wi.ndim == 2
     if two_d:
         wi = wi[:, None, :]
-    cos = np.maximum(np.einsum("kd,kld->kl", N, wi), 0.0)
-    out = cos[..., None] * (pm.kd[:, None, :] / np.float32(np.pi))
-    if pm.any_glossy and R is not None:
-        cr = np.maximum(np.einsum("kd,kld->kl", R, wi), 0.0)
-        e = pm.exponent[:, None]
-        with np.errstate(under="ignore"):
-            lobe = np.where(cr > 0, cr ** e, 0.0) * ((e + 2) / np.float32(2 * np.pi)) * cos
-        out = out + lobe[..., None] * pm.ks[:, None, :]
+    cos_i = np.einsum("kd,kld->kl", N, wi)
+    np.maximum(cos_i, 0.0, out=cos_i)
+    out = cos_i[..., None] * (pm.kd[:, None, :] / np.float32(np.pi))
+    if pm.any_glossy:
+        cos_o = np.sum(N * wo, axis=1)[:, None]  # (K, 1)
+        h = wi + wo[:, None, :]
+        hl = np.sqrt(np.einsum("kld,kld->kl", h, h))
+        cos_h = np.einsum("kd,kld->kl", N, h) / np.maximum(hl, 1e-12)
+        cos_d = np.einsum("kd,kld->kl", wo, h) / np.maximum(hl, 1e-12)  # wo·h = wi·h
+        a2 = (pm.alpha * pm.alpha)[:, None]
+        g2 = 1.0 / (1.0 + smith_lambda(cos_i, a2) + smith_lambda(cos_o, a2))
+        spec = ggx_d(np.maximum(cos_h, 0), a2) * g2 * (pm.compensation[:, None] / (4 * np.maximum(cos_o, 1e-4)))
+        spec = np.where((cos_i > 0) & (cos_o > 0) & pm.glossy[:, None], spec, 0.0)
+        cd = np.clip(cos_d, 0, 1)
+        schlick = (1 - cd) ** 5
+        m0 = pm.metal_f0[:, None, :]
+        f = (m0 + (1 - m0 - pm.dielectric[:, None, None]) * schlick[..., None]
+             + (pm.dielectric[:, None] * fresnel_dielectric(cd, pm.eta[:, None]))[..., None])
+        out = out + (spec[..., None] * f).astype(np.float32)
     out = out.astype(np.float32, copy=False)
     return out[:, 0, :] if two_d else out

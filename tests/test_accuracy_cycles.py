@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import blender_scenes as bs
+import cycles_reference  # noqa: F401  (bs.cycles_reference)
 
 pytestmark = pytest.mark.blender
 
@@ -52,3 +53,66 @@ def test_brute_force_agrees_with_cycles(bpy, kind):
     print(kind, {k: round(float(v), 4) for k, v in c.items()})
     assert abs(c["mean_ratio"] - 1) <= 0.02, c
     assert c["rel_rmse"] <= 0.05, c
+
+
+GLOSSY = [(0.3, 0.0), (0.5, 0.0), (0.3, 1.0), (0.5, 1.0), (0.7, 1.0)]
+
+
+@pytest.mark.parametrize("roughness,metallic", GLOSSY)
+def test_principled_glossy_agrees_with_cycles(bpy, roughness, metallic):
+    """A Principled floor (plastic or metal) with the highlight of an area light in view.
+    Measured (1024 spp pairs, 8192 lights): mean within 1.1%, relative RMSE 1.2–4.5%; the
+    residue is the coat's albedo, which the model approximates (see manylights.materials)."""
+    scene = bs.stage()
+    color = (0.3, 0.3, 0.3, 1) if metallic == 0 else (0.9, 0.7, 0.5, 1)
+    mat = bs.shader_material("Gloss", "ShaderNodeBsdfPrincipled",
+                             **{"Base Color": color, "Roughness": roughness, "Metallic": metallic})
+    bpy.data.objects["Floor"].data.materials[0] = mat
+    bs.light("AREA", location=(0.3, 1.0, 1.5), rotation_deg=(-40, 0, 0), energy=150.0, size=0.6)
+    a, b = bs.cycles_pair(scene, 1024)
+    ours = bs.render_manylights(scene, lights=8192)["Combined"]
+    c = bs.compare(ours, a, b)
+    print(roughness, metallic, {k: round(float(v), 4) for k, v in c.items()})
+    assert abs(c["mean_ratio"] - 1) <= 0.02, c
+    assert c["rel_rmse"] <= 0.05, c
+
+
+@pytest.mark.parametrize("camera", ["persp_shift_portrait", "ortho_vertical_fit"])
+def test_edges_land_on_the_same_pixels_as_cycles(bpy, camera):
+    """An emitting plane with a slanted edge: the pixels it covers are the same in both."""
+    scene = bpy.context.scene
+    bs.black_world()
+    glow = bs.shader_material("Glow", "ShaderNodeEmission", Strength=1.0)
+    bs.mesh("Edge", [(-5, -5, 0), (0.137, -5, 0), (0.61, 5, 0), (-5, 5, 0)], [(0, 1, 2, 3)], glow)
+    if camera == "persp_shift_portrait":
+        bs.camera((0.05, 0.02, 4.0), (0, 0, 7), lens=40, shift_x=0.07, shift_y=-0.04)
+        scene.render.resolution_x, scene.render.resolution_y = 29, 37
+    else:
+        bs.camera((0.1, 0.0, 4.0), (0, 0, -5), type="ORTHO", ortho_scale=3.3, sensor_fit="VERTICAL")
+        scene.render.resolution_x, scene.render.resolution_y = 41, 23
+    scene.render.resolution_percentage = 100
+    ref, _ = bs.cycles_reference.render_cycles(scene, 16)
+    ours = bs.render_manylights(scene, lights=1)["Combined"]
+    inside_ref, inside = ref[..., 0] > 0.5, ours[..., 0] > 0.5
+    assert 0.2 < inside.mean() < 0.8
+    assert np.array_equal(inside, inside_ref)
+
+
+def test_cornell_box_direct_light_agrees_with_the_committed_reference(bpy):
+    """blend_scenes/references/cornell_box_direct.exr: Cycles, 4096 spp, direct light only,
+    128×128; its JSON records the reference's own noise, subtracted here."""
+    import json
+    import os
+    from manylights import exr
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    ref_path = os.path.join(root, "blend_scenes", "references", "cornell_box_direct.exr")
+    meta = json.load(open(ref_path[:-4] + ".json"))
+    ref = exr.read_pass(ref_path, "Combined")[..., :3].astype(np.float64).mean(-1)
+    bpy.ops.wm.open_mainfile(filepath=os.path.join(root, "blend_scenes", "cornell_box.blend"))
+    scene = bpy.context.scene
+    scene.render.resolution_x, scene.render.resolution_y = meta["width"], meta["height"]
+    ours = bs.render_manylights(scene, lights=10000, bounces=0)["Combined"][..., :3].astype(np.float64).mean(-1)
+    mse = np.mean((ours - ref) ** 2) - meta["noise_mse_luminance"]
+    rel_rmse = np.sqrt(max(mse, 0)) / ref.mean()
+    print("cornell direct", ours.mean() / ref.mean(), rel_rmse)
+    assert abs(ours.mean() / ref.mean() - 1) <= 0.02 and rel_rmse <= 0.05

@@ -1,0 +1,75 @@
+"""`manylights render …` as a user runs it: a subprocess, its output, its exit code."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from manylights import exr
+
+pytestmark = pytest.mark.blender
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+CORNELL = os.path.join(ROOT, "blend_scenes", "cornell_box.blend")
+CLI = [sys.executable, "-m", "manylights_addon.cli"]
+
+
+def run(*args, timeout=120):
+    return subprocess.run(CLI + list(args), capture_output=True, text=True, timeout=timeout, cwd=ROOT)
+
+
+def test_render_writes_exr_stats_and_one_summary_line(tmp_path):
+    out, stats, png = tmp_path / "cb.exr", tmp_path / "st.json", tmp_path / "cb.png"
+    r = run("render", CORNELL, "-o", str(out), "--resolution", "40x30", "--lights", "100", "--bounces", "0",
+            "--stats", str(stats), "--preview", str(png), "--seed", "3")
+    assert r.returncode == 0, r.stderr
+    assert len(r.stdout.strip().splitlines()) == 1 and "cornell_box.blend 40x30 brute" in r.stdout
+    assert "Traceback" not in r.stderr
+    st = json.loads(stats.read_text())
+    for key in ("method", "width", "height", "seconds", "lights", "shadow_rays", "mean_cut_size", "max_cut_size"):
+        assert key in st
+    assert (st["width"], st["height"], st["lights"], st["settings"]["seed"]) == (40, 30, 100, 3)
+    img = exr.read_pass(out, "Combined")
+    assert img.shape == (30, 40, 4) and np.all(np.isfinite(img)) and img[..., :3].max() > 0
+    assert exr.read_pass(out, "CutSize").max() == 100
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize("args,message", [
+    (["render", "/no/such/file.blend"], "no such file"),
+    (["render", CORNELL, "--method", "nope"], "not available"),
+    (["render", CORNELL, "--resolution", "12"], "WIDTHxHEIGHT"),
+    (["render", CORNELL, "--lights", "0"], "must be positive"),
+    (["render", CORNELL, "--bounces", "-1"], "must be 0 or more"),
+    (["render", CORNELL, "-o", "/no/such/dir/x.exr"], "does not exist"),
+    (["render", __file__], "not a .blend file"),
+])
+def test_bad_input_is_one_line_and_exit_code_2(args, message):
+    r = run(*args)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0] and lines[0].startswith("manylights: error:"), r.stderr
+
+
+def test_scene_without_camera_is_refused(tmp_path, bpy):
+    blend = tmp_path / "nocam.blend"
+    bpy.ops.mesh.primitive_cube_add()
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend))
+    r = run("render", str(blend), "-o", str(tmp_path / "x.exr"))
+    assert r.returncode == 2 and "no camera" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_ctrl_c_cancels_cleanly(tmp_path):
+    p = subprocess.Popen(CLI + ["render", CORNELL, "-o", str(tmp_path / "x.exr"), "--lights", "100000",
+                                "--bounces", "0"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         cwd=ROOT)
+    time.sleep(6)  # Blender loaded, render under way (it would take minutes)
+    t0 = time.perf_counter()
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=30)
+    assert time.perf_counter() - t0 < 3
+    assert p.returncode == 130 and "cancelled" in err and "Traceback" not in err, err
+    assert not (tmp_path / "x.exr").exists()
