@@ -1,12 +1,17 @@
-"""Brute force: every shading point × every light, one shadow ray each. The exact reference."""
+"""Brute force: every shading point × every light, one shadow ray each. The exact reference.
+
+Per block of points × lights the scalar part (geometric term × receiver cosine × visibility) is
+a (K, L) matrix W; the diffuse part of the image is then kd/π ⊙ (W @ I), a matrix product with
+the lights' RGB intensities. Only glossy points need the per-pair RGB lobe.
+"""
 from __future__ import annotations
 
 import numpy as np
 
-from .lights import light_slices, incident
-from .materials import material_term
+from .lights import incident, intensities, light_slices
+from .materials import cosine, glossy_term
 
-# Pairs per block: (points × lights) evaluated in one vectorised step (~100 bytes per pair).
+# Pairs per block: (points × lights) evaluated in one vectorised step (~60 bytes per pair).
 PAIRS_PER_BLOCK = 1 << 19
 LIGHTS_PER_BLOCK = 2048  # fixed, so each pixel's sum runs in the same order whatever the tile
 
@@ -15,23 +20,50 @@ class Cancelled(Exception):
     pass
 
 
+def shadow_rays(ctx, P, Ng, wi, dist, live):
+    """Visibility (K, L) of the pairs where `live`; other pairs are left False."""
+    K, L = live.shape
+    flat = np.flatnonzero(live)
+    visible = np.zeros(K * L, bool)
+    if len(flat):
+        k = flat // L
+        if wi.strides[0] == 0:  # directional lights: the same directions for every point
+            w = np.take(wi[0], flat % L, axis=0)
+        else:
+            w = np.take(wi.reshape(-1, 3), flat, axis=0)
+        eps = ctx.tracer.epsilon
+        # Leave the surface on the side the light is on: P ± ε·Ng, picked per pair.
+        ng = np.take(Ng, k, axis=0)
+        side = np.where(np.einsum("kd,kd->k", ng, w) < 0, -eps, eps).astype(np.float32)
+        org = np.take(P, k, axis=0)
+        org += ng * side[:, None]
+        tmax = np.take(dist.reshape(-1), flat)
+        tmax *= 1 - 1e-4
+        tmax -= 2 * eps
+        np.maximum(tmax, 0, out=tmax)
+        visible[flat] = ~ctx.tracer.occluded(org, w, tmax, parallel=False)
+    return visible.reshape(K, L), len(flat)
+
+
 def shade_block(ctx, P, N, Ng, wo, pm, kind, sl):
     """Shadowed contribution (K, 3) of lights `sl` of `kind` at K points; returns (rgb, rays)."""
-    wi, dist, IG = incident(ctx.lights, kind, sl, P, ctx.far)
-    c = material_term(pm, N, wo, wi) * IG
-    live = np.any(c > 0, axis=2)
-    k_idx, l_idx = np.nonzero(live)
-    rays = len(k_idx)
-    if rays:
-        w = wi[k_idx, l_idx]
-        side = np.sign(np.einsum("kd,kd->k", Ng[k_idx], w)).astype(np.float32)
-        side[side == 0] = 1
-        eps = ctx.tracer.epsilon
-        org = P[k_idx] + Ng[k_idx] * (side * eps)[:, None]
-        tmax = np.maximum(dist[k_idx, l_idx] * (1 - 1e-4) - 2 * eps, 0)
-        blocked = ctx.tracer.occluded(org, w, tmax, parallel=False)
-        c[k_idx[blocked], l_idx[blocked]] = 0
-    return np.sum(c, axis=1, dtype=np.float64), rays
+    wi, dist, G = incident(ctx.lights, kind, sl, P, ctx.far)
+    I = intensities(ctx.lights, kind, sl).astype(np.float64)
+    cos_i = cosine(N, wi)
+    W = G * cos_i  # (K, L), the diffuse lobe's scalar weight
+    glossy = pm.glossy
+    live = W > 0
+    if pm.any_glossy:
+        spec = glossy_term(pm.take(glossy), N[glossy], wo[glossy], wi[glossy], cos_i[glossy])
+        spec *= G[glossy][..., None]
+        live[glossy] |= np.any(spec > 0, axis=2)
+    visible, rays = shadow_rays(ctx, P, Ng, wi, dist, live)
+    W *= visible
+    rgb = (pm.kd / np.float32(np.pi)).astype(np.float64) * (W.astype(np.float64) @ I)
+    if pm.any_glossy:
+        spec *= visible[glossy][..., None]
+        rgb[glossy] += np.einsum("kld,ld->kd", spec.astype(np.float64), I)
+    return rgb, rays
 
 
 def integrate(points, ctx):
@@ -48,9 +80,8 @@ def integrate(points, ctx):
     def job(ps):
         if ctx.cancelled():
             raise Cancelled()
-        P, N, Ng = points.P[ps], points.N[ps], points.Ng[ps]
+        P, N, Ng, wo = points.P[ps], points.N[ps], points.Ng[ps], points.wo[ps]
         pm = pm_all.take(ps)
-        wo = points.wo[ps]
         out = np.zeros((len(P), 3), np.float64)
         rays = 0
         for kind, sl in light_slices(ctx.lights, LIGHTS_PER_BLOCK):

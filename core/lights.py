@@ -223,34 +223,39 @@ def build_light_set(scene: Scene, budget: int, seed: int = 0) -> LightSet:
     return LightSet.concat(parts) if parts else LightSet()
 
 
+def intensities(ls: LightSet, kind: str, sl: slice) -> np.ndarray:
+    """RGB intensity (L, 3) of lights `sl` of one kind (irradiance for directional lights)."""
+    return {"omni": ls.omni_I, "oriented": ls.ori_I, "directional": ls.dir_E}[kind][sl]
+
+
 def incident(ls: LightSet, kind: str, sl: slice, P: np.ndarray, far: float):
-    """Unshadowed incident light from lights `sl` of one kind at points P (K, 3).
+    """Unshadowed incident geometry from lights `sl` of one kind at points P (K, 3).
 
     Returns wi (K, L, 3) unit directions to the lights, dist (K, L) shadow-ray lengths, and
-    I·G (K, L, 3): intensity times the geometric term, RGB, float32.
+    G (K, L) the geometric term (times the spot mask); the light's RGB intensity is
+    `intensities(ls, kind, sl)`, so an unshadowed contribution is M · G · I.
     """
     if kind == "directional":
         d = ls.dir_dir[sl]
         K, L = len(P), len(d)
         wi = np.broadcast_to(d[None], (K, L, 3))
-        dist = np.full((K, L), far, np.float32)
-        return wi, dist, np.broadcast_to(ls.dir_E[sl][None], (K, L, 3))
+        return wi, np.full((K, L), far, np.float32), np.ones((K, L), np.float32)
     pos = ls.omni_pos[sl] if kind == "omni" else ls.ori_pos[sl]
-    diff = pos[None, :, :] - P[:, None, :]
-    d2 = np.einsum("kld,kld->kl", diff, diff)
+    wi = pos[None, :, :] - P[:, None, :]
+    d2 = np.einsum("kld,kld->kl", wi, wi)
     np.maximum(d2, np.float32(1e-20), out=d2)
     dist = np.sqrt(d2)
-    wi = diff / dist[..., None]
+    wi /= dist[..., None]
     if kind == "omni":
         g = 1.0 / (d2 + ls.omni_soft2[sl][None])
         if np.any(ls.omni_cos[sl] > NO_CONE):
             c = -np.einsum("kld,ld->kl", wi, ls.omni_axis[sl])
-            g = g * spot_attenuation(c, ls.omni_cos[sl][None], ls.omni_smooth[sl][None])
-        IG = g[..., None] * ls.omni_I[sl][None]
+            g *= spot_attenuation(c, ls.omni_cos[sl][None], ls.omni_smooth[sl][None])
     else:
-        c = np.maximum(-np.einsum("kld,ld->kl", wi, ls.ori_normal[sl]), 0.0)
-        IG = (c / d2)[..., None] * ls.ori_I[sl][None]
-    return wi, dist, IG.astype(np.float32, copy=False)
+        g = -np.einsum("kld,ld->kl", wi, ls.ori_normal[sl])
+        np.maximum(g, 0.0, out=g)
+        g /= d2
+    return wi, dist, g.astype(np.float32, copy=False)
 
 
 def light_slices(ls: LightSet, block: int):

@@ -148,6 +148,31 @@ def smith_lambda(cos_t, a2):
     return 0.5 * (np.sqrt(1 + a2 * (1 - c2) / c2) - 1)
 
 
+def cosine(N: np.ndarray, wi: np.ndarray) -> np.ndarray:
+    """max(0, N·wi) (K, L) for shading normals N (K, 3) and directions wi (K, L, 3)."""
+    c = np.einsum("kd,kld->kl", N, wi)
+    return np.maximum(c, 0.0, out=c)
+
+
+def glossy_term(pm: PointMaterial, N: np.ndarray, wo: np.ndarray, wi: np.ndarray, cos_i: np.ndarray) -> np.ndarray:
+    """The GGX lobe's share of the material term, F · D · G2 · C / (4 N·wo), RGB (K, L, 3)."""
+    cos_o = np.sum(N * wo, axis=1)[:, None]  # (K, 1)
+    h = wi + wo[:, None, :]
+    hl = np.maximum(np.sqrt(np.einsum("kld,kld->kl", h, h)), 1e-12)
+    cos_h = np.einsum("kd,kld->kl", N, h) / hl
+    cos_d = np.einsum("kd,kld->kl", wo, h) / hl  # wo·h = wi·h
+    a2 = (pm.alpha * pm.alpha)[:, None]
+    g2 = 1.0 / (1.0 + smith_lambda(cos_i, a2) + smith_lambda(cos_o, a2))
+    spec = ggx_d(np.maximum(cos_h, 0), a2) * g2 * (pm.compensation[:, None] / (4 * np.maximum(cos_o, 1e-4)))
+    spec = np.where((cos_i > 0) & (cos_o > 0) & pm.glossy[:, None], spec, 0.0)
+    cd = np.clip(cos_d, 0, 1)
+    schlick = (1 - cd) ** 5
+    m0 = pm.metal_f0[:, None, :]
+    f = (m0 + (1 - m0 - pm.dielectric[:, None, None]) * schlick[..., None]
+         + (pm.dielectric[:, None] * fresnel_dielectric(cd, pm.eta[:, None]))[..., None])
+    return (spec[..., None] * f).astype(np.float32)
+
+
 def material_term(pm: PointMaterial, N: np.ndarray, wo: np.ndarray, wi: np.ndarray) -> np.ndarray:
     """f(wi, wo) · max(0, N·wi), RGB, for unit directions wi (K, L, 3) or (K, 3).
 
@@ -156,24 +181,9 @@ def material_term(pm: PointMaterial, N: np.ndarray, wo: np.ndarray, wi: np.ndarr
     two_d = wi.ndim == 2
     if two_d:
         wi = wi[:, None, :]
-    cos_i = np.einsum("kd,kld->kl", N, wi)
-    np.maximum(cos_i, 0.0, out=cos_i)
+    cos_i = cosine(N, wi)
     out = cos_i[..., None] * (pm.kd[:, None, :] / np.float32(np.pi))
     if pm.any_glossy:
-        cos_o = np.sum(N * wo, axis=1)[:, None]  # (K, 1)
-        h = wi + wo[:, None, :]
-        hl = np.sqrt(np.einsum("kld,kld->kl", h, h))
-        cos_h = np.einsum("kd,kld->kl", N, h) / np.maximum(hl, 1e-12)
-        cos_d = np.einsum("kd,kld->kl", wo, h) / np.maximum(hl, 1e-12)  # wo·h = wi·h
-        a2 = (pm.alpha * pm.alpha)[:, None]
-        g2 = 1.0 / (1.0 + smith_lambda(cos_i, a2) + smith_lambda(cos_o, a2))
-        spec = ggx_d(np.maximum(cos_h, 0), a2) * g2 * (pm.compensation[:, None] / (4 * np.maximum(cos_o, 1e-4)))
-        spec = np.where((cos_i > 0) & (cos_o > 0) & pm.glossy[:, None], spec, 0.0)
-        cd = np.clip(cos_d, 0, 1)
-        schlick = (1 - cd) ** 5
-        m0 = pm.metal_f0[:, None, :]
-        f = (m0 + (1 - m0 - pm.dielectric[:, None, None]) * schlick[..., None]
-             + (pm.dielectric[:, None] * fresnel_dielectric(cd, pm.eta[:, None]))[..., None])
-        out = out + (spec[..., None] * f).astype(np.float32)
+        out = out + glossy_term(pm, N, wo, wi, cos_i)
     out = out.astype(np.float32, copy=False)
     return out[:, 0, :] if two_d else out
