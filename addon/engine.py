@@ -48,7 +48,8 @@ class ManyLightsRenderEngine(bpy.types.RenderEngine):
             settings = core_settings(scene)
             t0 = time.perf_counter()
 
-            def progress(fraction, tile):
+            def progress(fraction, tile, frame):
+                self.write_tile(frame, tile)
                 self.update_progress(fraction)
                 elapsed = time.perf_counter() - t0
                 self.update_stats("", f"Many Lights | {settings.method} | {100 * fraction:.0f}% | {elapsed:.1f} s")
@@ -68,7 +69,6 @@ class ManyLightsRenderEngine(bpy.types.RenderEngine):
         for text in frame.stats["warnings"]:
             self.report({"WARNING"}, f"Many Lights: {text}")
         Hooks.last_warnings = list(frame.stats["warnings"])
-        self.write_frame(frame)
         Hooks.last_frame = frame
         st = frame.stats
         self.update_stats("", f"Many Lights | {st['method']} | {st['lights']} lights | {st['seconds']:.2f} s")
@@ -76,23 +76,24 @@ class ManyLightsRenderEngine(bpy.types.RenderEngine):
     def _cancelled(self) -> bool:
         return Hooks.cancel or self.test_break()
 
-    def write_frame(self, frame: manylights.Frame):
-        """Copy the frame into the render result: Blender's rows run bottom to top."""
-        # With a render border Blender hands the engine a result the size of the border (it places
-        # it in the full frame itself), so the frame always starts at the result's corner.
-        w, h = frame.width, frame.height
-        result = self.begin_result(0, 0, w, h)
+    def write_tile(self, frame: manylights.Frame, tile):
+        """Copy one finished tile of the frame into the render result, so Blender shows it.
+
+        With a render border Blender hands the engine a result the size of the border (and places
+        it in the full frame itself), so coordinates are relative to the frame's corner; Blender's
+        rows run bottom to top."""
+        ox, oy = frame.offset
+        x0, y0, x1, y1 = (tile[0] - ox, tile[1] - oy, tile[2] - ox, tile[3] - oy)
+        w, h = x1 - x0, y1 - y0
+        result = self.begin_result(x0, frame.height - y1, w, h)
         if result is None:
             raise manylights.RenderError(f"Blender refused a {w}×{h} render result")
         layer = result.layers[0]
         for name, data in frame.passes().items():
-            p = layer.passes.find_by_name(name, "") if hasattr(layer.passes, "find_by_name") else None
-            if p is None:
-                p = layer.passes.get(name)
-            if p is None:
-                continue
-            flipped = np.ascontiguousarray(data[::-1].reshape(w * h, data.shape[2]), np.float32)
-            p.rect = flipped
+            p = layer.passes.get(name)
+            if p is not None:
+                tile_data = data[y0:y1, x0:x1][::-1]
+                p.rect = np.ascontiguousarray(tile_data.reshape(w * h, data.shape[2]), np.float32)
         self.end_result(result)
 
 

@@ -42,16 +42,16 @@ def resolution(scene) -> tuple[int, int]:
 
 
 def border(scene, width, height):
-    """The render border in pixels, row 0 at the top; None for the full frame."""
+    """The render border in pixels, row 0 at the top; None for the full frame.
+
+    Blender truncates border × resolution to whole pixels, with y running bottom-up (measured:
+    a border of x 0.25–0.75 on 150 px gives pixels 37–112, 75 wide)."""
     r = scene.render
     if not r.use_border:
         return None
-    x0 = int(round(r.border_min_x * width))
-    x1 = int(round(r.border_max_x * width))
-    # Blender's border y runs bottom-up; the core's rows run top-down.
-    y0 = int(round((1 - r.border_max_y) * height))
-    y1 = int(round((1 - r.border_min_y) * height))
-    return (x0, y0, x1, y1)
+    x0, x1 = int(r.border_min_x * width), int(r.border_max_x * width)
+    yb0, yb1 = int(r.border_min_y * height), int(r.border_max_y * height)
+    return (x0, height - yb1, x1, height - yb0)
 
 
 def export_camera(scene, depsgraph, warn) -> Camera | None:

@@ -90,8 +90,12 @@ def _tiles(x0, y0, x1, y1, size):
 
 
 def render(scene: Scene, settings: Settings | None = None, progress=None, cancelled=None) -> Frame:
-    """Render the scene (or its border region). `progress(fraction, message)` is called per tile;
-    `cancelled()` returning True stops the render by raising `Cancelled`."""
+    """Render the scene (or its border region).
+
+    `progress(fraction, tile, frame)` is called as each tile finishes, with the tile's rectangle
+    (x0, y0, x1, y1) in full-frame pixels (row 0 at the top) and the frame filled so far, so a
+    caller can show tiles as they land. `cancelled()` returning True stops the render by raising
+    `Cancelled`."""
     settings = (settings or Settings()).validate()
     cancelled = cancelled or (lambda: False)
     if scene.camera is None:
@@ -151,7 +155,7 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
             frame.cut_size[sy, sx] = cut.reshape(h, w)
             frame.error[sy, sx] = err.reshape(h, w)
             if progress is not None:
-                progress((i + 1) / len(tiles), (tx0, ty0, tx1, ty1))
+                progress((i + 1) / len(tiles), (tx0, ty0, tx1, ty1), frame)
     finally:
         if pool is not None:
             pool.shutdown(wait=True)

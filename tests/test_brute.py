@@ -89,7 +89,7 @@ def test_border_renders_that_region_of_the_full_frame():
 def test_progress_reaches_one_and_cancel_stops_quickly():
     s = cornell_scene(96, 96)
     seen = []
-    render(s, lights=50, tile_size=32, progress=lambda f, tile: seen.append(f))
+    render(s, lights=50, tile_size=32, progress=lambda f, tile, frame: seen.append(f))
     assert seen == sorted(seen) and seen[-1] == 1.0 and len(seen) == 9
     started = {}
 

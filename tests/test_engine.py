@@ -54,23 +54,33 @@ def test_image_is_the_right_way_up(bpy):
     assert np.allclose(img[..., :3].mean(), ref[..., :3].mean(), rtol=0.02)
 
 
-def test_resolution_percentage_and_border(bpy):
+def test_resolution_percentage(bpy):
     scene = bs.stage(40, 30)
     bs.light("POINT", location=(0, -1, 2), energy=200.0)
-    full = bs.render_manylights(scene, lights=1)["Combined"]
     scene.render.resolution_percentage = 50
     assert bs.render_manylights(scene, lights=1)["Combined"].shape[:2] == (15, 20)
-    scene.render.resolution_percentage = 100
+
+
+@pytest.mark.parametrize("border", [(0.25, 0.75, 0.335, 0.9), (0.1, 0.33, 0.5, 0.77), (0.013, 0.5, 0.0, 0.505)])
+def test_border_gives_the_pixels_of_the_full_frame(bpy, border):
+    """150×101 renders in several 64-px tiles; borders that cut pixels in fractions land where
+    Blender puts them, cropped or not."""
+    scene = bs.stage(150, 101)
+    bs.light("POINT", location=(0, -1, 2), energy=200.0)
+    full = bs.render_manylights(scene, lights=1)["Combined"]
     r = scene.render
-    r.use_border, r.border_min_x, r.border_max_x, r.border_min_y, r.border_max_y = True, 0.25, 0.75, 0.5, 1.0
-    r.use_crop_to_border = False
-    part = bs.render_manylights(scene, lights=1)["Combined"]
-    assert part.shape == full.shape
-    assert np.array_equal(part[0:15, 10:30], full[0:15, 10:30])  # top half (Blender y is up)
-    assert np.all(part[15:] == 0) and np.all(part[:, :10] == 0)
+    r.use_border = True
+    r.border_min_x, r.border_max_x, r.border_min_y, r.border_max_y = border
+    x0, x1 = int(border[0] * 150), int(border[1] * 150)
+    y0, y1 = 101 - int(border[3] * 101), 101 - int(border[2] * 101)  # rows top-down
     r.use_crop_to_border = True
     crop = bs.render_manylights(scene, lights=1)["Combined"]
-    assert np.array_equal(crop, full[0:15, 10:30])
+    assert np.array_equal(crop, full[y0:y1, x0:x1])
+    r.use_crop_to_border = False
+    part = bs.render_manylights(scene, lights=1)["Combined"]
+    inside = np.zeros(part.shape[:2], bool)
+    inside[y0:y1, x0:x1] = True
+    assert np.array_equal(part[inside], full[inside]) and np.all(part[~inside] == 0)
 
 
 def test_modifiers_and_instancing_are_exported(bpy):

@@ -1,0 +1,43 @@
+"""Run in a fresh interpreter with HOME pointing at a scratch folder (see test_extension.py):
+install the extension zip as a user would, render the Cornell box through the installed engine,
+then disable and uninstall it. Prints one JSON line of what it saw."""
+import json
+import os
+import sys
+
+# The development checkout's editable install must not stand in for the installed wheels.
+sys.meta_path = [f for f in sys.meta_path if "editable" not in repr(f) and "editable" not in type(f).__module__]
+sys.path = [p for p in sys.path if os.path.abspath(p) not in {os.path.abspath(sys.argv[3]), os.path.join(os.path.abspath(sys.argv[3]), "core"), os.path.join(os.path.abspath(sys.argv[3]), "addon")}]
+
+import bpy  # noqa: E402
+
+zip_path, cornell, _repo, out_exr = sys.argv[1:5]
+seen = {}
+bpy.ops.extensions.package_install_files(filepath=zip_path, repo="user_default", enable_on_install=True)
+seen["enabled"] = "bl_ext.user_default.manylights" in bpy.context.preferences.addons
+import manylights  # noqa: E402
+
+seen["core_file"] = manylights.__file__
+bpy.ops.wm.open_mainfile(filepath=cornell)
+scene = bpy.context.scene
+scene.render.engine = "MANYLIGHTS"
+scene.render.resolution_x = scene.render.resolution_y = 32
+scene.manylights.light_budget, scene.manylights.bounces = 64, 0
+scene.render.image_settings.media_type = "MULTI_LAYER_IMAGE"
+scene.render.image_settings.file_format = "OPEN_EXR_MULTILAYER"
+scene.render.filepath = out_exr
+bpy.ops.render.render(write_still=True)
+seen["rendered"] = os.path.exists(out_exr)
+# enabling twice must not fail
+bpy.ops.preferences.addon_enable(module="bl_ext.user_default.manylights")
+seen["enabled_twice"] = "bl_ext.user_default.manylights" in bpy.context.preferences.addons
+bpy.ops.preferences.addon_disable(module="bl_ext.user_default.manylights")
+seen["after_disable"] = {
+    "engine_class": hasattr(bpy.types, "ManyLightsRenderEngine"),
+    "scene_property": hasattr(bpy.types.Scene, "manylights"),
+    "panels": [n for n in dir(bpy.types) if n.startswith("RENDER_PT_manylights")],
+    "borrowed": [n for n in dir(bpy.types) if "MANYLIGHTS" in (getattr(getattr(bpy.types, n), "COMPAT_ENGINES", None) or ())],
+}
+bpy.ops.preferences.addon_enable(module="bl_ext.user_default.manylights")
+seen["re_enabled"] = hasattr(bpy.types.Scene, "manylights")
+print("PROBE " + json.dumps(seen))
