@@ -60,8 +60,9 @@ def configure(scene, samples: int, seed: int, bounces: int, threads: int = 0) ->
             "blender": bpy.app.version_string}
 
 
-def render_to_array(scene) -> np.ndarray:
-    """Render the scene with its current engine; returns Combined RGBA (H, W, 4), row 0 = top."""
+def render_channels(scene) -> dict:
+    """Render the scene with its current engine through bpy.ops.render.render(write_still=True)
+    to a multilayer EXR; every channel by its full name, (H, W) each, row 0 = top."""
     from manylights import exr
     settings = scene.render.image_settings
     settings.media_type = "MULTI_LAYER_IMAGE"
@@ -71,7 +72,12 @@ def render_to_array(scene) -> np.ndarray:
         path = os.path.join(tmp, "render.exr")
         scene.render.filepath = path
         bpy.ops.render.render(write_still=True)
-        return exr.read_pass(path, "Combined")
+        return {"Combined": exr.read_pass(path, "Combined"), "channels": exr.read(path)}
+
+
+def render_to_array(scene) -> np.ndarray:
+    """Combined RGBA (H, W, 4) of a render with the scene's current engine, row 0 = top."""
+    return render_channels(scene)["Combined"]
 
 
 def render_cycles(scene, samples: int, seed: int = 0, bounces: int = 0) -> tuple[np.ndarray, dict]:

@@ -1,24 +1,15 @@
 """Small scenes built with bpy for the add-on and accuracy tests, and ways to render them."""
 import math
-import os
-import tempfile
 
 import bpy
 import numpy as np
 
 import cycles_reference
-from manylights import exr
+import make_cornell_box
 
 
 def diffuse_material(name, color):
-    mat = bpy.data.materials.new(name)
-    tree = mat.node_tree
-    tree.nodes.clear()
-    out = tree.nodes.new("ShaderNodeOutputMaterial")
-    node = tree.nodes.new("ShaderNodeBsdfDiffuse")
-    node.inputs["Color"].default_value = (*color, 1.0)
-    tree.links.new(node.outputs[0], out.inputs["Surface"])
-    return mat
+    return make_cornell_box.diffuse(name, color)
 
 
 def shader_material(name, bl_idname, **inputs):
@@ -105,15 +96,7 @@ def stage(width=64, height=48):
 def render_passes(scene, engine="MANYLIGHTS"):
     """Render through bpy.ops.render.render(write_still=True) to a multilayer EXR; every channel."""
     scene.render.engine = engine
-    settings = scene.render.image_settings
-    settings.media_type = "MULTI_LAYER_IMAGE"
-    settings.file_format = "OPEN_EXR_MULTILAYER"
-    settings.color_depth = "32"
-    with tempfile.TemporaryDirectory() as tmp:
-        path = os.path.join(tmp, "render.exr")
-        scene.render.filepath = path
-        bpy.ops.render.render(write_still=True)
-        return {"Combined": exr.read_pass(path, "Combined"), "channels": exr.read(path)}
+    return cycles_reference.render_channels(scene)
 
 
 def render_manylights(scene, lights=4096, bounces=0, method="brute"):
