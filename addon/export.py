@@ -155,6 +155,55 @@ def export_light(ob, matrix, scene_out, warn):
         scene_out.suns.append(SunLight(direction=d, strength=power, angle=float(data.angle)))
 
 
+def _euler_matrix(rot) -> np.ndarray:
+    """Blender's XYZ Euler rotation as a matrix: R = Rz · Ry · Rx."""
+    x, y, z = (float(a) for a in rot)
+    cx, sx, cy, sy, cz, sz = math.cos(x), math.sin(x), math.cos(y), math.sin(y), math.cos(z), math.sin(z)
+    rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
+    ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+    rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
+    return rz @ ry @ rx
+
+
+def _image_pixels(img, warn) -> np.ndarray:
+    """An image's linear RGB pixels (H, W, 3) float32, row 0 at the top."""
+    w, h = img.size
+    if w == 0 or h == 0:
+        raise manylights.RenderError(f"image '{img.name}' has no pixels (missing file?)")
+    buf = np.empty(w * h * img.channels, np.float32)
+    img.pixels.foreach_get(buf)
+    px = buf.reshape(h, w, img.channels)[::-1, :, :3]
+    if img.channels < 3:
+        px = np.repeat(buf.reshape(h, w, img.channels)[::-1, :, :1], 3, axis=2)
+    if not img.is_float and img.colorspace_settings.name.lower().startswith("srgb"):
+        px = np.where(px <= 0.04045, px / 12.92, ((px + 0.055) / 1.055) ** 2.4)
+    return np.ascontiguousarray(px, np.float32)
+
+
+def _environment(node, warn, wname):
+    """(image, rotation) of an Environment Texture node and the Mapping node before it."""
+    if node.projection != "EQUIRECTANGULAR":
+        warn(f"world '{wname}': {node.projection.lower()} projection is not modelled; read as equirectangular")
+    if node.image is None:
+        raise manylights.RenderError(f"world '{wname}': the Environment Texture has no image")
+    rotation = np.eye(3)
+    vec = node.inputs["Vector"]
+    if vec.is_linked:
+        src = vec.links[0].from_node
+        if src.bl_idname == "ShaderNodeMapping":
+            rot = _euler_matrix(src.inputs["Rotation"].default_value)
+            scale = np.array(src.inputs["Scale"].default_value[:3], np.float64)
+            if not np.allclose(scale, scale[0]) or src.inputs["Rotation"].is_linked:
+                warn(f"world '{wname}': a non-uniform or driven Mapping is not modelled; rotation only")
+            rotation = rot.T if src.vector_type == "TEXTURE" else rot
+            inner = src.inputs["Vector"]
+            if inner.is_linked and inner.links[0].from_node.bl_idname != "ShaderNodeTexCoord":
+                warn(f"world '{wname}': '{inner.links[0].from_node.name}' before the Mapping is not modelled")
+        elif src.bl_idname != "ShaderNodeTexCoord":
+            warn(f"world '{wname}': '{src.name}' ({src.bl_idname}) driving the Environment Texture is not modelled")
+    return _image_pixels(node.image, warn), rotation
+
+
 def export_world(scene, warn) -> World:
     w = scene.world
     out = World(transparent=bool(scene.render.film_transparent))
@@ -174,11 +223,18 @@ def export_world(scene, warn) -> World:
         return out
     col = node.inputs["Color"]
     strength = node.inputs["Strength"]
-    if col.is_linked or strength.is_linked:
-        src = (col.links or strength.links)[0].from_node
-        warn(f"world '{w.name}': '{src.name}' ({src.bl_idname}) is not modelled yet; "
+    if strength.is_linked:
+        warn(f"world '{w.name}': a driven Strength is not modelled; using its own value")
+    k = float(strength.default_value)
+    if col.is_linked:
+        src = col.links[0].from_node
+        if src.bl_idname == "ShaderNodeTexEnvironment":
+            image, rotation = _environment(src, warn, w.name)
+            out.image, out.rotation = image * np.float32(k), rotation
+            return out
+        warn(f"world '{w.name}': '{src.name}' ({src.bl_idname}) is not modelled; "
              "using the Background node's own colour")
-    out.color = (np.array(col.default_value[:3], np.float64) * float(strength.default_value)).astype(np.float32)
+    out.color = (np.array(col.default_value[:3], np.float64) * k).astype(np.float32)
     return out
 
 

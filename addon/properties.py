@@ -28,7 +28,12 @@ class ManyLightsSettings(bpy.types.PropertyGroup):
                               description="Total number of point lights the scene's lights are turned into")
     bounces: IntProperty(name="Indirect Bounces", default=-1, min=-1, max=64,
                          description="Diffuse bounces of indirect light; -1 uses the scene's Light Paths setting")
-    clamp: FloatProperty(name="Clamp", default=0.0, min=0.0, description="Clamp VPL contributions (0 = off)")
+    indirect_fraction: FloatProperty(name="Indirect Share", default=0.5, min=0.0, max=0.95, subtype="FACTOR",
+                                     description="Share of the light budget spent on indirect-light VPLs")
+    clamp: FloatProperty(name="Clamp", default=0.0, min=0.0,
+                         description="Largest cos/d² (1/m²) a VPL may contribute, against splotches (0 = off)")
+    compensation: IntProperty(name="Bias Compensation", default=0, min=0, max=64,
+                              description="Rays per pixel that restore the energy clamping removes (0 = off)")
     rows: IntProperty(name="Rows", default=300, min=1, description="MRCS: sampled pixels (rows)")
     columns: IntProperty(name="Columns", default=900, min=1, description="MRCS: rendered light clusters (columns)")
     samples: IntProperty(name="Gather Samples", default=1, min=1, max=4096, description="Eye samples per pixel")
@@ -36,9 +41,12 @@ class ManyLightsSettings(bpy.types.PropertyGroup):
 
 
 def scene_bounces(scene) -> int:
-    """The scene's diffuse bounce count from Blender's Light Paths (Cycles), if it has one."""
+    """The scene's diffuse bounce count from Blender's Light Paths (Cycles): diffuse bounces,
+    capped by the total bounce count."""
     cycles = getattr(scene, "cycles", None)
-    return int(getattr(cycles, "diffuse_bounces", 0)) if cycles is not None else 0
+    if cycles is None:
+        return 0
+    return int(min(getattr(cycles, "diffuse_bounces", 0), getattr(cycles, "max_bounces", 0)))
 
 
 def core_settings(scene) -> manylights.Settings:
@@ -47,7 +55,8 @@ def core_settings(scene) -> manylights.Settings:
     threads = r.threads if r.threads_mode == "FIXED" else 0
     return manylights.Settings(
         method=s.method, threshold=s.threshold, max_cut=s.max_cut, lights=s.light_budget,
-        bounces=s.bounces if s.bounces >= 0 else scene_bounces(scene), clamp=s.clamp, rows=s.rows,
+        bounces=s.bounces if s.bounces >= 0 else scene_bounces(scene), indirect_fraction=s.indirect_fraction,
+        clamp=s.clamp, compensation=s.compensation, rows=s.rows,
         columns=s.columns, samples=s.samples, seed=s.seed, threads=threads)
 
 

@@ -31,7 +31,9 @@ class RENDER_PT_manylights(_Panel, bpy.types.Panel):
         layout.prop(s, "method")
         layout.prop(s, "light_budget")
         layout.prop(s, "bounces")
+        layout.prop(s, "indirect_fraction")
         layout.prop(s, "clamp")
+        layout.prop(s, "compensation")
         layout.prop(s, "seed")
 
 

@@ -46,6 +46,7 @@ class LightSet:
     ori_pos: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
     ori_normal: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
     ori_I: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
+    ori_clamp: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))  # max cos φ/d²; inf = none
     dir_dir: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))  # towards the light
     dir_E: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
 
@@ -54,6 +55,10 @@ class LightSet:
 
     def __len__(self) -> int:
         return sum(self.count(k) for k in KINDS)
+
+    def __post_init__(self):
+        if len(self.ori_clamp) != len(self.ori_I):  # unclamped unless said otherwise
+            self.ori_clamp = np.full(len(self.ori_I), np.inf, np.float32)
 
     @staticmethod
     def concat(parts: list["LightSet"]) -> "LightSet":
@@ -137,7 +142,44 @@ def _sun_lights(src, n: int, gen) -> LightSet:
     return LightSet(dir_dir=d.astype(f), dir_E=np.tile(np.asarray(src.strength, np.float64) / n, (n, 1)).astype(f))
 
 
+class EnvironmentDistribution:
+    """Importance sampling of an equirectangular map: pixels ∝ luminance × solid angle, then a
+    uniform point inside the pixel. pdf is per steradian, in world directions."""
+
+    def __init__(self, world):
+        img = np.asarray(world.image, np.float64)
+        self.h, self.w = img.shape[:2]
+        self.world = world
+        elev = (0.5 - (np.arange(self.h) + 0.5) / self.h) * np.pi  # row 0 = top
+        self.pixel_sr = (2 * np.pi / self.w) * (np.pi / self.h) * np.cos(elev)  # (H,)
+        weight = np.maximum(img.mean(axis=2), 0) * self.pixel_sr[:, None]
+        self.total = float(weight.sum())
+        self.weight = weight.reshape(-1)
+
+    def sample(self, n: int, gen):
+        """n world directions (n, 3), their radiance (n, 3) and pdf (n,) per steradian."""
+        from .scene import equirect_directions
+        idx = sampling.stratified_choice(self.weight, n, gen)
+        row, col = idx // self.w, idx % self.w
+        jitter = gen.random((n, 2))
+        u = (col + jitter[:, 0]) / self.w
+        v = 1 - (row + jitter[:, 1]) / self.h
+        d_map = equirect_directions(u, v)
+        d = d_map @ np.asarray(self.world.rotation, np.float64)  # Rᵀ·d: the map rotates world directions
+        L = np.asarray(self.world.image, np.float64)[row, col]
+        pdf = self.weight[idx] / self.total / self.pixel_sr[row]
+        return d, L, pdf
+
+
+def _environment_lights(world, n: int, gen) -> LightSet:
+    d, L, pdf = EnvironmentDistribution(world).sample(n, gen)
+    f = np.float32
+    return LightSet(dir_dir=d.astype(f), dir_E=(L / (pdf[:, None] * n)).astype(f))
+
+
 def _world_lights(world, n: int, gen) -> LightSet:
+    if world.image is not None:
+        return _environment_lights(world, n, gen)
     # Spherical Fibonacci points, randomly rotated: near-uniform and stratified.
     k = np.arange(n) + 0.5
     z = 1 - 2 * k / n
@@ -188,7 +230,12 @@ def source_powers(scene: Scene) -> list[tuple[str, object, float, bool]]:
         L = np.mean(scene.materials.emission[scene.material[tris]], axis=1)
         out.append(("emission", tris, float(2 * np.pi * np.sum(area * L)), True))
     if not scene.world.is_black:
-        out.append(("world", scene.world, _lum(scene.world.color) * np.pi * 4 * np.pi * R * R, True))
+        w = scene.world
+        if w.image is not None:
+            radiance = EnvironmentDistribution(w).total / (4 * np.pi)  # mean radiance over the sphere
+        else:
+            radiance = _lum(w.color)
+        out.append(("world", w, radiance * np.pi * 4 * np.pi * R * R, True))
     return [o for o in out if o[2] > 0]
 
 
@@ -203,13 +250,31 @@ def allocate(powers: list[float], extended: list[bool], budget: int) -> list[int
     return counts
 
 
+def light_key(scene: Scene) -> int:
+    """What light generation is seeded with besides the seed: the scene's content (geometry,
+    materials, light sources, world), so a still scene gives the same lights on every frame."""
+    parts = [scene.vertices, scene.material, scene.materials.base_color, scene.materials.emission,
+             np.asarray(scene.world.color, np.float32)]
+    for p in scene.points:
+        parts += [np.asarray(p.position, np.float64), np.asarray(p.power, np.float64),
+                  np.array([p.radius, p.spot_size, p.spot_blend])]
+    for a in scene.areas:
+        parts += [np.asarray(a.position, np.float64), np.asarray(a.axis_u, np.float64), np.asarray(a.power, np.float64)]
+    for u in scene.suns:
+        parts += [np.asarray(u.direction, np.float64), np.asarray(u.strength, np.float64)]
+    if scene.world.image is not None:
+        parts += [np.asarray(scene.world.image[::7, ::7], np.float32), np.asarray(scene.world.rotation, np.float64)]
+    return sampling.content_key(*parts)
+
+
 def build_light_set(scene: Scene, budget: int, seed: int = 0) -> LightSet:
     """Turn every light source of the scene into point lights, `budget` in all (approximately)."""
     sources = source_powers(scene)
     counts = allocate([s[2] for s in sources], [s[3] for s in sources], max(1, int(budget)))
     parts = []
+    key = light_key(scene)
     for i, ((kind, src, _, _), n) in enumerate(zip(sources, counts)):
-        gen = sampling.rng(seed, scene.frame, f"lights/{kind}/{i}")
+        gen = sampling.rng(seed, key, f"lights/{kind}/{i}")
         if kind == "point":
             parts.append(_point_lights(src, n, gen))
         elif kind == "area":
@@ -255,6 +320,9 @@ def incident(ls: LightSet, kind: str, sl: slice, P: np.ndarray, far: float):
         g = -np.einsum("kld,ld->kl", wi, ls.ori_normal[sl])
         np.maximum(g, 0.0, out=g)
         g /= d2
+        clamp = ls.ori_clamp[sl]
+        if np.isfinite(clamp).any():  # VPL clamping (see vpl.py)
+            np.minimum(g, clamp[None], out=g)
     return wi, dist, g.astype(np.float32, copy=False)
 
 

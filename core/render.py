@@ -12,10 +12,10 @@ from dataclasses import dataclass, field, asdict
 
 import numpy as np
 
-from . import brute
+from . import brute, sampling, vpl
 from .camera import eye_rays, shade_hits
 from .frame import Frame
-from .lights import build_light_set, LightSet
+from .lights import build_light_set, light_key, LightSet
 from .materials import MaterialTable
 from .scene import Scene
 from .tracer import Tracer, default_threads
@@ -37,7 +37,9 @@ class Settings:
     max_cut: int = 1000
     lights: int = 10000  # the total point-light budget
     bounces: int = 0  # indirect diffuse bounces (0 = direct light only)
-    clamp: float = 0.0  # VPL contribution clamp, 0 = off
+    indirect_fraction: float = 0.5  # share of the light budget spent on indirect VPLs
+    clamp: float = 0.0  # VPL clamp: the most cos φ/d² (1/m²) a VPL may give, 0 = off
+    compensation: int = 0  # bias compensation samples per pixel for clamped VPLs (0 = off)
     rows: int = 300  # MRCS
     columns: int = 900  # MRCS
     samples: int = 1  # gather samples per pixel
@@ -57,6 +59,10 @@ class Settings:
             raise RenderError(f"the maximum cut size must be at least 1, got {self.max_cut}")
         if self.bounces < 0:
             raise RenderError(f"bounces must be 0 or more, got {self.bounces}")
+        if not 0 <= self.indirect_fraction < 1:
+            raise RenderError(f"the indirect fraction must be in [0, 1), got {self.indirect_fraction}")
+        if self.clamp < 0 or self.compensation < 0:
+            raise RenderError("clamp and compensation samples must be 0 or more")
         if self.tile_size < 1:
             raise RenderError(f"the tile size must be at least 1, got {self.tile_size}")
         return self
@@ -83,6 +89,57 @@ class Context:
         return list(self.pool.map(fn, items))
 
 
+def make_lights(scene, settings, tracer, table):
+    """Direct point lights, plus indirect VPLs when bounces > 0: the budget split between them
+    by `indirect_fraction`. Seeded by (seed, the scene's content), never by frame or tile."""
+    budget = settings.lights
+    n_ind = int(round(budget * settings.indirect_fraction)) if settings.bounces > 0 else 0
+    direct = build_light_set(scene, max(1, budget - n_ind), settings.seed)
+    if n_ind == 0:
+        return direct, 0
+    vpls = vpl.build(scene, tracer, table, n_ind, settings.bounces, settings.seed, light_key(scene))
+    if settings.clamp > 0:
+        vpls.ori_clamp = np.full(len(vpls.ori_I), settings.clamp, np.float32)
+    return LightSet.concat([direct, vpls]), len(vpls)
+
+
+def compensate(points, pixel_ids, ctx):
+    """Bias compensation for clamped VPLs (Kollig & Keller 2004), one level: from each shading
+    point, cosine-distributed rays find the surfaces y that light it; where the clamp cut the
+    coupling cos_y/d² down to b, the share max(0, 1 − b d²/cos_y) of y's outgoing radiance (its
+    light from every point light, computed as at any shading point) is added back, times kd."""
+    from .camera import ShadingPoints
+    s = ctx.settings
+    S = s.compensation
+    K = len(points)
+    u = sampling.pixel_random(s.seed, ctx.scene.frame, "compensation", pixel_ids[points.pixel], 2 * S)
+    rep = np.repeat(np.arange(K), S)
+    uv = u.reshape(K * S, 2)
+    N = points.N[rep].astype(np.float64)
+    d = sampling.cosine_hemisphere(uv, N)
+    eps = ctx.tracer.epsilon
+    o = points.P[rep] + points.Ng[rep] * eps
+    prim, dist, bu, bv = ctx.tracer.intersect(o.astype(np.float32), d.astype(np.float32))
+    hit, ys = shade_hits(ctx.scene, prim, bu, bv, o.astype(np.float32), d.astype(np.float32), dist)
+    if len(ys) == 0:
+        return np.zeros((K, 3)), 0
+    cos_y = np.abs(np.sum(ys.Ng * d[ys.pixel], axis=1))
+    share = np.maximum(0.0, 1 - s.clamp * dist[ys.pixel].astype(np.float64) ** 2 / np.maximum(cos_y, 1e-9))
+    keep = share > 0
+    out = np.zeros((K, 3))
+    rays = 0
+    if np.any(keep):
+        sel = np.nonzero(keep)[0]
+        sub = ShadingPoints(ys.P[sel], ys.Ng[sel], ys.N[sel], ys.wo[sel], ys.material[sel], ys.pixel[sel],
+                            ys.weight[sel])
+        L, _, _, rays = METHODS["brute"](sub, ctx)
+        L += ctx.materials.emission[sub.material]
+        owner = rep[sub.pixel]
+        kd = ctx.materials.shading(points.material, points.N, points.wo).kd.astype(np.float64)
+        np.add.at(out, owner, kd[owner] * L * (share[sel] / S)[:, None])
+    return out, rays + len(d)
+
+
 def _tiles(x0, y0, x1, y1, size):
     for ty in range(y0, y1, size):
         for tx in range(x0, x1, size):
@@ -104,17 +161,14 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
         raise RenderError(f"the resolution {scene.width}×{scene.height} has no pixels")
     t_start = time.perf_counter()
     warnings = list(scene.warnings)
-    if settings.bounces > 0:
-        warnings.append(f"indirect light ({settings.bounces} diffuse bounces) is not implemented yet; "
-                        "rendering direct light only")
     threads = settings.threads or default_threads()
     tracer = Tracer(scene.vertices, scene.size, threads)
     t_lights = time.perf_counter()
-    lights = build_light_set(scene, settings.lights, settings.seed)
+    table = MaterialTable(scene.materials)
+    lights, n_vpl = make_lights(scene, settings, tracer, table)
     t_lights = time.perf_counter() - t_lights
     pool = ThreadPoolExecutor(threads) if threads > 1 else None
-    ctx = Context(scene, settings, tracer, lights, MaterialTable(scene.materials), far=4 * scene.size,
-                  cancelled=cancelled, pool=pool)
+    ctx = Context(scene, settings, tracer, lights, table, far=4 * scene.size, cancelled=cancelled, pool=pool)
     x0, y0, x1, y1 = scene.border or (0, 0, scene.width, scene.height)
     x0, y0 = max(0, x0), max(0, y0)
     x1, y1 = min(scene.width, x1), min(scene.height, y1)
@@ -124,7 +178,6 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
     integrate = METHODS[settings.method]
     tiles = list(_tiles(x0, y0, x1, y1, settings.tile_size))
     rays = 0
-    world = np.asarray(scene.world.color, np.float32)
     try:
         for i, (tx0, ty0, tx1, ty1) in enumerate(tiles):
             if cancelled():
@@ -139,10 +192,14 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
             err = np.zeros(len(xs), np.float32)
             # What the camera sees directly: emitting surfaces, and the world where rays miss.
             rgb[pts.pixel] += ctx.materials.emission[pts.material]
-            if not scene.world.transparent:
-                rgb[~hit] += world
+            if not scene.world.transparent and not scene.world.is_black:
+                rgb[~hit] += scene.world.radiance(d[~hit])
             if len(pts):
                 c, cs, e, r = integrate(pts, ctx)
+                if settings.compensation and settings.clamp > 0 and n_vpl:
+                    comp, r2 = compensate(pts, ys * scene.width + xs, ctx)
+                    c = c + comp
+                    r += r2
                 np.add.at(rgb, pts.pixel, c * pts.weight[:, None])
                 np.maximum.at(cut, pts.pixel, cs)
                 np.maximum.at(err, pts.pixel, e)
@@ -165,7 +222,7 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
     frame.stats = {
         "method": settings.method, "width": frame.width, "height": frame.height,
         "seconds": round(seconds, 4), "light_seconds": round(t_lights, 4),
-        "lights": len(lights), "lights_by_kind": {k: lights.count(k) for k in ("omni", "oriented", "directional")},
+        "lights": len(lights), "vpls": n_vpl, "lights_by_kind": {k: lights.count(k) for k in ("omni", "oriented", "directional")},
         "shadow_rays": int(rays), "shadow_rays_per_pixel": rays / max(npx, 1),
         "mean_cut_size": float(frame.cut_size.mean()) if npx else 0.0,
         "max_cut_size": float(frame.cut_size.max()) if npx else 0.0,

@@ -88,3 +88,47 @@ def stratified_choice(weights: np.ndarray, n: int, gen: np.random.Generator) -> 
     cdf /= cdf[-1]
     u = (np.arange(n) + gen.random(n)) / n
     return np.minimum(np.searchsorted(cdf, u, side="right"), len(cdf) - 1)
+
+
+def _mix32(x: np.ndarray) -> np.ndarray:
+    """A 32-bit integer hash (lowbias32), vectorised."""
+    x = x.astype(np.uint32)
+    x ^= x >> np.uint32(16)
+    x *= np.uint32(0x7FEB352D)
+    x ^= x >> np.uint32(15)
+    x *= np.uint32(0x846CA68B)
+    x ^= x >> np.uint32(16)
+    return x
+
+
+def pixel_random(seed: int, frame: int, purpose: str, pixels: np.ndarray, n: int) -> np.ndarray:
+    """(K, n) uniform numbers in [0, 1) for K pixel indices, a function of (seed, frame, purpose,
+    pixel) alone: the same for a pixel whatever tile or thread renders it."""
+    key = np.uint32(zlib.crc32(f"{seed}/{frame}/{purpose}".encode()))
+    with np.errstate(over="ignore"):
+        base = _mix32(np.asarray(pixels, np.uint64).astype(np.uint32) ^ key)
+        cols = [_mix32(base + np.uint32(0x9E3779B9) * np.uint32(j + 1)) for j in range(n)]
+    return (np.stack(cols, axis=1) >> np.uint32(8)).astype(np.float64) / float(1 << 24)
+
+
+def content_key(*arrays) -> int:
+    """A checksum of arrays: light generation keys on the scene's content, not the frame, so a
+    still scene rendered over an animation (a moving camera) reuses the same lights."""
+    c = 0
+    for a in arrays:
+        c = zlib.crc32(np.ascontiguousarray(a).view(np.uint8).reshape(-1), c)
+    return c
+
+
+def cosine_hemisphere(uv: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    """Cosine-distributed unit directions about per-row unit normals (K, 3)."""
+    r = np.sqrt(uv[:, 0])
+    phi = 2 * np.pi * uv[:, 1]
+    x, y = r * np.cos(phi), r * np.sin(phi)
+    z = np.sqrt(np.maximum(0, 1 - uv[:, 0]))
+    n = np.asarray(normals, np.float64)
+    helper = np.where(np.abs(n[:, :1]) < 0.9, [[1.0, 0, 0]], [[0, 1.0, 0]])
+    t = np.cross(helper, n)
+    t /= np.linalg.norm(t, axis=1, keepdims=True)
+    b = np.cross(n, t)
+    return x[:, None] * t + y[:, None] * b + z[:, None] * n

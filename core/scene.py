@@ -100,12 +100,55 @@ class SunLight:
 
 @dataclass
 class World:
+    """The world's radiance: a uniform colour, or an equirectangular map (Blender's convention).
+
+    `image` (H, W, 3) is radiance already times strength, row 0 at the *top* (+Z); `rotation`
+    maps a world direction to the direction the map is looked up with (the Mapping node)."""
+
     color: np.ndarray = field(default_factory=lambda: np.zeros(3, np.float32))  # radiance, colour × strength
     transparent: bool = False  # film transparent: camera rays that miss show alpha 0 and no colour
+    image: np.ndarray | None = None
+    rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
 
     @property
     def is_black(self) -> bool:
+        if self.image is not None:
+            return not np.any(self.image > 0)
         return not np.any(np.asarray(self.color) > 0)
+
+    def radiance(self, directions: np.ndarray) -> np.ndarray:
+        """World radiance (K, 3) seen along unit world directions (K, 3)."""
+        if self.image is None:
+            return np.broadcast_to(np.asarray(self.color, np.float32), (len(directions), 3))
+        u, v = equirect_uv(np.asarray(directions, np.float64) @ np.asarray(self.rotation, np.float64).T)
+        h, w = self.image.shape[:2]
+        # Bilinear, as Cycles' default 'Linear' interpolation: wraps around in u, clamps in v.
+        x = u * w - 0.5
+        y = (1 - v) * h - 0.5
+        x0, y0 = np.floor(x).astype(np.int64), np.floor(y).astype(np.int64)
+        fx, fy = (x - x0)[:, None], (y - y0)[:, None]
+        xa, xb = np.mod(x0, w), np.mod(x0 + 1, w)
+        ya, yb = np.clip(y0, 0, h - 1), np.clip(y0 + 1, 0, h - 1)
+        img = self.image
+        top = img[ya, xa] * (1 - fx) + img[ya, xb] * fx
+        bottom = img[yb, xa] * (1 - fx) + img[yb, xb] * fx
+        return (top * (1 - fy) + bottom * fy).astype(np.float32)
+
+
+def equirect_uv(d: np.ndarray):
+    """Blender's equirectangular mapping: u = 0.5 − atan2(y, x)/2π, v = 0.5 + asin(z)/π
+    (v = 1 at +Z, u = 0.5 along +X)."""
+    u = np.mod(0.5 - np.arctan2(d[:, 1], d[:, 0]) / (2 * np.pi), 1.0)
+    v = 0.5 + np.arcsin(np.clip(d[:, 2], -1, 1)) / np.pi
+    return u, v
+
+
+def equirect_directions(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """The inverse of equirect_uv."""
+    phi = (0.5 - u) * 2 * np.pi
+    theta = (v - 0.5) * np.pi  # elevation
+    c = np.cos(theta)
+    return np.stack([c * np.cos(phi), c * np.sin(phi), np.sin(theta)], axis=1)
 
 
 @dataclass

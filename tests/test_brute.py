@@ -139,8 +139,3 @@ def test_settings_are_validated():
     for bad in ({"method": "nope"}, {"lights": 0}, {"threshold": 0}, {"max_cut": 0}, {"bounces": -1}):
         with pytest.raises(ml.RenderError):
             render(s, **bad)
-
-
-def test_bounces_warn_that_indirect_light_is_not_there_yet():
-    f = render(cornell_scene(8, 8), lights=10, bounces=2)
-    assert any("indirect" in w for w in f.stats["warnings"])

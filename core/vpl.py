@@ -1,0 +1,174 @@
+"""Indirect light as virtual point lights (instant radiosity, Keller 1997).
+
+Light paths start on every light source, as many as its share of the power. Each path carries
+flux Φ (RGB, watts). Where it hits a surface it leaves an oriented VPL there: the surface
+reflects Φ diffusely, a Lambertian emitter of intensity Φ ⊙ kd / π along its normal. The path
+then continues in a cosine-distributed direction with flux Φ ⊙ kd / q, surviving Russian
+roulette with probability q = max(kd) (at most 1, at least 5%). A VPL at the k-th hit lights the
+scene with k-bounce indirect light, so paths stop after the scene's diffuse bounce count.
+
+Only the diffuse part of a surface reflects (and so carries) VPL light: glossy inter-reflection
+is not modelled. At glossy *receivers* the VPLs' light is evaluated with the full BRDF, like any
+other light, and clamping limits the spikes that causes.
+
+Emission per source (power into the scene, as `lights.source_powers`):
+- point / spot: from its centre, uniform over the sphere (a spot within its cone, times the mask);
+- area light: uniform over its shape, cosine-distributed about its normal;
+- emissive triangles: ∝ power, either face, cosine-distributed;
+- sun, world, environment map: parallel rays through a disk of the scene's bounding radius
+  perpendicular to the direction, flux = radiance × disk area / pdf.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from . import sampling
+from .lights import LightSet, allocate, source_powers, spot_attenuation, EnvironmentDistribution
+
+MIN_SURVIVAL = 0.05
+
+
+def _point_paths(src, n, gen):
+    pos = np.asarray(src.position, np.float64)
+    power = np.asarray(src.power, np.float64)
+    uv = sampling.r2(n, gen)
+    if src.spot_axis is not None and src.spot_size < np.pi - 1e-6:
+        cos_half = float(np.cos(src.spot_size / 2))
+        local = sampling.square_to_cone(uv, cos_half)
+        d = local @ sampling.frame_from(src.spot_axis).T
+        smooth = 1.0 / max((1 - cos_half) * src.spot_blend, 1e-6)
+        att = spot_attenuation(local[:, 2], cos_half, smooth)
+        solid = 2 * np.pi * (1 - cos_half)
+        flux = power[None] / (4 * np.pi) * (solid / n) * att[:, None]
+    else:
+        d = sampling.square_to_sphere(uv)
+        flux = np.tile(power / n, (n, 1))
+    return np.tile(pos, (n, 1)), d, flux
+
+
+def _area_paths(src, n, gen):
+    uv = sampling.r2(n, gen)
+    local = sampling.square_to_disk(uv) * 0.5 if src.shape in ("DISK", "ELLIPSE") else uv - 0.5
+    p = np.asarray(src.position, np.float64) + local[:, :1] * np.asarray(src.axis_u) + local[:, 1:] * np.asarray(src.axis_v)
+    normal = np.tile(np.asarray(src.normal, np.float64), (n, 1))
+    d = sampling.cosine_hemisphere(gen.random((n, 2)), normal)
+    return p, d, np.tile(np.asarray(src.power, np.float64) / n, (n, 1))
+
+
+def _emissive_paths(scene, tris, n, gen):
+    v = scene.vertices[tris].astype(np.float64)
+    cross = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
+    area = 0.5 * np.linalg.norm(cross, axis=1)
+    normal = cross / np.maximum(2 * area, 1e-30)[:, None]
+    L = scene.materials.emission[scene.material[tris]].astype(np.float64)
+    weight = area * L.mean(axis=1)
+    pick = sampling.stratified_choice(weight, n, gen)
+    b = sampling.square_to_triangle(gen.random((n, 2)))
+    vp = v[pick]
+    p = vp[:, 0] + b[:, :1] * (vp[:, 1] - vp[:, 0]) + b[:, 1:] * (vp[:, 2] - vp[:, 0])
+    side = np.where(gen.random(n) < 0.5, -1.0, 1.0)[:, None]
+    d = sampling.cosine_hemisphere(gen.random((n, 2)), normal[pick] * side)
+    prob = weight[pick] / weight.sum()
+    # Each face emits π·L·area; a face is chosen with probability 1/2.
+    flux = 2 * np.pi * L[pick] * (area[pick] / (n * prob))[:, None]
+    return p, d, flux
+
+
+def _parallel_paths(scene, towards, radiance_area, gen):
+    """Rays arriving from unit directions `towards` (n, 3) through a disk of the scene's radius."""
+    lo, hi = scene.bounds()
+    c = (lo + hi) / 2
+    R = max(float(np.linalg.norm(hi - lo)) / 2, 1e-3)
+    n = len(towards)
+    disk = sampling.square_to_disk(gen.random((n, 2))) * R
+    frames = np.cross(np.where(np.abs(towards[:, :1]) < 0.9, [[1.0, 0, 0]], [[0, 1.0, 0]]), towards)
+    frames /= np.linalg.norm(frames, axis=1, keepdims=True)
+    other = np.cross(towards, frames)
+    o = c + towards * (2 * R) + disk[:, :1] * frames + disk[:, 1:] * other
+    return o, -towards, radiance_area * (np.pi * R * R)
+
+
+def _sun_paths(scene, src, n, gen):
+    if src.angle > 0:
+        local = sampling.square_to_cone(sampling.r2(n, gen), float(np.cos(src.angle / 2)))
+        d = local @ sampling.frame_from(src.direction).T
+    else:
+        d = np.tile(np.asarray(src.direction, np.float64), (n, 1))
+    return _parallel_paths(scene, d, np.tile(np.asarray(src.strength, np.float64) / n, (n, 1)), gen)
+
+
+def _world_paths(scene, world, n, gen):
+    if world.image is not None:
+        d, L, pdf = EnvironmentDistribution(world).sample(n, gen)
+        return _parallel_paths(scene, d, L / (pdf[:, None] * n), gen)
+    d = sampling.square_to_sphere(sampling.r2(n, gen))
+    return _parallel_paths(scene, d, np.tile(np.asarray(world.color, np.float64) * 4 * np.pi / n, (n, 1)), gen)
+
+
+def emit(scene, n_paths: int, gen):
+    """Light-path starts from every source, ∝ its power: origins, unit directions, flux (RGB)."""
+    sources = source_powers(scene)
+    if not sources or n_paths < 1:
+        z = np.zeros((0, 3))
+        return z, z, z
+    counts = allocate([s[2] for s in sources], [True] * len(sources), n_paths)
+    out = []
+    for (kind, src, _, _), n in zip(sources, counts):
+        if kind == "point":
+            out.append(_point_paths(src, n, gen))
+        elif kind == "area":
+            out.append(_area_paths(src, n, gen))
+        elif kind == "emission":
+            out.append(_emissive_paths(scene, src, n, gen))
+        elif kind == "sun":
+            out.append(_sun_paths(scene, src, n, gen))
+        elif kind == "world":
+            out.append(_world_paths(scene, src, n, gen))
+    return tuple(np.concatenate([o[i] for o in out]) for i in range(3))
+
+
+def trace(scene, tracer, table, n_paths: int, bounces: int, gen) -> LightSet:
+    """Trace n_paths light paths for up to `bounces` diffuse bounces; the VPLs they leave."""
+    f = np.float32
+    if bounces < 1 or n_paths < 1 or tracer.triangle_count == 0:
+        return LightSet()
+    o, d, flux = emit(scene, n_paths, gen)
+    pos, nrm, inten = [], [], []
+    eps = tracer.epsilon
+    for _ in range(bounces):  # a loop over bounce depth, vectorised over paths
+        if len(o) == 0:
+            break
+        prim, dist, _, _ = tracer.intersect(o.astype(f), d.astype(f))
+        hit = prim >= 0
+        o, d, flux, prim, dist = o[hit], d[hit], flux[hit], prim[hit], dist[hit]
+        p = o + d * dist[:, None].astype(np.float64)
+        tri = scene.vertices[prim].astype(np.float64)
+        n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
+        n[np.sum(n * d, axis=1) > 0] *= -1  # face the arriving path
+        kd = table.kd[scene.material[prim]].astype(np.float64)
+        keep = np.any(kd > 0, axis=1) & np.any(flux > 0, axis=1)
+        pos.append(p[keep])
+        nrm.append(n[keep])
+        inten.append(flux[keep] * kd[keep] / np.pi)
+        q = np.clip(kd.max(axis=1), MIN_SURVIVAL, 1.0)
+        survive = keep & (gen.random(len(q)) < q)
+        o = p[survive] + n[survive] * eps
+        d = sampling.cosine_hemisphere(gen.random((int(survive.sum()), 2)), n[survive])
+        flux = flux[survive] * kd[survive] / q[survive, None]
+    if not pos:
+        return LightSet()
+    return LightSet(ori_pos=np.concatenate(pos).astype(f), ori_normal=np.concatenate(nrm).astype(f),
+                    ori_I=np.concatenate(inten).astype(f))
+
+
+def build(scene, tracer, table, count: int, bounces: int, seed: int, key: int) -> LightSet:
+    """About `count` VPLs: a pilot of light paths measures VPLs per path, then the full set is
+    traced with the number of paths that yields `count` on average."""
+    if count < 1 or bounces < 1:
+        return LightSet()
+    pilot_n = min(count, 2000)
+    pilot = trace(scene, tracer, table, pilot_n, bounces, sampling.rng(seed, key, "vpl/pilot"))
+    per_path = max(len(pilot) / pilot_n, 1e-3)
+    n_paths = max(1, int(round(count / per_path)))
+    return trace(scene, tracer, table, n_paths, bounces, sampling.rng(seed, key, "vpl/paths"))
