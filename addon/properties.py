@@ -28,7 +28,7 @@ class ManyLightsSettings(bpy.types.PropertyGroup):
                               description="Total number of point lights the scene's lights are turned into")
     bounces: IntProperty(name="Indirect Bounces", default=-1, min=-1, max=64,
                          description="Diffuse bounces of indirect light; -1 uses the scene's Light Paths setting")
-    indirect_fraction: FloatProperty(name="Indirect Share", default=0.5, min=0.0, max=0.95, subtype="FACTOR",
+    indirect_fraction: FloatProperty(name="Indirect Share", default=0.8, min=0.0, max=0.95, subtype="FACTOR",
                                      description="Share of the light budget spent on indirect-light VPLs")
     clamp: FloatProperty(name="Clamp", default=0.0, min=0.0,
                          description="Largest cos/d² (1/m²) a VPL may contribute, against splotches (0 = off)")

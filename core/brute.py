@@ -53,9 +53,12 @@ def shade_block(ctx, P, N, Ng, wo, pm, kind, sl):
     W = G * cos_i  # (K, L), the diffuse lobe's scalar weight
     glossy = pm.glossy
     live = W > 0
+    has_vpls = kind == "oriented" and np.any(ctx.lights.ori_indirect[sl] > 0)
     if pm.any_glossy:
         spec = glossy_term(pm.take(glossy), N[glossy], wo[glossy], wi[glossy], cos_i[glossy])
         spec *= G[glossy][..., None]
+        if has_vpls:  # VPL light reaches glossy receivers through the diffuse lobe only (vpl.py)
+            spec *= (1 - ctx.lights.ori_indirect[sl])[None, :, None]
         live[glossy] |= np.any(spec > 0, axis=2)
     visible, rays = shadow_rays(ctx, P, Ng, wi, dist, live)
     W *= visible

@@ -47,6 +47,7 @@ class LightSet:
     ori_normal: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
     ori_I: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
     ori_clamp: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))  # max cos φ/d²; inf = none
+    ori_indirect: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))  # 1 for VPLs, 0 otherwise
     dir_dir: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))  # towards the light
     dir_E: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
 
@@ -59,6 +60,8 @@ class LightSet:
     def __post_init__(self):
         if len(self.ori_clamp) != len(self.ori_I):  # unclamped unless said otherwise
             self.ori_clamp = np.full(len(self.ori_I), np.inf, np.float32)
+        if len(self.ori_indirect) != len(self.ori_I):  # direct light unless said otherwise
+            self.ori_indirect = np.zeros(len(self.ori_I), np.float32)
 
     @staticmethod
     def concat(parts: list["LightSet"]) -> "LightSet":

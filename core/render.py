@@ -37,7 +37,7 @@ class Settings:
     max_cut: int = 1000
     lights: int = 10000  # the total point-light budget
     bounces: int = 0  # indirect diffuse bounces (0 = direct light only)
-    indirect_fraction: float = 0.5  # share of the light budget spent on indirect VPLs
+    indirect_fraction: float = 0.8  # share of the light budget spent on indirect VPLs
     clamp: float = 0.0  # VPL clamp: the most cos φ/d² (1/m²) a VPL may give, 0 = off
     compensation: int = 0  # bias compensation samples per pixel for clamped VPLs (0 = off)
     rows: int = 300  # MRCS

@@ -7,9 +7,10 @@ then continues in a cosine-distributed direction with flux Φ ⊙ kd / q, surviv
 roulette with probability q = max(kd) (at most 1, at least 5%). A VPL at the k-th hit lights the
 scene with k-bounce indirect light, so paths stop after the scene's diffuse bounce count.
 
-Only the diffuse part of a surface reflects (and so carries) VPL light: glossy inter-reflection
-is not modelled. At glossy *receivers* the VPLs' light is evaluated with the full BRDF, like any
-other light, and clamping limits the spikes that causes.
+Glossy transport of indirect light is not modelled, on either end, which is what Cycles renders
+with Glossy bounces at 0: a VPL is left by the diffuse part of a surface only, and at a glossy
+*receiver* VPL light is reflected by the diffuse lobe only (direct light still gets the full
+BRDF). This also keeps VPLs free of the glossy spikes a point light makes on a shiny surface.
 
 Emission per source (power into the scene, as `lights.source_powers`):
 - point / spot: from its centre, uniform over the sphere (a spot within its cone, times the mask);
@@ -158,8 +159,9 @@ def trace(scene, tracer, table, n_paths: int, bounces: int, gen) -> LightSet:
         flux = flux[survive] * kd[survive] / q[survive, None]
     if not pos:
         return LightSet()
+    I = np.concatenate(inten)
     return LightSet(ori_pos=np.concatenate(pos).astype(f), ori_normal=np.concatenate(nrm).astype(f),
-                    ori_I=np.concatenate(inten).astype(f))
+                    ori_I=I.astype(f), ori_indirect=np.ones(len(I), f))
 
 
 def build(scene, tracer, table, count: int, bounces: int, seed: int, key: int) -> LightSet:

@@ -1,0 +1,62 @@
+"""Indirect and environment light against converged Cycles renders.
+
+Tolerances from the issue: the best configuration reaches relative RMSE ≤ 5% with its mean
+within 2%, the reference's own noise subtracted (blender_scenes.compare; the committed
+references record theirs in their JSON).
+"""
+import json
+import os
+
+import numpy as np
+import pytest
+
+import blender_scenes as bs
+from manylights import exr
+
+pytestmark = pytest.mark.blender
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+SCENES = os.path.join(ROOT, "blend_scenes")
+
+
+def test_cornell_box_full_diffuse_gi(bpy):
+    """Against references/cornell_box_gi.exr (Cycles, 8192 spp, 4 diffuse bounces, 128×128).
+    Best configuration measured: 30K lights (80% VPLs), clamp 4 /m², 16 compensation rays."""
+    ref_path = os.path.join(SCENES, "references", "cornell_box_gi.exr")
+    meta = json.load(open(ref_path[:-4] + ".json"))
+    ref = exr.read_pass(ref_path, "Combined")[..., :3].astype(np.float64).mean(-1)
+    bpy.ops.wm.open_mainfile(filepath=os.path.join(SCENES, "cornell_box.blend"))
+    scene = bpy.context.scene
+    scene.render.resolution_x, scene.render.resolution_y = meta["width"], meta["height"]
+    s = scene.manylights
+    s.indirect_fraction, s.clamp, s.compensation = 0.8, 4.0, 16
+    ours = bs.render_manylights(scene, lights=30000, bounces=meta["diffuse_bounces"])["Combined"]
+    x = ours[..., :3].astype(np.float64).mean(-1)
+    rel_rmse = np.sqrt(max(np.mean((x - ref) ** 2) - meta["noise_mse_luminance"], 0)) / ref.mean()
+    print("cornell gi", x.mean() / ref.mean(), rel_rmse)
+    assert abs(x.mean() / ref.mean() - 1) <= 0.02 and rel_rmse <= 0.05
+
+
+def test_environment_lit_tableau_direct(bpy):
+    """tableau.blend: Blender's forest.exr packed, rotated by a Mapping node; direct light."""
+    bpy.ops.wm.open_mainfile(filepath=os.path.join(SCENES, "tableau.blend"))
+    scene = bpy.context.scene
+    scene.render.resolution_x, scene.render.resolution_y = 80, 60
+    a, b = bs.cycles_pair(scene, 1024, bounces=0)
+    ours = bs.render_manylights(scene, lights=8192, bounces=0)["Combined"]
+    c = bs.compare(ours, a, b)
+    print("tableau direct", c)
+    assert abs(c["mean_ratio"] - 1) <= 0.02 and c["rel_rmse"] <= 0.05
+
+
+def test_environment_lit_tableau_with_indirect_light(bpy):
+    """The same with the scene's 2 diffuse bounces. Measured: mean −0.4%, relative RMSE 2.7%
+    (30K lights, no clamp); glossy transport of indirect light is not modelled (vpl.py), as
+    Cycles with Glossy bounces 0 renders it."""
+    bpy.ops.wm.open_mainfile(filepath=os.path.join(SCENES, "tableau.blend"))
+    scene = bpy.context.scene
+    scene.render.resolution_x, scene.render.resolution_y = 80, 60
+    a, b = bs.cycles_pair(scene, 1024, bounces=2)
+    ours = bs.render_manylights(scene, lights=30000, bounces=2)["Combined"]
+    c = bs.compare(ours, a, b)
+    print("tableau gi", c)
+    assert abs(c["mean_ratio"] - 1) <= 0.02 and c["rel_rmse"] <= 0.05
