@@ -20,6 +20,17 @@ class Cancelled(Exception):
     pass
 
 
+def visible_pairs(ctx, P, Ng, w, dist, parallel=False):
+    """Visibility (n,) of n segments from points P (offset off their surface along ±Ng, on the
+    light's side) in unit directions w, of lengths dist (shortened by the ray epsilon)."""
+    eps = ctx.tracer.epsilon
+    side = np.where(np.einsum("kd,kd->k", Ng, w) < 0, -eps, eps).astype(np.float32)
+    org = P + Ng * side[:, None]
+    tmax = dist * np.float32(1 - 1e-4) - np.float32(2 * eps)
+    np.maximum(tmax, 0, out=tmax)
+    return ~ctx.tracer.occluded(org, w, tmax, parallel=parallel)
+
+
 def shadow_rays(ctx, P, Ng, wi, dist, live):
     """Visibility (K, L) of the pairs where `live`; other pairs are left False."""
     K, L = live.shape
@@ -31,17 +42,8 @@ def shadow_rays(ctx, P, Ng, wi, dist, live):
             w = np.take(wi[0], flat % L, axis=0)
         else:
             w = np.take(wi.reshape(-1, 3), flat, axis=0)
-        eps = ctx.tracer.epsilon
-        # Leave the surface on the side the light is on: P ± ε·Ng, picked per pair.
-        ng = np.take(Ng, k, axis=0)
-        side = np.where(np.einsum("kd,kd->k", ng, w) < 0, -eps, eps).astype(np.float32)
-        org = np.take(P, k, axis=0)
-        org += ng * side[:, None]
-        tmax = np.take(dist.reshape(-1), flat)
-        tmax *= 1 - 1e-4
-        tmax -= 2 * eps
-        np.maximum(tmax, 0, out=tmax)
-        visible[flat] = ~ctx.tracer.occluded(org, w, tmax, parallel=False)
+        visible[flat] = visible_pairs(ctx, np.take(P, k, axis=0), np.take(Ng, k, axis=0), w,
+                                      np.take(dist.reshape(-1), flat))
     return visible.reshape(K, L), len(flat)
 
 

@@ -29,6 +29,10 @@ class ShadingPoints:
     def __len__(self) -> int:
         return len(self.P)
 
+    def take(self, idx) -> "ShadingPoints":
+        return ShadingPoints(self.P[idx], self.Ng[idx], self.N[idx], self.wo[idx], self.material[idx],
+                             self.pixel[idx], self.weight[idx])
+
 
 def _plane_extent(cam: Camera, width: int, height: int) -> tuple[float, float]:
     """Half extents (x, y) of the image plane: at unit distance (persp) or in metres (ortho)."""

@@ -329,6 +329,28 @@ def incident(ls: LightSet, kind: str, sl: slice, P: np.ndarray, far: float):
     return wi, dist, g.astype(np.float32, copy=False)
 
 
+def incident_pairs(ls: LightSet, kind: str, idx: np.ndarray, P: np.ndarray, far: float):
+    """Like `incident`, for n (point, light) pairs: lights `idx` of one kind at points P (n, 3).
+    Returns wi (n, 3), dist (n,), G (n,)."""
+    if kind == "directional":
+        return ls.dir_dir[idx], np.full(len(idx), far, np.float32), np.ones(len(idx), np.float32)
+    pos = ls.omni_pos[idx] if kind == "omni" else ls.ori_pos[idx]
+    wi = pos - P
+    d2 = np.maximum(np.einsum("nd,nd->n", wi, wi), np.float32(1e-20))
+    dist = np.sqrt(d2)
+    wi /= dist[:, None]
+    if kind == "omni":
+        g = 1.0 / (d2 + ls.omni_soft2[idx])
+        cone = ls.omni_cos[idx]
+        if np.any(cone > NO_CONE):
+            c = -np.einsum("nd,nd->n", wi, ls.omni_axis[idx])
+            g = g * spot_attenuation(c, cone, ls.omni_smooth[idx])
+    else:
+        g = np.maximum(-np.einsum("nd,nd->n", wi, ls.ori_normal[idx]), 0.0) / d2
+        g = np.minimum(g, ls.ori_clamp[idx])
+    return wi, dist, g.astype(np.float32)
+
+
 def light_slices(ls: LightSet, block: int):
     """(kind, slice) blocks covering every light, in a fixed order."""
     for kind in KINDS:

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field, asdict
 
 import numpy as np
 
-from . import brute, sampling, vpl
+from . import brute, lightcuts, sampling, vpl
 from .camera import eye_rays, shade_hits
 from .frame import Frame
 from .lights import build_light_set, light_key, LightSet
@@ -20,7 +20,7 @@ from .materials import MaterialTable
 from .scene import Scene
 from .tracer import Tracer, default_threads
 
-METHODS = {"brute": brute.integrate}
+METHODS = {"brute": brute.integrate, "lightcuts": lightcuts.integrate}
 
 
 class RenderError(Exception):
@@ -81,6 +81,15 @@ class Context:
     cancelled: callable
     pool: ThreadPoolExecutor | None = None
     stats: dict = field(default_factory=dict)
+    _cache: dict = field(default_factory=dict)
+
+    def cache(self, name, make):
+        """Per-render data an integrator builds once (light trees), on first use."""
+        if name not in self._cache:
+            t0 = time.perf_counter()
+            self._cache[name] = make()
+            self.stats[f"{name}_seconds"] = round(time.perf_counter() - t0, 4)
+        return self._cache[name]
 
     def map(self, fn, items):
         """fn over items on every core, results in item order (so sums are deterministic)."""
@@ -108,7 +117,6 @@ def compensate(points, pixel_ids, ctx):
     point, cosine-distributed rays find the surfaces y that light it; where the clamp cut the
     coupling cos_y/d² down to b, the share max(0, 1 − b d²/cos_y) of y's outgoing radiance (its
     light from every point light, computed as at any shading point) is added back, times kd."""
-    from .camera import ShadingPoints
     s = ctx.settings
     S = s.compensation
     K = len(points)
@@ -130,8 +138,7 @@ def compensate(points, pixel_ids, ctx):
     rays = 0
     if np.any(keep):
         sel = np.nonzero(keep)[0]
-        sub = ShadingPoints(ys.P[sel], ys.Ng[sel], ys.N[sel], ys.wo[sel], ys.material[sel], ys.pixel[sel],
-                            ys.weight[sel])
+        sub = ys.take(sel)
         L, _, _, rays = METHODS["brute"](sub, ctx)
         L += ctx.materials.emission[sub.material]
         owner = rep[sub.pixel]
@@ -226,7 +233,7 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
         "shadow_rays": int(rays), "shadow_rays_per_pixel": rays / max(npx, 1),
         "mean_cut_size": float(frame.cut_size.mean()) if npx else 0.0,
         "max_cut_size": float(frame.cut_size.max()) if npx else 0.0,
-        "triangles": scene.triangle_count, "threads": threads, "settings": asdict(settings),
+        "triangles": scene.triangle_count, "threads": threads, "settings": asdict(settings), **ctx.stats,
         "warnings": warnings,
     }
     return frame

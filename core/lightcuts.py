@@ -1,0 +1,187 @@
+"""Lightcuts (Walter et al. 2005): per pixel, a cut through the light trees.
+
+A cut is a set of tree nodes covering every light once. A node (cluster) C is estimated with its
+representative j as  M_j G_j V_j ⊙ I_C,  and bounded by `bounds.cluster_bound` (visibility ≤ 1).
+Starting from the roots, nodes are replaced by their children until every node's bound is below
+ε times the pixel's running estimate (luminance), or the cut reaches its maximum size.
+
+Vectorised as a wavefront over all the shading points of a block: the cuts are flat arrays of
+(point, node, M·G·V of the representative, estimate, bound). Each round refines *every* node
+above its pixel's threshold at once (the paper refines the largest first; `strict=True` keeps
+that order, one node per pixel per round, to measure the difference); a pixel that would pass
+the maximum cut refines only its largest bounds up to the limit. The child that shares its
+parent's representative reuses the parent's visibility and M·G, so a refinement costs one new
+shadow ray, and all of a round's rays go to Embree in one batch. Rounds ≈ tree depth.
+
+AOVs: CutSize = nodes in the pixel's final cut; Error = Σ bounds / estimate (the certificate).
+Leaves are exact (their representative is their light), so their bound is 0.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .bounds import cluster_bound
+from .brute import Cancelled, visible_pairs
+from .lights import incident_pairs
+from .lighttree import LUMA, build_all
+from .materials import cosine, glossy_term
+
+KIND_CODE = {"omni": 0, "oriented": 1, "directional": 2}
+POINTS_PER_JOB = 1024
+
+
+class Forest:
+    """The light trees of a render, their nodes numbered in one table."""
+
+    def __init__(self, lights, seed):
+        self.trees = build_all(lights, seed)
+        offset = 0
+        self.roots, self.offsets = [], {}
+        fields = ("left", "right", "lo", "hi", "axis", "cos_cone", "intensity", "luminance", "rep", "soft2",
+                  "clamp", "all_indirect")
+        parts = {f: [] for f in fields}
+        kinds = []
+        for kind, t in self.trees.items():
+            self.offsets[kind] = offset
+            self.roots.append(offset)
+            for f in fields:
+                v = getattr(t, f)
+                if f in ("left", "right"):
+                    v = np.where(v >= 0, v + offset, -1)
+                parts[f].append(v)
+            kinds.append(np.full(t.size, KIND_CODE[kind], np.int8))
+            offset += t.size
+        for f in fields:
+            setattr(self, f, np.concatenate(parts[f]) if parts[f] else np.zeros(0))
+        self.kind = np.concatenate(kinds) if kinds else np.zeros(0, np.int8)
+        self.leaf = self.left < 0 if offset else np.zeros(0, bool)
+        self.size = offset
+        self.depth = max((t.depth for t in self.trees.values()), default=0)
+
+
+def _evaluate(ctx, pts, pm, forest, pt, node):
+    """M·G·V (n, 3) of the nodes' representatives at points pt, and the shadow rays cast."""
+    n = len(pt)
+    mgv = np.zeros((n, 3), np.float32)
+    rays = 0
+    for kind, code in KIND_CODE.items():
+        sel = np.nonzero(forest.kind[node] == code)[0]
+        if len(sel) == 0:
+            continue
+        p, light = pt[sel], forest.rep[node[sel]]
+        P, N, wo = pts.P[p], pts.N[p], pts.wo[p]
+        wi, dist, G = incident_pairs(ctx.lights, kind, light, P, ctx.far)
+        cos_i = cosine(N, wi[:, None, :])[:, 0]
+        m = (pm.kd[p] / np.float32(np.pi)) * cos_i[:, None]
+        gl = pm.glossy[p]
+        if kind == "oriented":
+            gl = gl & (ctx.lights.ori_indirect[light] == 0)  # VPL light: diffuse lobe only (vpl.py)
+        if np.any(gl):
+            g = np.nonzero(gl)[0]
+            m[g] += glossy_term(pm.take(p[g]), N[g], wo[g], wi[g][:, None, :], cos_i[g][:, None])[:, 0]
+        c = m * G[:, None]
+        live = np.nonzero(np.any(c > 0, axis=1))[0]
+        if len(live):
+            vis = visible_pairs(ctx, P[live], pts.Ng[p[live]], wi[live], dist[live])
+            mgv[sel[live]] = c[live] * vis[:, None]
+            rays += len(live)
+    return mgv, rays
+
+
+def _bounds(pts, pm, forest, pt, node, R, kd_max, spec_k):
+    out = np.zeros(len(pt))
+    inner = ~forest.leaf[node]
+    for kind, code in KIND_CODE.items():
+        sel = np.nonzero(inner & (forest.kind[node] == code))[0]
+        if len(sel) == 0:
+            continue
+        p, nd = pt[sel], node[sel]
+        spec = (pm.alpha[p], spec_k[p]) if pm.any_glossy else None
+        out[sel] = cluster_bound(kind, pts.P[p].astype(np.float64), pts.N[p].astype(np.float64),
+                                 pts.wo[p], R[p], kd_max[p], spec, forest.lo[nd], forest.hi[nd], forest.axis[nd],
+                                 forest.cos_cone[nd], forest.luminance[nd], forest.soft2[nd], forest.clamp[nd],
+                                 forest.all_indirect[nd])
+    return out
+
+
+def cut_points(ctx, pts, forest, strict=False):
+    """Lightcuts at K shading points: rgb (K, 3), cut size (K,), relative error bound (K,), rays."""
+    s = ctx.settings
+    K = len(pts)
+    pm = ctx.materials.shading(pts.material, pts.N, pts.wo)
+    N64 = pts.N.astype(np.float64)
+    R = 2 * np.sum(pts.wo * N64, axis=1, keepdims=True) * N64 - pts.wo
+    kd_max = pm.kd.max(axis=1) / np.pi
+    cos_o = np.sum(pts.N * pts.wo, axis=1)
+    spec_k = np.where(pm.glossy & (cos_o > 0), pm.compensation / (4 * np.maximum(cos_o, 1e-4)), 0.0)
+    roots = np.array(forest.roots, np.int64)
+    pt = np.repeat(np.arange(K), len(roots))
+    node = np.tile(roots, K)
+    mgv, rays = _evaluate(ctx, pts, pm, forest, pt, node)
+    bound = _bounds(pts, pm, forest, pt, node, R, kd_max, spec_k)
+    for _ in range(4 * forest.depth + 8 if not strict else s.max_cut + 8):  # rounds, not nodes
+        if ctx.cancelled():
+            raise Cancelled()
+        est = mgv * forest.intensity[node].astype(np.float32)
+        total = np.bincount(pt, weights=est.astype(np.float64) @ LUMA, minlength=K)
+        size = np.bincount(pt, minlength=K)
+        want = (bound > s.threshold * total[pt]) & ~forest.leaf[node]
+        if not np.any(want):
+            break
+        cand = np.nonzero(want)[0]
+        # largest bound first within each pixel; keep within the pixel's remaining budget
+        order = np.lexsort((-bound[cand], pt[cand]))
+        cand = cand[order]
+        cp = pt[cand]
+        first = np.searchsorted(cp, cp, side="left")
+        rank = np.arange(len(cand)) - first
+        room = s.max_cut - size[cp]  # each refinement adds one node to the cut
+        take = (rank < room) & ((rank == 0) if strict else True)
+        cand = cand[take]
+        if len(cand) == 0:
+            break
+        keep = np.ones(len(pt), bool)
+        keep[cand] = False
+        parent = node[cand]
+        a, b = forest.left[parent], forest.right[parent]
+        shares_a = forest.rep[a] == forest.rep[parent]
+        same = np.where(shares_a, a, b)
+        other = np.where(shares_a, b, a)
+        cpt = pt[cand]
+        new_mgv, r = _evaluate(ctx, pts, pm, forest, cpt, other)
+        rays += r
+        pt = np.concatenate([pt[keep], cpt, cpt])
+        node = np.concatenate([node[keep], same, other])
+        mgv = np.concatenate([mgv[keep], mgv[cand], new_mgv])
+        nb = _bounds(pts, pm, forest, np.concatenate([cpt, cpt]), np.concatenate([same, other]), R, kd_max, spec_k)
+        bound = np.concatenate([bound[keep], nb])
+    est = (mgv * forest.intensity[node].astype(np.float32)).astype(np.float64)
+    rgb = np.stack([np.bincount(pt, weights=est[:, c], minlength=K) for c in range(3)], axis=1)
+    size = np.bincount(pt, minlength=K).astype(np.float32)
+    lum = rgb @ LUMA
+    slack = np.bincount(pt, weights=bound, minlength=K)
+    # a black estimate with a positive bound has an unbounded relative error: report it as huge
+    err = np.where(lum > 0, slack / np.maximum(lum, 1e-30), np.where(slack > 0, 1e30, 0.0))
+    return rgb, size, np.minimum(err, 1e30).astype(np.float32), rays
+
+
+def integrate(points, ctx):
+    """Returns rgb (K, 3) float64, cut size (K,), error (K,), shadow rays."""
+    K = len(points)
+    if K == 0 or len(ctx.lights) == 0:
+        return np.zeros((K, 3)), np.zeros(K, np.float32), np.zeros(K, np.float32), 0
+    forest = ctx.cache("forest", lambda: Forest(ctx.lights, ctx.settings.seed))
+    jobs = [slice(i, min(i + POINTS_PER_JOB, K)) for i in range(0, K, POINTS_PER_JOB)]
+
+    def job(sl):
+        sub = points.take(sl)
+        return sl, cut_points(ctx, sub, forest)
+
+    rgb = np.zeros((K, 3))
+    cut = np.zeros(K, np.float32)
+    err = np.zeros(K, np.float32)
+    rays = 0
+    for sl, (c, s, e, r) in ctx.map(job, jobs):
+        rgb[sl], cut[sl], err[sl] = c, s, e
+        rays += r
+    return rgb, cut, err, rays

@@ -1,0 +1,190 @@
+"""Light trees: binary trees of light clusters, one per light kind (Walter et al. 2005).
+
+Build: top-down, level by level. Every node of a level is split at the median of its lights
+along its bounding box's longest axis, all nodes of the level at once with one lexsort; a level
+costs O(n log n), so the tree costs O(n log² n) in NumPy, without a Python loop over nodes.
+Median splits keep the tree balanced (depth ⌈log₂ n⌉), which bounds the number of refinement
+rounds of the cut. Oriented lights split in 6-D, position and normal, with normals scaled by
+eight times the bounding box's size (as the paper does), so a cluster's normals stay close;
+directional lights split by direction.
+
+Each node stores its bounding box (position, or direction for directional lights), a normal or
+direction cone (axis, cos of half-angle), its total RGB intensity and its luminance, and a
+representative light chosen among its children's with probability ∝ intensity, so refining a
+node costs one new shadow ray: one child shares the parent's representative.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+LUMA = np.array([0.2126, 0.7152, 0.0722])
+
+
+@dataclass
+class LightTree:
+    kind: str
+    lights: np.ndarray  # (n,) light index (into the LightSet's arrays of this kind), tree order
+    start: np.ndarray  # (m,) first position in `lights` of each node's range
+    end: np.ndarray  # (m,) one past the last
+    left: np.ndarray  # (m,) child node ids, -1 for leaves
+    right: np.ndarray
+    lo: np.ndarray  # (m, 3) bounding box
+    hi: np.ndarray
+    axis: np.ndarray  # (m, 3) cone axis: mean normal (oriented), mean direction (directional)
+    cos_cone: np.ndarray  # (m,) cos of the cone's half-angle (1 for a single light)
+    intensity: np.ndarray  # (m, 3) total RGB intensity
+    luminance: np.ndarray  # (m,) its luminance (Rec. 709 weights)
+    rep: np.ndarray  # (m,) representative light index (into the LightSet's arrays)
+    soft2: np.ndarray  # (m,) least softening term of the omni lights (0 = a hard point)
+    clamp: np.ndarray  # (m,) largest VPL clamp (inf: unclamped lights inside)
+    all_indirect: np.ndarray  # (m,) bool: every light is a VPL (no glossy response)
+    depth: int
+
+    @property
+    def size(self) -> int:
+        return len(self.start)
+
+    @property
+    def is_leaf(self) -> np.ndarray:
+        return self.left < 0
+
+
+def _segment_reduce(ufunc, values, starts, ends):
+    """ufunc.reduce of values[starts[i]:ends[i]] for disjoint, sorted, non-empty ranges."""
+    idx = np.empty(2 * len(starts), np.int64)
+    idx[0::2], idx[1::2] = starts, ends
+    padded = np.concatenate([values, values[:1]], axis=0)  # so an end == len is a valid index
+    return ufunc.reduceat(padded, idx, axis=0)[0::2]
+
+
+def build(kind: str, points: np.ndarray, intensity: np.ndarray, normals: np.ndarray | None = None,
+          soft2: np.ndarray | None = None, clamp: np.ndarray | None = None, indirect: np.ndarray | None = None,
+          gen: np.random.Generator | None = None) -> LightTree | None:
+    """Build the tree of n lights of one kind. `points` are positions (or unit directions for
+    directional lights); `normals` the oriented lights' normals."""
+    n = len(points)
+    if n == 0:
+        return None
+    gen = gen or np.random.default_rng(0)
+    pts = np.asarray(points, np.float64)
+    key = pts
+    if normals is not None:
+        size = float(np.linalg.norm(pts.max(0) - pts.min(0)))
+        key = np.concatenate([pts, np.asarray(normals, np.float64) * 8 * max(size, 1e-6)], axis=1)
+    order = np.arange(n)
+    # Level by level: the ranges of the current level's splittable nodes.
+    starts, ends = np.array([0]), np.array([n])
+    level_nodes = []  # per level: (starts, ends)
+    while len(starts):
+        level_nodes.append((starts, ends))
+        split = (ends - starts) > 1
+        s, e = starts[split], ends[split]
+        if len(s) == 0:
+            break
+        # one segment id per position inside the ranges that split
+        lens = e - s
+        seg_ids = np.repeat(np.arange(len(s)), lens)
+        pos = np.repeat(s - np.concatenate([[0], np.cumsum(lens)[:-1]]), lens) + np.arange(lens.sum())  # positions
+        k = key[order[pos]]
+        first = np.concatenate([[0], np.cumsum(lens)[:-1]])
+        lo = _segment_reduce(np.minimum, k, first, np.cumsum(lens))
+        hi = _segment_reduce(np.maximum, k, first, np.cumsum(lens))
+        ax = np.argmax(hi - lo, axis=1)
+        coord = k[np.arange(len(pos)), ax[seg_ids]]
+        resort = np.lexsort((coord, seg_ids))
+        order[pos] = order[pos][resort]
+        mid = s + (lens + 1) // 2
+        starts = np.concatenate([s, mid])
+        ends = np.concatenate([mid, e])
+        srt = np.argsort(starts, kind="stable")
+        starts, ends = starts[srt], ends[srt]
+    # Number the nodes level by level, and link children: a node's children are the ranges of the
+    # next level that start at its start and at its midpoint.
+    all_s = np.concatenate([s for s, _ in level_nodes])
+    all_e = np.concatenate([e for _, e in level_nodes])
+    level_of = np.concatenate([np.full(len(s), i) for i, (s, _) in enumerate(level_nodes)])
+    m = len(all_s)
+    ids = np.arange(m)
+    left = np.full(m, -1, np.int64)
+    right = np.full(m, -1, np.int64)
+    inner = (all_e - all_s) > 1
+    # (level, start) → node id, vectorised with a sorted key
+    code = level_of.astype(np.int64) * (n + 1) + all_s
+    sorter = np.argsort(code)
+    mids = all_s + (all_e - all_s + 1) // 2
+
+    def find(levels, st):
+        c = levels.astype(np.int64) * (n + 1) + st
+        return sorter[np.searchsorted(code, c, sorter=sorter)]
+
+    left[inner] = find(level_of[inner] + 1, all_s[inner])
+    right[inner] = find(level_of[inner] + 1, mids[inner])
+    # Per-node data, from the leaves up: level by level, deepest first.
+    I = np.asarray(intensity, np.float64)[order]
+    P = pts[order]
+    Nrm = np.asarray(normals, np.float64)[order] if normals is not None else (P if kind == "directional" else None)
+    lo = np.zeros((m, 3))
+    hi = np.zeros((m, 3))
+    inten = np.zeros((m, 3))
+    axis = np.zeros((m, 3))
+    cos_cone = np.ones(m)
+    rep = np.zeros(m, np.int64)
+    soft = np.zeros(m)
+    clampn = np.full(m, np.inf)
+    allind = np.zeros(m, bool)
+    leaf = ~inner
+    li = ids[leaf]
+    lights_at = order[all_s[leaf]]
+    lo[li] = hi[li] = P[all_s[leaf]]
+    inten[li] = I[all_s[leaf]]
+    rep[li] = lights_at
+    if Nrm is not None:
+        axis[li] = Nrm[all_s[leaf]]
+    soft[li] = np.asarray(soft2, np.float64)[lights_at] if soft2 is not None else 0.0
+    clampn[li] = np.asarray(clamp, np.float64)[lights_at] if clamp is not None else np.inf
+    allind[li] = np.asarray(indirect)[lights_at] > 0 if indirect is not None else False
+    for lev in range(len(level_nodes) - 1, -1, -1):  # a loop over tree levels, vectorised inside
+        nodes = ids[(level_of == lev) & inner]
+        if len(nodes) == 0:
+            continue
+        a, b = left[nodes], right[nodes]
+        lo[nodes] = np.minimum(lo[a], lo[b])
+        hi[nodes] = np.maximum(hi[a], hi[b])
+        inten[nodes] = inten[a] + inten[b]
+        wa = (inten[a] @ LUMA)
+        wb = (inten[b] @ LUMA)
+        pick_a = gen.random(len(nodes)) * np.maximum(wa + wb, 1e-300) < wa
+        pick_a |= (wa + wb) <= 0
+        rep[nodes] = np.where(pick_a, rep[a], rep[b])
+        soft[nodes] = np.minimum(soft[a], soft[b])
+        clampn[nodes] = np.maximum(clampn[a], clampn[b])
+        allind[nodes] = allind[a] & allind[b]
+        if Nrm is not None:
+            # cone: axis = normalised sum of the children's axes; half-angle covers both cones
+            ax = axis[a] * wa[:, None].clip(1e-12) + axis[b] * wb[:, None].clip(1e-12)
+            ln = np.linalg.norm(ax, axis=1, keepdims=True)
+            ax = np.where(ln > 1e-9, ax / np.maximum(ln, 1e-300), axis[a])
+            ang_a = np.arccos(np.clip(np.sum(ax * axis[a], 1), -1, 1)) + np.arccos(np.clip(cos_cone[a], -1, 1))
+            ang_b = np.arccos(np.clip(np.sum(ax * axis[b], 1), -1, 1)) + np.arccos(np.clip(cos_cone[b], -1, 1))
+            axis[nodes] = ax
+            cos_cone[nodes] = np.cos(np.minimum(np.maximum(ang_a, ang_b), np.pi))
+    return LightTree(kind=kind, lights=order, start=all_s, end=all_e, left=left, right=right, lo=lo, hi=hi,
+                     axis=axis, cos_cone=cos_cone, intensity=inten, luminance=inten @ LUMA, rep=rep, soft2=soft,
+                     clamp=clampn, all_indirect=allind, depth=len(level_nodes))
+
+
+def build_all(lights, seed: int = 0) -> dict[str, LightTree]:
+    """The trees of a LightSet, one per kind that has lights."""
+    from .sampling import rng
+    out = {}
+    if lights.count("omni"):
+        out["omni"] = build("omni", lights.omni_pos, lights.omni_I, soft2=lights.omni_soft2,
+                            gen=rng(seed, 0, "tree/omni"))
+    if lights.count("oriented"):
+        out["oriented"] = build("oriented", lights.ori_pos, lights.ori_I, normals=lights.ori_normal,
+                                clamp=lights.ori_clamp, indirect=lights.ori_indirect, gen=rng(seed, 0, "tree/oriented"))
+    if lights.count("directional"):
+        out["directional"] = build("directional", lights.dir_dir, lights.dir_E, gen=rng(seed, 0, "tree/directional"))
+    return out
