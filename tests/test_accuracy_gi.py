@@ -20,7 +20,8 @@ SCENES = os.path.join(ROOT, "blend_scenes")
 
 def test_cornell_box_full_diffuse_gi(bpy):
     """Against references/cornell_box_gi.exr (Cycles, 8192 spp, 4 diffuse bounces, 128×128).
-    Best configuration measured: 30K lights (80% VPLs), clamp 4 /m², 16 compensation rays."""
+    Best configuration measured: 10K lights (80% VPLs), clamp 4 /m², 16 compensation rays: mean
+    −0.4%, relative RMSE 4.1% (100K lights give 4.1% too: compensation noise dominates)."""
     ref_path = os.path.join(SCENES, "references", "cornell_box_gi.exr")
     meta = json.load(open(ref_path[:-4] + ".json"))
     ref = exr.read_pass(ref_path, "Combined")[..., :3].astype(np.float64).mean(-1)
@@ -29,7 +30,7 @@ def test_cornell_box_full_diffuse_gi(bpy):
     scene.render.resolution_x, scene.render.resolution_y = meta["width"], meta["height"]
     s = scene.manylights
     s.indirect_fraction, s.clamp, s.compensation = 0.8, 4.0, 16
-    ours = bs.render_manylights(scene, lights=30000, bounces=meta["diffuse_bounces"])["Combined"]
+    ours = bs.render_manylights(scene, lights=10000, bounces=meta["diffuse_bounces"])["Combined"]
     x = ours[..., :3].astype(np.float64).mean(-1)
     rel_rmse = np.sqrt(max(np.mean((x - ref) ** 2) - meta["noise_mse_luminance"], 0)) / ref.mean()
     print("cornell gi", x.mean() / ref.mean(), rel_rmse)

@@ -1,0 +1,121 @@
+"""Property tests: a cluster's bound is ≥ the unshadowed contribution of every light inside it,
+for every light kind and material, over thousands of random receivers and clusters."""
+import numpy as np
+import pytest
+
+import manylights as ml
+from manylights.bounds import cluster_bound
+from manylights.lights import LightSet, incident_pairs
+from manylights.lighttree import LUMA, build
+from manylights.materials import MaterialTable, material_term
+
+PAIRS = 4000
+PER_CLUSTER = 16
+MATERIALS = {
+    "lambert": {"base_color": (0.8, 0.5, 0.2), "specular": 0.0},
+    "plastic": {"base_color": (0.3, 0.3, 0.6), "specular": 0.04, "roughness": 0.35},
+    "metal_rough": {"base_color": (0.9, 0.7, 0.4), "metallic": 1.0, "roughness": 0.6},
+    "metal_shiny": {"base_color": (0.95, 0.95, 0.95), "metallic": 1.0, "roughness": 0.12},
+}
+
+
+def unit(v):
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def random_case(kind, rng, clamp=False):
+    """PAIRS receivers, each with a random cluster of PER_CLUSTER lights."""
+    n = PAIRS
+    x = rng.normal(size=(n, 3)) * 2
+    N = unit(rng.normal(size=(n, 3)))
+    wo = unit(N * rng.random((n, 1)) + rng.normal(size=(n, 3)) * 0.7)
+    wo = np.where(np.sum(wo * N, 1, keepdims=True) < 0, -wo, wo)
+    centre = x + unit(rng.normal(size=(n, 3))) * rng.uniform(0.05, 3, (n, 1))
+    spread = rng.uniform(0.001, 1.0, (n, 1, 1))
+    pos = centre[:, None, :] + rng.normal(size=(n, PER_CLUSTER, 3)) * spread
+    axis = unit(rng.normal(size=(n, 3)))
+    nrm = unit(axis[:, None, :] + rng.normal(size=(n, PER_CLUSTER, 3)) * rng.uniform(0, 0.8, (n, 1, 1)))
+    if kind == "directional":
+        pos = nrm  # directions
+    I = rng.random((n, PER_CLUSTER, 3)) + 0.01
+    return x, N, wo, pos, nrm, I
+
+
+def node_fields(kind, pos, nrm, soft2, clampv):
+    lo, hi = pos.min(1), pos.max(1)
+    if kind in ("oriented", "directional"):
+        cone_src = nrm if kind == "oriented" else pos
+        ax = unit(cone_src.mean(1))
+        cosc = np.min(np.einsum("nd,nld->nl", ax, cone_src), axis=1) - 1e-9
+    else:
+        ax, cosc = np.zeros_like(lo), np.ones(len(lo))
+    return lo, hi, ax, cosc, soft2.min(1), clampv.max(1)
+
+
+@pytest.mark.parametrize("kind", ["omni", "oriented", "directional"])
+@pytest.mark.parametrize("mat", list(MATERIALS))
+@pytest.mark.parametrize("indirect", [False, True])
+def test_bound_covers_every_light_in_the_cluster(kind, mat, indirect):
+    if indirect and kind != "oriented":
+        pytest.skip("only oriented lights are VPLs")
+    rng = np.random.default_rng(hash((kind, mat, indirect)) % 2**32)
+    x, N, wo, pos, nrm, I = random_case(kind, rng)
+    n, L = pos.shape[:2]
+    soft2 = rng.choice([0.0, 0.01], size=(n, L)) if kind == "omni" else np.zeros((n, L))
+    clampv = rng.choice([np.inf, 2.0], size=(n, L)) if kind == "oriented" else np.full((n, L), np.inf)
+    lo, hi, ax, cosc, s2, cl = node_fields(kind, pos, nrm, soft2, clampv)
+    table = MaterialTable(ml.Materials.make([MATERIALS[mat]]))
+    pm = table.shading(np.zeros(n, np.int32), N.astype(np.float32), wo.astype(np.float32))
+    R = 2 * np.sum(wo * N, 1, keepdims=True) * N - wo
+    cos_o = np.sum(N * wo, 1)
+    spec_k = np.where(pm.glossy & (cos_o > 0), pm.compensation / (4 * np.maximum(cos_o, 1e-4)), 0.0)
+    spec = (pm.alpha, spec_k) if pm.any_glossy else None
+    bound = cluster_bound(kind, x, N, wo, R, pm.kd.max(1) / np.pi, spec, lo, hi, ax, cosc, np.ones(n), s2, cl,
+                          np.full(n, indirect))
+    # exact contribution of each light, unshadowed, max over RGB of M·G (per unit intensity)
+    f = np.float32
+    flat = dict(omni_pos=pos.reshape(-1, 3).astype(f), omni_I=I.reshape(-1, 3).astype(f),
+                omni_axis=np.zeros((n * L, 3), f), omni_cos=np.full(n * L, -2.0, f), omni_smooth=np.zeros(n * L, f),
+                omni_soft2=soft2.reshape(-1).astype(f))
+    if kind == "oriented":
+        flat = dict(ori_pos=pos.reshape(-1, 3).astype(f), ori_normal=nrm.reshape(-1, 3).astype(f),
+                    ori_I=I.reshape(-1, 3).astype(f), ori_clamp=clampv.reshape(-1).astype(f))
+    elif kind == "directional":
+        flat = dict(dir_dir=pos.reshape(-1, 3).astype(f), dir_E=I.reshape(-1, 3).astype(f))
+    ls = LightSet(**flat)
+    rep = np.repeat(np.arange(n), L)
+    wi, dist, G = incident_pairs(ls, kind, np.arange(n * L), np.repeat(x, L, 0).astype(f), 100.0)
+    pmr = pm.take(rep)
+    Nr, wor = N[rep].astype(f), wo[rep].astype(f)
+    if indirect:
+        pmr.any_glossy = False  # VPL light: the diffuse lobe only
+    m = material_term(pmr, Nr, wor, wi)
+    exact = (m.max(axis=1) * G).reshape(n, L).max(axis=1)
+    ok = bound >= exact * (1 - 1e-4) - 1e-7
+    assert ok.all(), (np.count_nonzero(~ok), exact[~ok][:5], bound[~ok][:5])
+
+
+def test_tree_nodes_contain_their_lights_and_cones():
+    rng = np.random.default_rng(3)
+    n = 5000
+    p, I = rng.random((n, 3)), rng.random((n, 3))
+    nr = unit(rng.normal(size=(n, 3)))
+    t = build("oriented", p, I, normals=nr)
+    assert t.size == 2 * n - 1 and t.is_leaf.sum() == n and np.allclose(t.intensity[0], I.sum(0))
+    assert t.depth == int(np.ceil(np.log2(n))) + 1
+    for i in rng.integers(0, t.size, 300):
+        lights = t.lights[t.start[i]:t.end[i]]
+        assert np.all(p[lights] >= t.lo[i] - 1e-12) and np.all(p[lights] <= t.hi[i] + 1e-12)
+        assert np.all(nr[lights] @ t.axis[i] >= t.cos_cone[i] - 1e-9)
+        assert t.rep[i] in set(lights.tolist())
+        if not t.is_leaf[i]:
+            assert np.allclose(t.intensity[i], t.intensity[t.left[i]] + t.intensity[t.right[i]])
+            assert t.rep[i] in (t.rep[t.left[i]], t.rep[t.right[i]])
+
+
+def test_representatives_follow_intensity():
+    """The root's representative is light j with probability ∝ its luminance."""
+    I = np.array([[1.0, 1, 1], [3.0, 3, 3]])
+    p = np.array([[0.0, 0, 0], [1.0, 0, 0]])
+    reps = [build("omni", p, I, gen=np.random.default_rng(s)).rep[0] for s in range(2000)]
+    assert abs(np.mean(np.array(reps) == 1) - 0.75) < 0.03
