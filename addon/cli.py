@@ -148,9 +148,11 @@ def run(args) -> int:
     out = os.path.abspath(args.output or os.path.splitext(path)[0] + ".exr")
     if not os.path.isdir(os.path.dirname(out)):
         raise UserError(f"the output folder {os.path.dirname(out)} does not exist")
+    import manylights
+    if args.method is not None and args.method not in manylights.METHODS:
+        raise UserError(f"method {args.method!r} is not available (available: {', '.join(manylights.METHODS)})")
 
     import bpy  # noqa: F401  (slow: load Blender only for valid input)
-    import manylights
     import manylights.exr
     from . import engine
     from . import register
@@ -223,13 +225,20 @@ def _write_preview(bpy, scene, png):
 def main(argv=None) -> int:
     args = parser().parse_args(argv)
     try:
-        return run(args)
+        code = run(args)
     except UserError as exc:
         sys.stderr.write(f"manylights: error: {exc}\n")
-        return 2
+        code = 2
     except KeyboardInterrupt:
         sys.stderr.write("manylights: interrupted\n")
-        return 130
+        code = 130
+    if "bpy" in sys.modules:
+        # Blender as a module can crash while the interpreter tears it down (seen with bpy 4.2:
+        # SIGSEGV after a finished render); the work is done and written, so leave directly.
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    return code
 
 
 if __name__ == "__main__":

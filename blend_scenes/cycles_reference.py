@@ -65,7 +65,8 @@ def render_channels(scene) -> dict:
     to a multilayer EXR; every channel by its full name, (H, W) each, row 0 = top."""
     from manylights import exr
     settings = scene.render.image_settings
-    settings.media_type = "MULTI_LAYER_IMAGE"
+    if hasattr(settings, "media_type"):  # Blender 5: choose the kind of file first
+        settings.media_type = "MULTI_LAYER_IMAGE"
     settings.file_format = "OPEN_EXR_MULTILAYER"
     settings.color_depth = "32"
     with tempfile.TemporaryDirectory() as tmp:

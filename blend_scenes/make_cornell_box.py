@@ -22,6 +22,8 @@ GREEN = (0.14, 0.45, 0.091)
 
 def diffuse(name, color):
     mat = bpy.data.materials.new(name)
+    if mat.node_tree is None:  # Blender < 5 makes node trees on request
+        mat.use_nodes = True
     tree = mat.node_tree
     tree.nodes.clear()
     out = tree.nodes.new("ShaderNodeOutputMaterial")
@@ -82,6 +84,8 @@ def build():
     scene.camera = cob
 
     world = bpy.data.worlds.new("Black")
+    if world.node_tree is None:
+        world.use_nodes = True
     world.node_tree.nodes["Background"].inputs["Color"].default_value = (0, 0, 0, 1)
     scene.world = world
 

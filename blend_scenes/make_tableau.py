@@ -21,6 +21,8 @@ from make_cornell_box import diffuse  # noqa: E402
 
 def principled(name, color, roughness, metallic=0.0):
     mat = bpy.data.materials.new(name)
+    if mat.node_tree is None:  # Blender < 5 makes node trees on request
+        mat.use_nodes = True
     node = mat.node_tree.nodes["Principled BSDF"]
     node.inputs["Base Color"].default_value = (*color, 1.0)
     node.inputs["Roughness"].default_value = roughness
@@ -58,6 +60,8 @@ def build():
     add(bpy.context.object, principled("Brass", (0.9, 0.7, 0.4), 0.4, metallic=1.0))
 
     world = bpy.data.worlds.new("Forest")
+    if world.node_tree is None:
+        world.use_nodes = True
     tree = world.node_tree
     bg = tree.nodes["Background"]
     env = tree.nodes.new("ShaderNodeTexEnvironment")

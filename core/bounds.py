@@ -15,6 +15,10 @@ between a fixed axis and those directions is at least ∠(axis, c − x) − asi
 the receiver cosine bound, the emitter cosine bound (minus the normal cone's half-angle) and the
 glossy lobe's: the angle between h and N is at least half the angle between wi and the mirror
 direction (materials.py), so D_GGX is bounded at that half-angle, with G2 ≤ 1 and F ≤ 1.
+The box itself gives a second bound on those cosines, tight for flat clusters (an area light, a
+wall of VPLs): over the box, a·(p − x) is at most a·(c − x) + Σ|a_i| h_i (its support function,
+h the half-extents), and |p − x| ≥ d_min, so cos ≤ that / d_min; a normal cone of half-angle β
+turns a cosine bound k into k cos β + sin β. Each cosine takes the smaller of its two bounds.
 Luminance is a positive weighting of RGB, so Y(M ⊙ G I) ≤ max_c(M_c) · G · Y(I) for each light
 and the sum over the cluster follows.
 """
@@ -36,6 +40,13 @@ def _angle(a: np.ndarray, v: np.ndarray, vlen: np.ndarray) -> np.ndarray:
 def box_distance2(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     d = np.maximum(np.maximum(lo - x, x - hi), 0.0)
     return np.einsum("nd,nd->n", d, d)
+
+
+def support_cos(a, v, h, dmin, far):
+    """Upper bound of cos∠(a, (c + u) − x) over offsets |u_i| ≤ h_i, v = c − x: the largest a·
+    over the box divided by the least distance (1 where the box touches x)."""
+    z = np.einsum("nd,nd->n", a, v) + np.einsum("nd,nd->n", np.abs(a), h)
+    return np.where(far, np.clip(z / np.maximum(dmin, 1e-30), -1.0, 1.0), 1.0)
 
 
 def cluster_bound(kind: str, x, N, wo, R, kd_max, spec, lo, hi, axis, cos_cone, lum, soft2, clamp,
@@ -62,6 +73,9 @@ def cluster_bound(kind: str, x, N, wo, R, kd_max, spec, lo, hi, axis, cos_cone, 
         theta_n = np.maximum(_angle(N, v, D) - spread, 0.0)
         theta_r = np.maximum(_angle(R, v, D) - spread, 0.0)
         d2 = box_distance2(x, lo, hi)
+        h = (hi - lo) * 0.5
+        dmin = np.sqrt(d2)
+        far = dmin > 1e-12
         if kind == "omni":
             with np.errstate(divide="ignore"):
                 G = 1.0 / (d2 + soft2)
@@ -69,10 +83,17 @@ def cluster_bound(kind: str, x, N, wo, R, kd_max, spec, lo, hi, axis, cos_cone, 
             # emitter side: directions from the box to x, against the normal cone
             theta_l = np.maximum(_angle(axis, -v, D) - spread - np.arccos(np.clip(cos_cone, -1, 1)), 0.0)
             cos_l = np.where(theta_l < HALF_PI, np.cos(theta_l), 0.0)
+            k = support_cos(axis, -v, h, dmin, far)  # emitter cosine bound from the box
+            cb = np.clip(cos_cone, -1, 1)
+            sb = np.sqrt(np.maximum(0.0, 1 - cb * cb))
+            cone_k = np.where(cb > 0, np.minimum(1.0, k * cb + sb), 1.0)
+            cos_l = np.maximum(np.minimum(cos_l, cone_k), 0.0)
             with np.errstate(divide="ignore", invalid="ignore"):
                 G = np.where(cos_l > 0, cos_l / d2, 0.0)
             G = np.minimum(G, clamp)
     cos_n = np.where(theta_n < HALF_PI, np.cos(theta_n), 0.0)
+    if kind != "directional":
+        cos_n = np.maximum(np.minimum(cos_n, support_cos(N, v, h, dmin, far)), 0.0)
     M = kd_max * cos_n
     if spec is not None:
         alpha, k = spec

@@ -14,6 +14,8 @@ def diffuse_material(name, color):
 
 def shader_material(name, bl_idname, **inputs):
     mat = bpy.data.materials.new(name)
+    if mat.node_tree is None:  # Blender < 5 makes node trees on request
+        mat.use_nodes = True
     tree = mat.node_tree
     tree.nodes.clear()
     out = tree.nodes.new("ShaderNodeOutputMaterial")
@@ -71,6 +73,8 @@ def light(kind, location=(0, 0, 2), rotation_deg=(0, 0, 0), **props):
 
 def black_world(color=(0, 0, 0), strength=1.0):
     w = bpy.data.worlds.new("World")
+    if w.node_tree is None:
+        w.use_nodes = True
     bg = w.node_tree.nodes["Background"]
     bg.inputs["Color"].default_value = (*color, 1)
     bg.inputs["Strength"].default_value = strength

@@ -23,3 +23,17 @@ def bpy(bpy_module):
     """A clean, empty Blender scene for each test."""
     bpy_module.ops.wm.read_factory_settings(use_empty=True)
     yield bpy_module
+
+
+@pytest.fixture(scope="session")
+def cornell_blend(bpy_module, tmp_path_factory):
+    """The bundled Cornell box; on a Blender older than the one that saved it (5.0 files do not
+    open in 4.x), the same scene rebuilt by its script."""
+    path = os.path.join(ROOT, "blend_scenes", "cornell_box.blend")
+    if bpy_module.app.version >= (5, 0, 0):
+        return path
+    import make_cornell_box
+    out = str(tmp_path_factory.mktemp("scenes") / "cornell_box.blend")
+    make_cornell_box.build()
+    bpy_module.ops.wm.save_as_mainfile(filepath=out)
+    return out

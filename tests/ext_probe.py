@@ -23,7 +23,8 @@ scene = bpy.context.scene
 scene.render.engine = "MANYLIGHTS"
 scene.render.resolution_x = scene.render.resolution_y = 32
 scene.manylights.light_budget, scene.manylights.bounces = 64, 0
-scene.render.image_settings.media_type = "MULTI_LAYER_IMAGE"
+if hasattr(scene.render.image_settings, "media_type"):
+    scene.render.image_settings.media_type = "MULTI_LAYER_IMAGE"
 scene.render.image_settings.file_format = "OPEN_EXR_MULTILAYER"
 scene.render.filepath = out_exr
 bpy.ops.render.render(write_still=True)

@@ -21,9 +21,9 @@ def run(*args, timeout=120):
     return subprocess.run(CLI + list(args), capture_output=True, text=True, timeout=timeout, cwd=ROOT)
 
 
-def test_render_writes_exr_stats_and_one_summary_line(tmp_path):
+def test_render_writes_exr_stats_and_one_summary_line(tmp_path, cornell_blend):
     out, stats, png = tmp_path / "cb.exr", tmp_path / "st.json", tmp_path / "cb.png"
-    r = run("render", CORNELL, "-o", str(out), "--resolution", "40x30", "--lights", "100", "--bounces", "0",
+    r = run("render", cornell_blend, "-o", str(out), "--resolution", "40x30", "--lights", "100", "--bounces", "0",
             "--stats", str(stats), "--preview", str(png), "--seed", "3")
     assert r.returncode == 0, r.stderr
     assert len(r.stdout.strip().splitlines()) == 1 and "cornell_box.blend 40x30 brute" in r.stdout
@@ -62,8 +62,8 @@ def test_scene_without_camera_is_refused(tmp_path, bpy):
     assert r.returncode == 2 and "no camera" in r.stderr and "Traceback" not in r.stderr
 
 
-def test_ctrl_c_cancels_cleanly(tmp_path):
-    p = subprocess.Popen(CLI + ["render", CORNELL, "-o", str(tmp_path / "x.exr"), "--lights", "100000",
+def test_ctrl_c_cancels_cleanly(tmp_path, cornell_blend):
+    p = subprocess.Popen(CLI + ["render", cornell_blend, "-o", str(tmp_path / "x.exr"), "--lights", "100000",
                                 "--bounces", "0"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                          cwd=ROOT)
     time.sleep(6)  # Blender loaded, render under way (it would take minutes)

@@ -37,8 +37,12 @@ def test_aovs_arrive_in_the_multilayer_exr_and_cutsize_is_the_light_count(bpy):
 def test_passes_are_registered_for_the_compositor(bpy):
     scene = bs.stage(8, 8)
     scene.render.engine = "MANYLIGHTS"
-    tree = bpy.data.node_groups.new("Compositor", "CompositorNodeTree")
-    scene.compositing_node_group = tree
+    if hasattr(scene, "compositing_node_group"):  # Blender 5
+        tree = bpy.data.node_groups.new("Compositor", "CompositorNodeTree")
+        scene.compositing_node_group = tree
+    else:
+        scene.use_nodes = True
+        tree = scene.node_tree
     node = tree.nodes.new("CompositorNodeRLayers")  # Blender asks update_render_passes for its sockets
     outputs = [o.name for o in node.outputs if o.enabled]
     assert "CutSize" in outputs and "Error" in outputs, outputs
@@ -193,14 +197,15 @@ def test_cancel_stops_within_a_second(bpy):
     assert H.last_error == "cancelled" and H.last_frame is None
 
 
-def test_blender_command_line_equivalent_writes_the_exr(bpy, tmp_path):
+def test_blender_command_line_equivalent_writes_the_exr(bpy, tmp_path, cornell_blend):
     """`blender --background cornell_box.blend -E MANYLIGHTS -f 1`, through bpy."""
-    bpy.ops.wm.open_mainfile(filepath=CORNELL)
+    bpy.ops.wm.open_mainfile(filepath=cornell_blend)
     scene = bpy.context.scene
     scene.render.engine = "MANYLIGHTS"
     scene.render.resolution_x = scene.render.resolution_y = 32
     scene.manylights.light_budget, scene.manylights.bounces = 64, 0
-    scene.render.image_settings.media_type = "MULTI_LAYER_IMAGE"
+    if hasattr(scene.render.image_settings, "media_type"):
+        scene.render.image_settings.media_type = "MULTI_LAYER_IMAGE"
     scene.render.image_settings.file_format = "OPEN_EXR_MULTILAYER"
     scene.render.filepath = str(tmp_path / "frame_")
     scene.frame_set(1)

@@ -35,13 +35,13 @@ def test_zip_holds_the_addon_and_wheels_only(extension_zip):
     assert any(w.startswith("wheels/manylights-") for w in wheels)
 
 
-def test_installs_renders_and_uninstalls_cleanly(extension_zip, tmp_path):
+def test_installs_renders_and_uninstalls_cleanly(extension_zip, tmp_path, cornell_blend):
     home = tmp_path / "home"
     home.mkdir()
     out = tmp_path / "cornell.exr"
     env = dict(os.environ, HOME=str(home))
     r = subprocess.run([sys.executable, os.path.join(ROOT, "tests", "ext_probe.py"), str(extension_zip),
-                        os.path.join(ROOT, "blend_scenes", "cornell_box.blend"), ROOT, str(out)],
+                        cornell_blend, ROOT, str(out)],
                        capture_output=True, text=True, timeout=300, env=env, cwd=str(tmp_path))
     line = [x for x in r.stdout.splitlines() if x.startswith("PROBE ")]
     assert r.returncode == 0 and line, r.stdout[-2000:] + r.stderr[-2000:]
