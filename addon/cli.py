@@ -152,7 +152,8 @@ def run(args) -> int:
     if args.method is not None and args.method not in manylights.METHODS:
         raise UserError(f"method {args.method!r} is not available (available: {', '.join(manylights.METHODS)})")
 
-    import bpy  # noqa: F401  (slow: load Blender only for valid input)
+    with _quiet_stdout():  # newer Blenders log their colour management set-up on import
+        import bpy  # noqa: F401  (slow: load Blender only for valid input)
     import manylights.exr
     from . import engine
     from . import register

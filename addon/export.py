@@ -110,10 +110,26 @@ def _light_power(data) -> np.ndarray:
     return np.array(data.color[:3], np.float64) * data.energy * (2.0 ** exposure)
 
 
+def _light_nodes_matter(tree) -> bool:
+    """A light's node tree changes the light unless it is the default Emission (white, strength 1)
+    into the output, which newer Blenders give every light."""
+    if tree is None:
+        return False
+    kinds = {n.bl_idname for n in tree.nodes}
+    if not kinds <= {"ShaderNodeEmission", "ShaderNodeOutputLight"}:
+        return True
+    for n in tree.nodes:
+        if n.bl_idname == "ShaderNodeEmission":
+            c, st = n.inputs["Color"], n.inputs["Strength"]
+            if c.is_linked or st.is_linked or abs(st.default_value - 1) > 1e-6 or min(c.default_value[:3]) < 1 - 1e-6:
+                return True
+    return False
+
+
 def export_light(ob, matrix, scene_out, warn):
     data = ob.data
     name = ob.name
-    if getattr(data, "use_nodes", False):
+    if getattr(data, "use_nodes", False) and _light_nodes_matter(data.node_tree):
         warn(f"light '{name}': light node trees are not modelled")
     if not getattr(data, "use_shadow", True):
         warn(f"light '{name}': 'Cast Shadow' off is not modelled; it casts shadows")
