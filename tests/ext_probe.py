@@ -41,4 +41,13 @@ seen["after_disable"] = {
 }
 bpy.ops.preferences.addon_enable(module="bl_ext.user_default.manylights")
 seen["re_enabled"] = hasattr(bpy.types.Scene, "manylights")
+repos = list(bpy.context.preferences.extensions.repos)
+index = next(i for i, r in enumerate(repos) if r.module == "user_default")
+bpy.ops.extensions.package_uninstall(repo_index=index, pkg_id="manylights")
+seen["after_uninstall"] = {
+    "engine_class": hasattr(bpy.types, "ManyLightsRenderEngine"),
+    "scene_property": hasattr(bpy.types.Scene, "manylights"),
+    "installed": "bl_ext.user_default.manylights" in bpy.context.preferences.addons,
+    "files_left": os.path.isdir(os.path.join(repos[index].directory, "manylights")),
+}
 print("PROBE " + json.dumps(seen))

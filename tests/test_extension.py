@@ -49,6 +49,8 @@ def test_installs_renders_and_uninstalls_cleanly(extension_zip, tmp_path, cornel
     assert seen["enabled"] and seen["rendered"] and seen["enabled_twice"] and seen["re_enabled"]
     assert seen["core_file"].startswith(str(home)), seen["core_file"]  # the bundled wheel, not the checkout
     assert seen["after_disable"] == {"engine_class": False, "scene_property": False, "panels": [], "borrowed": []}
+    assert seen["after_uninstall"] == {"engine_class": False, "scene_property": False, "installed": False,
+                                       "files_left": False}
     img = exr.read_pass(out, "Combined")
     assert img.shape == (32, 32, 4) and img[..., :3].max() > 0
     assert exr.read_pass(out, "CutSize").max() == 64
