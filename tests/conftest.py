@@ -37,3 +37,20 @@ def cornell_blend(bpy_module, tmp_path_factory):
     make_cornell_box.build()
     bpy_module.ops.wm.save_as_mainfile(filepath=out)
     return out
+
+
+_exit_status = {}
+
+
+def pytest_sessionfinish(session, exitstatus):
+    _exit_status["code"] = int(exitstatus)
+
+
+def pytest_unconfigure(config):
+    """bpy 4.2 crashes (SIGSEGV) while the interpreter tears it down, after every test has run
+    and reported; leave directly with pytest's own exit status there."""
+    bpy = sys.modules.get("bpy")
+    if bpy is not None and bpy.app.version < (5, 0, 0) and "code" in _exit_status:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(_exit_status["code"])
