@@ -89,31 +89,35 @@ def build():
     world.node_tree.nodes["Background"].inputs["Color"].default_value = (0, 0, 0, 1)
     scene.world = world
 
-    r = scene.render
-    r.resolution_x, r.resolution_y, r.resolution_percentage = 256, 256, 100
-    r.engine = "MANYLIGHTS" if hasattr(scene, "manylights") else "CYCLES"
-    scene.view_settings.view_transform = "Standard"
-    scene.cycles.diffuse_bounces = 4
-    scene.cycles.max_bounces = 4
-    scene.cycles.glossy_bounces = 0
-    scene.cycles.transmission_bounces = 0
-    scene.cycles.volume_bounces = 0
-    scene.cycles.transparent_max_bounces = 0
+    render_settings(scene, 256, 256, bounces=4)
     return scene
 
 
-def main(argv):
-    out = argv[0] if argv else os.path.join(HERE, "cornell_box.blend")
+def render_settings(scene, width, height, bounces):
+    """Resolution, engine, view transform, and Light Paths: `bounces` diffuse bounces, none of
+    the kinds the core does not model (the bundled scenes share these)."""
+    r = scene.render
+    r.resolution_x, r.resolution_y, r.resolution_percentage = width, height, 100
+    r.engine = "MANYLIGHTS" if hasattr(scene, "manylights") else "CYCLES"
+    scene.view_settings.view_transform = "Standard"
+    c = scene.cycles
+    c.diffuse_bounces = c.max_bounces = bounces
+    c.glossy_bounces = c.transmission_bounces = c.volume_bounces = c.transparent_max_bounces = 0
+
+
+def save(build_fn, default_name, argv):
+    """Build a scene and save it (to argv[0], or blend_scenes/default_name)."""
+    out = argv[0] if argv else os.path.join(HERE, default_name)
     sys.path.insert(0, os.path.dirname(HERE))
     try:  # store the Many Lights settings and engine in the file when the add-on is at hand
         import manylights_addon
         manylights_addon.register()
     except Exception:  # noqa: BLE001 - the scene is valid without it
         pass
-    build()
+    build_fn()
     bpy.ops.wm.save_as_mainfile(filepath=os.path.abspath(out), compress=True)
     print(f"wrote {out}")
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    save(build, "cornell_box.blend", sys.argv[1:])

@@ -16,7 +16,7 @@ import bpy
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
-from make_cornell_box import diffuse  # noqa: E402
+from make_cornell_box import diffuse, render_settings, save  # noqa: E402
 
 
 def principled(name, color, roughness, metallic=0.0):
@@ -85,28 +85,9 @@ def build():
     scene.collection.objects.link(cob)
     scene.camera = cob
 
-    r = scene.render
-    r.resolution_x, r.resolution_y, r.resolution_percentage = 320, 240, 100
-    r.engine = "MANYLIGHTS" if hasattr(scene, "manylights") else "CYCLES"
-    scene.view_settings.view_transform = "Standard"
-    scene.cycles.diffuse_bounces = 2
-    scene.cycles.max_bounces = 2
-    scene.cycles.glossy_bounces = 0
+    render_settings(scene, 320, 240, bounces=2)
     return scene
 
 
-def main(argv):
-    out = argv[0] if argv else os.path.join(HERE, "tableau.blend")
-    sys.path.insert(0, os.path.dirname(HERE))
-    try:
-        import manylights_addon
-        manylights_addon.register()
-    except Exception:  # noqa: BLE001 - the scene is valid without it
-        pass
-    build()
-    bpy.ops.wm.save_as_mainfile(filepath=os.path.abspath(out), compress=True)
-    print(f"wrote {out}")
-
-
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    save(build, "tableau.blend", sys.argv[1:])
