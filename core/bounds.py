@@ -17,8 +17,9 @@ glossy lobe's: the angle between h and N is at least half the angle between wi a
 direction (materials.py), so D_GGX is bounded at that half-angle, with G2 ≤ 1 and F ≤ 1.
 The box itself gives a second bound on those cosines, tight for flat clusters (an area light, a
 wall of VPLs): over the box, a·(p − x) is at most a·(c − x) + Σ|a_i| h_i (its support function,
-h the half-extents), and |p − x| ≥ d_min, so cos ≤ that / d_min; a normal cone of half-angle β
-turns a cosine bound k into k cos β + sin β. Each cosine takes the smaller of its two bounds.
+h the half-extents), and d_min ≤ |p − x| ≤ d_max, so cos ≤ that / d_min (or / d_max when it is
+negative); a normal cone of half-angle β turns an angle bound acos k into acos k − β. Each cosine
+takes the smaller of its two bounds.
 Luminance is a positive weighting of RGB, so Y(M ⊙ G I) ≤ max_c(M_c) · G · Y(I) for each light
 and the sum over the cluster follows.
 """
@@ -43,10 +44,13 @@ def box_distance2(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
 
 
 def support_cos(a, v, h, dmin, far):
-    """Upper bound of cos∠(a, (c + u) − x) over offsets |u_i| ≤ h_i, v = c − x: the largest a·
-    over the box divided by the least distance (1 where the box touches x)."""
+    """Upper bound of cos∠(a, (c + u) − x) over offsets |u_i| ≤ h_i, v = c − x: the largest
+    a·(p − x) over the box, z, divided by the least distance when z ≥ 0 and by the largest when
+    z < 0 (1 where the box touches x)."""
     z = np.einsum("nd,nd->n", a, v) + np.einsum("nd,nd->n", np.abs(a), h)
-    return np.where(far, np.clip(z / np.maximum(dmin, 1e-30), -1.0, 1.0), 1.0)
+    dmax = np.sqrt(np.einsum("nd,nd->n", v, v)) + np.sqrt(np.einsum("nd,nd->n", h, h))
+    k = np.where(z >= 0, z / np.maximum(dmin, 1e-30), z / np.maximum(dmax, 1e-30))
+    return np.where(far, np.clip(k, -1.0, 1.0), 1.0)
 
 
 def cluster_bound(kind: str, x, N, wo, R, kd_max, spec, lo, hi, axis, cos_cone, lum, soft2, clamp,
@@ -83,10 +87,11 @@ def cluster_bound(kind: str, x, N, wo, R, kd_max, spec, lo, hi, axis, cos_cone, 
             # emitter side: directions from the box to x, against the normal cone
             theta_l = np.maximum(_angle(axis, -v, D) - spread - np.arccos(np.clip(cos_cone, -1, 1)), 0.0)
             cos_l = np.where(theta_l < HALF_PI, np.cos(theta_l), 0.0)
-            k = support_cos(axis, -v, h, dmin, far)  # emitter cosine bound from the box
-            cb = np.clip(cos_cone, -1, 1)
-            sb = np.sqrt(np.maximum(0.0, 1 - cb * cb))
-            cone_k = np.where(cb > 0, np.minimum(1.0, k * cb + sb), 1.0)
+            # emitter cosine from the box: the axis is at least acos(k) from every direction to x,
+            # so a normal in the cone is at least acos(k) − β from it
+            k = support_cos(axis, -v, h, dmin, far)
+            theta_k = np.arccos(k) - np.arccos(np.clip(cos_cone, -1, 1))
+            cone_k = np.where(theta_k < HALF_PI, np.cos(np.maximum(theta_k, 0.0)), 0.0)
             cos_l = np.maximum(np.minimum(cos_l, cone_k), 0.0)
             with np.errstate(divide="ignore", invalid="ignore"):
                 G = np.where(cos_l > 0, cos_l / d2, 0.0)

@@ -1,5 +1,7 @@
 """Property tests: a cluster's bound is ≥ the unshadowed contribution of every light inside it,
 for every light kind and material, over thousands of random receivers and clusters."""
+import zlib
+
 import numpy as np
 import pytest
 
@@ -55,10 +57,11 @@ def node_fields(kind, pos, nrm, soft2, clampv):
 @pytest.mark.parametrize("kind", ["omni", "oriented", "directional"])
 @pytest.mark.parametrize("mat", list(MATERIALS))
 @pytest.mark.parametrize("indirect", [False, True])
-def test_bound_covers_every_light_in_the_cluster(kind, mat, indirect):
+@pytest.mark.parametrize("seed", range(3))
+def test_bound_covers_every_light_in_the_cluster(kind, mat, indirect, seed):
     if indirect and kind != "oriented":
         pytest.skip("only oriented lights are VPLs")
-    rng = np.random.default_rng(hash((kind, mat, indirect)) % 2**32)
+    rng = np.random.default_rng(zlib.crc32(f"{kind}/{mat}/{indirect}/{seed}".encode()))
     x, N, wo, pos, nrm, I = random_case(kind, rng)
     n, L = pos.shape[:2]
     soft2 = rng.choice([0.0, 0.01], size=(n, L)) if kind == "omni" else np.zeros((n, L))
