@@ -47,14 +47,17 @@ def shadow_rays(ctx, P, Ng, wi, dist, live):
     return visible.reshape(K, L), len(flat)
 
 
-def shade_block(ctx, P, N, Ng, wo, pm, kind, sl):
-    """Shadowed contribution (K, 3) of lights `sl` of `kind` at K points; returns (rgb, rays)."""
+def block_terms(ctx, P, N, Ng, wo, pm, kind, sl):
+    """Per-light terms of lights `sl` of `kind` at K points, shadowed: the diffuse weight W (K, L)
+    (G · cos · V; the diffuse contribution is kd/π ⊙ W I), the glossy points' RGB lobe times
+    G · V (Kg, L, 3) or None, the lights' intensities I (L, 3) and the shadow rays cast."""
     wi, dist, G = incident(ctx.lights, kind, sl, P, ctx.far)
     I = intensities(ctx.lights, kind, sl).astype(np.float64)
     cos_i = cosine(N, wi)
     W = G * cos_i  # (K, L), the diffuse lobe's scalar weight
     glossy = pm.glossy
     live = W > 0
+    spec = None
     has_vpls = kind == "oriented" and np.any(ctx.lights.ori_indirect[sl] > 0)
     if pm.any_glossy:
         spec = glossy_term(pm.take(glossy), N[glossy], wo[glossy], wi[glossy], cos_i[glossy])
@@ -64,10 +67,17 @@ def shade_block(ctx, P, N, Ng, wo, pm, kind, sl):
         live[glossy] |= np.any(spec > 0, axis=2)
     visible, rays = shadow_rays(ctx, P, Ng, wi, dist, live)
     W *= visible
-    rgb = (pm.kd / np.float32(np.pi)).astype(np.float64) * (W.astype(np.float64) @ I)
-    if pm.any_glossy:
+    if spec is not None:
         spec *= visible[glossy][..., None]
-        rgb[glossy] += np.einsum("kld,ld->kd", spec.astype(np.float64), I)
+    return W, spec, I, rays
+
+
+def shade_block(ctx, P, N, Ng, wo, pm, kind, sl):
+    """Shadowed contribution (K, 3) of lights `sl` of `kind` at K points; returns (rgb, rays)."""
+    W, spec, I, rays = block_terms(ctx, P, N, Ng, wo, pm, kind, sl)
+    rgb = (pm.kd / np.float32(np.pi)).astype(np.float64) * (W.astype(np.float64) @ I)
+    if spec is not None:
+        rgb[pm.glossy] += np.einsum("kld,ld->kd", spec.astype(np.float64), I)
     return rgb, rays
 
 

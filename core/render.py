@@ -12,7 +12,7 @@ from dataclasses import dataclass, field, asdict
 
 import numpy as np
 
-from . import brute, lightcuts, sampling, vpl
+from . import brute, lightcuts, mrcs, sampling, vpl
 from .camera import eye_rays, shade_hits
 from .frame import Frame
 from .lights import build_light_set, light_key, LightSet
@@ -20,7 +20,7 @@ from .materials import MaterialTable
 from .scene import Scene
 from .tracer import Tracer, default_threads
 
-METHODS = {"brute": brute.integrate, "lightcuts": lightcuts.integrate}
+METHODS = {"brute": brute.integrate, "lightcuts": lightcuts.integrate, "mrcs": mrcs.integrate}
 
 
 class RenderError(Exception):
@@ -55,6 +55,8 @@ class Settings:
             raise RenderError(f"the light budget must be at least 1, got {self.lights}")
         if not (self.threshold > 0):
             raise RenderError(f"the error threshold must be positive, got {self.threshold}")
+        if self.rows < 1 or self.columns < 1:
+            raise RenderError(f"rows and columns must be at least 1, got {self.rows} and {self.columns}")
         if self.max_cut < 1:
             raise RenderError(f"the maximum cut size must be at least 1, got {self.max_cut}")
         if self.bounces < 0:
@@ -82,6 +84,7 @@ class Context:
     pool: ThreadPoolExecutor | None = None
     stats: dict = field(default_factory=dict)
     _cache: dict = field(default_factory=dict)
+    tile_pixels: np.ndarray | None = None  # full-frame pixel index of each pixel of the current tile
 
     def cache(self, name, make):
         """Per-render data an integrator builds once (light trees), on first use."""
@@ -202,6 +205,7 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
             if not scene.world.transparent and not scene.world.is_black:
                 rgb[~hit] += scene.world.radiance(d[~hit])
             if len(pts):
+                ctx.tile_pixels = ys * scene.width + xs
                 c, cs, e, r = integrate(pts, ctx)
                 if settings.compensation and settings.clamp > 0 and n_vpl:
                     comp, r2 = compensate(pts, ys * scene.width + xs, ctx)

@@ -1,0 +1,247 @@
+"""Matrix row-column sampling (Hašan, Pellacini and Bala 2007).
+
+The image is a matrix A, one row per pixel, one column per light; it is the sum of the columns.
+1. Rows: r pixels, one in each cell of a jittered grid over the rendered region, computed fully
+   (every light, with shadow rays): the reduced matrix R (r × m), in luminance.
+2. Columns are clustered on their reduced columns ρ_j: about two thirds of the clusters by
+   importance (centres drawn ∝ ‖ρ_j‖, every column to the nearest centre direction ρ̂), the rest
+   by splitting the costliest cluster, cost(C) = Σ_{i,j∈C} ‖ρ_i‖‖ρ_j‖‖ρ̂_i − ρ̂_j‖² =
+   2(W² − ‖Σ w ρ̂‖²), at the weighted median of a random projection. Above 64 rows, ρ̂ are
+   projected onto 64 random directions first (Johnson–Lindenstrauss).
+3. Per cluster one light j is drawn ∝ ‖ρ_j‖ and its full column rendered, scaled by
+   Σ_C ‖ρ‖ / ‖ρ_j‖: a Monte Carlo estimate, unbiased for the given lights. The columns are
+   rendered by brute force over the c representatives, so VPL clamping and the rest apply as is.
+
+Dark columns: lights no sampled row sees (‖ρ_j‖ = 0) would never be drawn, losing what they give
+unsampled pixels. They get clusters of their own, contiguous runs along a Morton order of their
+positions, a tenth of the columns at most, with representatives drawn ∝ intensity (weight
+Σ_C Y(I)/Y(I_j)): still unbiased, just noisier there.
+
+Error AOV: the estimator's standard error relative to the estimate, computed exactly at each
+row from the clustering (Var = Σ_C (S_C Σ_{j∈C} ρ_j²/‖ρ_j‖ − (Σ_{j∈C} ρ_j)²)) and given to
+every pixel of the row's grid cell. It covers the lit clusters; dark clusters add variance the
+rows cannot see.
+"""
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+
+from . import brute, sampling
+from .camera import eye_rays, shade_hits
+from .lights import LightSet, KINDS
+from .lighttree import LUMA
+
+PROJECT_DIM = 64
+
+
+def _kind_offsets(ls):
+    off, out = 0, {}
+    for k in KINDS:
+        out[k] = (off, off + ls.count(k))
+        off += ls.count(k)
+    return out
+
+
+def _intensity_luma(ls):
+    return np.concatenate([ls.omni_I, ls.ori_I, ls.dir_E]).astype(np.float64) @ LUMA
+
+
+def _positions(ls):
+    return np.concatenate([ls.omni_pos, ls.ori_pos, ls.dir_dir]).astype(np.float64)
+
+
+def sample_rows(ctx, r, gen):
+    """Pixels of a jittered grid of about r cells over the region, and their cell shape."""
+    sc = ctx.scene
+    x0, y0, x1, y1 = sc.border or (0, 0, sc.width, sc.height)
+    w, h = x1 - x0, y1 - y0
+    gx = max(1, min(w, int(round(np.sqrt(r * w / h)))))
+    gy = max(1, min(h, int(round(r / gx))))
+    cx, cy = np.meshgrid(np.arange(gx), np.arange(gy))
+    cx, cy = cx.ravel(), cy.ravel()
+    u = gen.random((len(cx), 2))
+    px = x0 + np.minimum(((cx + u[:, 0]) * w / gx).astype(np.int64), w - 1)
+    py = y0 + np.minimum(((cy + u[:, 1]) * h / gy).astype(np.int64), h - 1)
+    return px, py, (gx, gy, x0, y0, w, h)
+
+
+def row_matrix(ctx, pts):
+    """Luminance of every light at the row points, with visibility: (r, m) float32, and rays."""
+    pm = ctx.materials.shading(pts.material, pts.N, pts.wo)
+    offsets = _kind_offsets(ctx.lights)
+    m = len(ctx.lights)
+    R = np.zeros((len(pts), m), np.float32)
+    kdl = (pm.kd / np.pi).astype(np.float64) * LUMA  # (K, 3)
+    rays = 0
+    for kind, sl in brute.light_slices(ctx.lights, brute.LIGHTS_PER_BLOCK):
+        W, spec, I, r = brute.block_terms(ctx, pts.P, pts.N, pts.Ng, pts.wo, pm, kind, sl)
+        lum = W * (kdl @ I.T)
+        if spec is not None:
+            lum[pm.glossy] += np.einsum("kld,ld->kl", spec.astype(np.float64), I * LUMA)
+        o = offsets[kind][0]
+        R[:, o + sl.start:o + sl.stop] = lum
+        rays += r
+    return R, rays
+
+
+def _morton(p):
+    lo, hi = p.min(0), p.max(0)
+    q = ((p - lo) / np.maximum(hi - lo, 1e-12) * 1023).astype(np.uint64)
+    code = np.zeros(len(p), np.uint64)
+    for bit in range(10):  # a loop over 10 bits, vectorised over lights
+        for axis in range(3):
+            code |= ((q[:, axis] >> np.uint64(bit)) & np.uint64(1)) << np.uint64(3 * bit + axis)
+    return code
+
+
+def cluster(R, c, gen):
+    """Cluster the columns of R (r, m) into at most c clusters of lit columns: labels (m,), -1
+    for dark columns, and the number of clusters."""
+    w = np.sqrt(np.einsum("km,km->m", R.astype(np.float64), R.astype(np.float64)))
+    lit = np.nonzero(w > 0)[0]
+    labels = np.full(R.shape[1], -1, np.int64)
+    if len(lit) == 0:
+        return labels, 0, w
+    X = R[:, lit].T.astype(np.float64) / w[lit, None]  # ρ̂, (n, r)
+    if X.shape[1] > PROJECT_DIM:
+        X = X @ (gen.normal(size=(X.shape[1], PROJECT_DIM)) / np.sqrt(PROJECT_DIM))
+        X /= np.maximum(np.linalg.norm(X, axis=1, keepdims=True), 1e-30)
+    wl = w[lit]
+    c = min(c, len(lit))
+    c1 = max(1, (2 * c) // 3)
+    centres = gen.choice(len(lit), size=c1, replace=False, p=wl / wl.sum())
+    lab = np.argmax(X @ X[centres].T, axis=1)
+    lab[centres] = np.arange(c1)
+    k = c1
+    sums = np.zeros((c, X.shape[1]))
+    W = np.zeros(c)
+    np.add.at(sums, lab, wl[:, None] * X)
+    W[:c1] = np.bincount(lab, weights=wl, minlength=c1)
+    cost = np.full(c, -np.inf)
+    cost[:c1] = 2 * (W[:c1] ** 2 - np.einsum("kd,kd->k", sums[:c1], sums[:c1]))
+    while k < c:  # one split per new cluster: a loop over clusters, vectorised over columns
+        big = int(np.argmax(cost[:k]))
+        members = np.nonzero(lab == big)[0]
+        if len(members) < 2 or cost[big] <= 0:
+            break
+        proj = X[members] @ gen.normal(size=X.shape[1])
+        order = np.argsort(proj)
+        cw = np.cumsum(wl[members][order])
+        cut = int(np.clip(np.searchsorted(cw, cw[-1] / 2), 1, len(members) - 1))
+        moved = members[order[cut:]]
+        lab[moved] = k
+        for cl in (big, k):
+            mem = lab == cl
+            sums[cl] = (wl[mem, None] * X[mem]).sum(0)
+            W[cl] = wl[mem].sum()
+            cost[cl] = 2 * (W[cl] ** 2 - sums[cl] @ sums[cl])
+        k += 1
+    labels[lit] = lab
+    return labels, k, w
+
+
+def _pick(labels, weight, n_clusters, gen):
+    """One member per cluster, ∝ weight: (member index, cluster total weight)."""
+    idx = np.nonzero(labels >= 0)[0]
+    order = idx[np.lexsort((idx, labels[idx]))]
+    lab = labels[order]
+    wts = weight[order]
+    starts = np.searchsorted(lab, np.arange(n_clusters))
+    ends = np.searchsorted(lab, np.arange(n_clusters), side="right")
+    keep = ends > starts
+    cum = np.cumsum(wts)
+    before = np.where(starts > 0, cum[np.maximum(starts - 1, 0)], 0.0)
+    total = cum[ends - 1] - before
+    u = before + gen.random(n_clusters) * total
+    pos = np.clip(np.searchsorted(cum, u, side="right"), starts, ends - 1)
+    return order[pos[keep]], total[keep]
+
+
+def prepare(ctx):
+    """The c weighted representative lights, and the per-row relative standard error."""
+    s = ctx.settings
+    ls = ctx.lights
+    gen = sampling.rng(s.seed, ctx.scene.frame, "mrcs")
+    px, py, grid = sample_rows(ctx, s.rows, gen)
+    o, d, far = eye_rays(ctx.scene.camera, ctx.scene.width, ctx.scene.height, px, py)
+    prim, dist, u, v = ctx.tracer.intersect(o, d, far)
+    hit, pts = shade_hits(ctx.scene, prim, u, v, o, d, dist)
+    t0 = time.perf_counter()
+    R, rays = row_matrix(ctx, pts)
+    t_rows = time.perf_counter() - t0
+    dark_all = np.all(R == 0, axis=0)
+    n_dark = int(dark_all.sum())
+    c_dark = 0 if n_dark == 0 else max(1, min(s.columns // 10, n_dark))
+    labels, k, w = cluster(R, max(1, s.columns - c_dark), gen)
+    reps, totals = _pick(labels, w, k, gen)
+    scale = totals / np.maximum(w[reps], 1e-300)
+    if c_dark:
+        dark = np.nonzero(dark_all)[0]
+        order = dark[np.argsort(_morton(_positions(ls)[dark]), kind="stable")]
+        dl = np.full(len(w), -1, np.int64)
+        dl[order] = np.arange(len(order)) * c_dark // len(order)
+        y = _intensity_luma(ls)
+        dreps, dtot = _pick(dl, y, c_dark, gen)
+        reps = np.concatenate([reps, dreps])
+        scale = np.concatenate([scale, dtot / np.maximum(y[dreps], 1e-300)])
+    reduced = subset(ls, reps, scale)
+    t_cluster = time.perf_counter() - t0 - t_rows
+    # relative standard error at each row, from the lit clusters
+    lit = labels >= 0
+    order = np.nonzero(lit)[0][np.argsort(labels[lit], kind="stable")]
+    lab = labels[order]
+    starts = np.searchsorted(lab, np.arange(k))
+    Rf = R[:, order].astype(np.float64)
+    A = np.add.reduceat(Rf * Rf / np.maximum(w[order], 1e-300), starts, axis=1)  # (r, k)
+    B = np.add.reduceat(Rf, starts, axis=1)
+    S = np.bincount(lab, weights=w[order], minlength=k)
+    var = np.maximum((A * S[None, :] - B * B).sum(axis=1), 0.0)
+    total = R.astype(np.float64).sum(axis=1)
+    rel = np.where(total > 0, np.sqrt(var) / np.maximum(total, 1e-300), 0.0)
+    cell_rel = np.zeros(grid[0] * grid[1])
+    cell_rel[pts.pixel] = rel  # rows are numbered by their grid cell
+    return {"lights": reduced, "columns": len(reps), "rows": len(pts), "cell_rel": cell_rel, "grid": grid,
+            "row_rays": rays, "rows_seconds": round(t_rows, 4), "cluster_seconds": round(t_cluster, 4)}
+
+
+def subset(ls: LightSet, idx: np.ndarray, scale: np.ndarray) -> LightSet:
+    """The lights `idx` (global column order: omni, oriented, directional), intensities × scale."""
+    offsets = _kind_offsets(ls)
+    parts = {}
+    for kind, (a, b) in offsets.items():
+        sel = (idx >= a) & (idx < b)
+        parts[kind] = (idx[sel] - a, scale[sel])
+    f = np.float32
+    (oi, os_), (ri, rs), (di, ds) = parts["omni"], parts["oriented"], parts["directional"]
+    return LightSet(
+        omni_pos=ls.omni_pos[oi], omni_I=(ls.omni_I[oi] * os_[:, None]).astype(f), omni_axis=ls.omni_axis[oi],
+        omni_cos=ls.omni_cos[oi], omni_smooth=ls.omni_smooth[oi], omni_soft2=ls.omni_soft2[oi],
+        ori_pos=ls.ori_pos[ri], ori_normal=ls.ori_normal[ri], ori_I=(ls.ori_I[ri] * rs[:, None]).astype(f),
+        ori_clamp=ls.ori_clamp[ri], ori_indirect=ls.ori_indirect[ri],
+        dir_dir=ls.dir_dir[di], dir_E=(ls.dir_E[di] * ds[:, None]).astype(f))
+
+
+def integrate(points, ctx):
+    """Returns rgb (K, 3), cut size (K,) = columns, relative standard error (K,), shadow rays."""
+    K = len(points)
+    if K == 0 or len(ctx.lights) == 0:
+        return np.zeros((K, 3)), np.zeros(K, np.float32), np.zeros(K, np.float32), 0
+    first = "mrcs" not in ctx._cache
+    prep = ctx.cache("mrcs", lambda: prepare(ctx))
+    sub = dataclasses.replace(ctx, lights=prep["lights"])
+    rgb, _, _, rays = brute.integrate(points, sub)
+    gx, gy, x0, y0, w, h = prep["grid"]
+    pix = ctx.tile_pixels[points.pixel]
+    px, py = pix % ctx.scene.width - x0, pix // ctx.scene.width - y0
+    cell = np.minimum(py * gy // h, gy - 1) * gx + np.minimum(px * gx // w, gx - 1)
+    err = prep["cell_rel"][cell].astype(np.float32)
+    if first:
+        rays += prep["row_rays"]
+        ctx.stats["mrcs_columns"] = prep["columns"]
+        ctx.stats["mrcs_rows"] = prep["rows"]
+        ctx.stats["mrcs_rows_seconds"] = prep["rows_seconds"]
+        ctx.stats["mrcs_cluster_seconds"] = prep["cluster_seconds"]
+    return rgb, np.full(K, prep["columns"], np.float32), err, rays

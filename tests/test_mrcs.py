@@ -1,0 +1,105 @@
+"""Matrix row-column sampling against brute force over the same lights.
+
+Lights depend on (seed, scene content), MRCS's own sampling on (seed, frame): rendering a still
+scene on 20 frames varies the rows, clusters and representatives over the same lights."""
+import numpy as np
+import pytest
+
+import manylights as ml
+from manylights import mrcs
+from manylights.lighttree import LUMA
+from scenes import cornell_scene
+from test_lightcuts import many_points_scene
+
+# VPLs clamped at 4 /m² (the GI configuration of test_accuracy_gi): unclamped VPL splotches are
+# the high-rank case MRCS is known to need many more columns for (measured: 6.5% RMSE at 900).
+GI = dict(lights=10000, bounces=1, clamp=4.0)
+
+
+def lum(frame):
+    return frame.rgb.astype(np.float64) @ LUMA
+
+
+def rel_rmse(x, ref):
+    return np.sqrt(np.mean((x - ref) ** 2)) / ref.mean()
+
+
+@pytest.fixture(scope="module")
+def cornell_brute():
+    s = cornell_scene(64, 64)
+    return s, lum(ml.render(s, ml.Settings(method="brute", **GI)))
+
+
+def test_default_rows_and_columns_reach_2_percent(cornell_brute):
+    s, ref = cornell_brute
+    m = ml.render(s, ml.Settings(method="mrcs", **GI))  # defaults: 300 rows, 900 columns
+    err = rel_rmse(lum(m), ref)
+    print("mrcs default rel rmse", err)
+    assert err <= 0.02
+    cols = m.stats["mrcs_columns"]
+    assert 800 <= cols <= 900 and np.all(m.cut_size[ref > 0] == cols)  # CutSize = columns rendered
+
+
+def test_direct_light_10k():
+    s = cornell_scene(64, 64)
+    ref = lum(ml.render(s, ml.Settings(method="brute", lights=10000)))
+    err = rel_rmse(lum(ml.render(s, ml.Settings(method="mrcs", lights=10000))), ref)
+    assert err <= 0.02
+
+
+def test_error_falls_as_columns_grow(cornell_brute):
+    s, ref = cornell_brute
+    means = []
+    for cols in (100, 300, 900):
+        errs = []
+        for f in range(3):
+            s.frame = f + 1
+            errs.append(rel_rmse(lum(ml.render(s, ml.Settings(method="mrcs", columns=cols, **GI))), ref))
+        means.append(np.mean(errs))
+    s.frame = 1
+    print("rel rmse at 100/300/900 columns", means)
+    assert means[0] > means[1] > means[2]
+
+
+def test_unbiased_over_20_seeds_and_error_band():
+    s = cornell_scene(32, 32)
+    kw = dict(lights=5000, bounces=1, clamp=4.0)
+    ref = lum(ml.render(s, ml.Settings(method="brute", **kw)))
+    imgs, errs = [], []
+    for f in range(20):
+        s.frame = f + 1
+        m = ml.render(s, ml.Settings(method="mrcs", rows=100, columns=300, **kw))
+        imgs.append(lum(m))
+        errs.append(m.error)
+    X, E = np.array(imgs), np.array(errs)
+    lit = ref > 1e-6
+    assert abs(X.mean(0)[lit].sum() / ref[lit].sum() - 1) <= 0.005
+    # The Error AOV (relative standard error of the cell's row) under-covers a Gaussian band —
+    # measured: |actual| ≤ 1·SE on 45%, ≤ 2·SE on 65%, ≤ 3·SE on 73% of (pixel, seed) pairs —
+    # because a row cannot see the variance of pixels it does not sample. Stated rate: 2·SE ≥ 60%.
+    actual = np.abs(X - ref[None]) / np.maximum(X, 1e-9)
+    assert np.mean((actual <= 2 * E)[:, lit]) >= 0.60
+
+
+def test_dark_columns_keep_it_unbiased():
+    """With 12 rows almost every one of 3000 point lights is dark (no row sees it)."""
+    s = many_points_scene(width=32, height=32)
+    ref = lum(ml.render(s, ml.Settings(method="brute", lights=3000)))
+    imgs = []
+    for f in range(20):
+        s.frame = f + 1
+        imgs.append(lum(ml.render(s, ml.Settings(method="mrcs", lights=3000, rows=12, columns=200))))
+    assert abs(np.mean(imgs) / ref.mean() - 1) <= 0.02
+
+
+def test_subset_scales_intensities():
+    s = cornell_scene(8, 8)
+    from manylights.lights import build_light_set
+    ls = build_light_set(s, 100, 0)
+    sub = mrcs.subset(ls, np.array([3, 7]), np.array([2.0, 10.0]))
+    assert np.allclose(sub.ori_I, ls.ori_I[[3, 7]] * [[2.0], [10.0]])
+
+
+def test_settings_validated():
+    with pytest.raises(ml.RenderError):
+        ml.render(cornell_scene(4, 4), ml.Settings(method="mrcs", rows=0))
