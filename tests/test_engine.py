@@ -226,3 +226,21 @@ def test_panels_show_only_for_this_engine(bpy):
     assert not ui.RENDER_PT_manylights.poll(Ctx)
     Ctx.engine = "MANYLIGHTS"
     assert ui.RENDER_PT_manylights.poll(Ctx)
+
+
+@pytest.mark.parametrize("method", ["lightcuts", "mrcs"])
+def test_scalable_methods_render_through_the_engine_with_their_aovs(bpy, method):
+    scene = bs.stage(48, 36)
+    bs.light("AREA", location=(0, -0.5, 2), energy=100.0, size=0.5)
+    scene.render.film_transparent = True
+    s = scene.manylights
+    s.method, s.rows, s.columns = method, 60, 120
+    out = bs.render_passes(scene)
+    chans = out["channels"]
+    hit = chans["ViewLayer.Combined.A"] > 0
+    cut, err = chans["ViewLayer.CutSize.X"][hit], chans["ViewLayer.Error.X"][hit]
+    if method == "lightcuts":
+        assert 1 <= cut.min() and cut.max() <= s.max_cut and len(np.unique(cut)) > 5
+    else:
+        assert np.all(cut == cut[0]) and 0 < cut[0] <= 120
+    assert np.all(np.isfinite(err)) and err.max() > 0 and hooks().last_frame.stats["method"] == method
