@@ -116,27 +116,31 @@ def cluster(R, c, gen):
     lab = np.argmax(X @ X[centres].T, axis=1)
     lab[centres] = np.arange(c1)
     k = c1
+    order = np.argsort(lab, kind="stable")
+    bounds_ = np.searchsorted(lab[order], np.arange(c1 + 1))
     sums = np.zeros((c, X.shape[1]))
     W = np.zeros(c)
-    np.add.at(sums, lab, wl[:, None] * X)
+    sums[:c1] = np.add.reduceat(wl[order, None] * X[order], bounds_[:-1], axis=0)  # every centre has itself
     W[:c1] = np.bincount(lab, weights=wl, minlength=c1)
     cost = np.full(c, -np.inf)
     cost[:c1] = 2 * (W[:c1] ** 2 - np.einsum("kd,kd->k", sums[:c1], sums[:c1]))
+    members = [order[bounds_[i]:bounds_[i + 1]] for i in range(c1)]  # per cluster, split as we go
     while k < c:  # one split per new cluster: a loop over clusters, vectorised over columns
         big = int(np.argmax(cost[:k]))
-        members = np.nonzero(lab == big)[0]
-        if len(members) < 2 or cost[big] <= 0:
+        mem = members[big]
+        if len(mem) < 2 or cost[big] <= 0:
             break
-        proj = X[members] @ gen.normal(size=X.shape[1])
-        order = np.argsort(proj)
-        cw = np.cumsum(wl[members][order])
-        cut = int(np.clip(np.searchsorted(cw, cw[-1] / 2), 1, len(members) - 1))
-        moved = members[order[cut:]]
+        proj = X[mem] @ gen.normal(size=X.shape[1])
+        srt = np.argsort(proj)
+        cw = np.cumsum(wl[mem][srt])
+        cut = int(np.clip(np.searchsorted(cw, cw[-1] / 2), 1, len(mem) - 1))
+        members[big], moved = mem[srt[:cut]], mem[srt[cut:]]
+        members.append(moved)
         lab[moved] = k
         for cl in (big, k):
-            mem = lab == cl
-            sums[cl] = (wl[mem, None] * X[mem]).sum(0)
-            W[cl] = wl[mem].sum()
+            m_ = members[cl]
+            sums[cl] = wl[m_] @ X[m_]
+            W[cl] = wl[m_].sum()
             cost[cl] = 2 * (W[cl] ** 2 - sums[cl] @ sums[cl])
         k += 1
     labels[lit] = lab
