@@ -119,7 +119,8 @@ def compensate(points, pixel_ids, ctx):
     """Bias compensation for clamped VPLs (Kollig & Keller 2004), one level: from each shading
     point, cosine-distributed rays find the surfaces y that light it; where the clamp cut the
     coupling cos_y/d² down to b, the share max(0, 1 − b d²/cos_y) of y's outgoing radiance (its
-    light from every point light, computed as at any shading point) is added back, times kd."""
+    light from every point light, by brute force or, for the scalable methods, by lightcuts) is
+    added back, times kd."""
     s = ctx.settings
     S = s.compensation
     K = len(points)
@@ -142,7 +143,9 @@ def compensate(points, pixel_ids, ctx):
     if np.any(keep):
         sel = np.nonzero(keep)[0]
         sub = ys.take(sel)
-        L, _, _, rays = METHODS["brute"](sub, ctx)
+        # y's light by brute force under brute force, by lightcuts under the scalable methods
+        gather = METHODS["brute"] if s.method == "brute" else METHODS["lightcuts"]
+        L, _, _, rays = gather(sub, ctx)
         L += ctx.materials.emission[sub.material]
         owner = rep[sub.pixel]
         kd = ctx.materials.shading(points.material, points.N, points.wo).kd.astype(np.float64)

@@ -1,0 +1,163 @@
+"""Error versus time of every method against Cycles, per bundled scene, in one run.
+
+    .venv/bin/python bench/chart.py [--width 96] [--reference-samples 4096] [--scenes cornell_box,tableau]
+
+For each scene (blend_scenes/*.blend, at --width with its aspect): a converged Cycles reference
+(--reference-samples, two seeds, the scene's own diffuse bounces, settings of
+blend_scenes/cycles_reference.py), then Cycles at 4…1024 samples, brute force, lightcuts at
+ε = 0.5, 1, 2, 5, 10%, and MRCS at 100, 300, 900, 3000 columns — all in this process, one after
+the other. Relative RMSE (luminance, reference noise subtracted) against the Cycles reference
+versus wall time on a log–log chart, and a second panel of the many-light methods' error against
+brute force over the same lights. Writes bench/results/chart_<scene>.png, chart.csv and
+chart.md, with the equal-quality speed-up: the time Cycles needs to reach lightcuts' (ε = 2%)
+error, interpolated log–log, over lightcuts' time.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import os
+import sys
+import time
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+sys.path.insert(0, os.path.join(ROOT, "blend_scenes"))
+LUMA = np.array([0.2126, 0.7152, 0.0722])
+CYCLES_SAMPLES = (4, 16, 64, 256, 1024)
+THRESHOLDS = (0.005, 0.01, 0.02, 0.05, 0.1)
+COLUMNS = (100, 300, 900, 3000)
+
+
+def rel_rmse(x, ref, noise=0.0):
+    return float(np.sqrt(max(np.mean((x - ref) ** 2) - noise, 0.0)) / ref.mean())
+
+
+def run_scene(name, width, ref_spp):
+    import bpy
+    import cycles_reference as cr
+    bpy.ops.wm.open_mainfile(filepath=os.path.join(ROOT, "blend_scenes", f"{name}.blend"))
+    scene = bpy.context.scene
+    aspect = scene.render.resolution_y / scene.render.resolution_x
+    scene.render.resolution_x, scene.render.resolution_y = width, max(1, int(round(width * aspect)))
+    scene.render.resolution_percentage = 100
+    ml_settings = scene.manylights
+    bounces = int(min(scene.cycles.diffuse_bounces, scene.cycles.max_bounces))
+    rows = []
+    a, _ = cr.render_cycles(scene, ref_spp // 2, 0, bounces)
+    b, _ = cr.render_cycles(scene, ref_spp // 2, 1, bounces)
+    la, lb = a[..., :3] @ LUMA, b[..., :3] @ LUMA
+    ref = (la + lb) / 2
+    noise = float(np.mean((la - lb) ** 2) / 4)
+    for spp in CYCLES_SAMPLES:
+        t0 = time.perf_counter()
+        img, _ = cr.render_cycles(scene, spp, 7, bounces)
+        t = time.perf_counter() - t0
+        rows.append({"scene": name, "method": "cycles", "param": spp, "seconds": round(t, 3),
+                     "rel_rmse_cycles": rel_rmse(img[..., :3] @ LUMA, ref, noise), "rel_rmse_brute": None})
+    scene.render.engine = "MANYLIGHTS"
+    runs = [("brute", None)] + [("lightcuts", e) for e in THRESHOLDS] + [("mrcs", c) for c in COLUMNS]
+    brute = None
+    for method, param in runs:
+        ml_settings.method = method
+        if method == "lightcuts":
+            ml_settings.threshold = param
+        if method == "mrcs":
+            ml_settings.columns = param
+        t0 = time.perf_counter()
+        img = cr.render_to_array(scene)
+        t = time.perf_counter() - t0
+        y = img[..., :3] @ LUMA
+        if method == "brute":
+            brute = y
+        rows.append({"scene": name, "method": method, "param": param, "seconds": round(t, 3),
+                     "rel_rmse_cycles": rel_rmse(y, ref, noise),
+                     "rel_rmse_brute": None if method == "brute" else rel_rmse(y, brute)})
+        print(rows[-1], flush=True)
+    return rows
+
+
+def speedup(rows):
+    """Cycles' time to reach lightcuts' (ε = 2%) error, interpolated log–log, over lightcuts' time."""
+    cyc = sorted((r["rel_rmse_cycles"], r["seconds"]) for r in rows if r["method"] == "cycles")
+    lc = next(r for r in rows if r["method"] == "lightcuts" and r["param"] == 0.02)
+    target = lc["rel_rmse_cycles"]
+    errs = np.array([e for e, _ in cyc])
+    times = np.array([t for _, t in cyc])
+    if target <= errs.min():
+        return None, lc  # Cycles never got that close in the samples rendered
+    if target >= errs.max():
+        return times.min() / lc["seconds"], lc
+    order = np.argsort(errs)
+    t = np.exp(np.interp(np.log(target), np.log(errs[order]), np.log(times[order])))
+    return float(t / lc["seconds"]), lc
+
+
+def plot(name, rows, out):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+    styles = {"cycles": "k-o", "brute": "rs", "lightcuts": "b-^", "mrcs": "g-d"}
+    for method, style in styles.items():
+        rs = [r for r in rows if r["method"] == method]
+        if not rs:
+            continue
+        t = [r["seconds"] for r in rs]
+        ax[0].loglog(t, [max(r["rel_rmse_cycles"], 1e-5) for r in rs], style, label=method)
+        if method not in ("cycles", "brute"):
+            ax[1].loglog(t, [max(r["rel_rmse_brute"], 1e-5) for r in rs], style, label=method)
+        for r in rs:
+            if r["param"] is not None:
+                ax[0].annotate(str(r["param"]), (r["seconds"], max(r["rel_rmse_cycles"], 1e-5)), fontsize=6)
+    ax[0].set_title(f"{name}: error against converged Cycles")
+    ax[1].set_title("many-light methods against brute force")
+    for a in ax:
+        a.set_xlabel("wall time (s)")
+        a.set_ylabel("relative RMSE")
+        a.grid(True, which="both", alpha=0.3)
+        a.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--width", type=int, default=96)
+    p.add_argument("--reference-samples", type=int, default=4096)
+    p.add_argument("--scenes", default="cornell_box,tableau")
+    a = p.parse_args(argv)
+    import manylights_addon
+    manylights_addon.register()
+    out_dir = os.path.join(HERE, "results")
+    os.makedirs(out_dir, exist_ok=True)
+    all_rows, lines = [], []
+    for name in a.scenes.split(","):
+        rows = run_scene(name, a.width, a.reference_samples)
+        all_rows += rows
+        plot(name, rows, os.path.join(out_dir, f"chart_{name}.png"))
+        s, lc = speedup(rows)
+        lines.append(f"| {name} | {100 * lc['rel_rmse_cycles']:.2f}% | {lc['seconds']:.2f} | "
+                     + (f"{s:.2f}× |" if s is not None else "Cycles did not reach it |"))
+    with open(os.path.join(out_dir, "chart.csv"), "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(all_rows[0]))
+        w.writeheader()
+        w.writerows(all_rows)
+    md = [f"Width {a.width} px, Cycles reference {a.reference_samples} spp; one run, this machine.", "",
+          "| scene | method | parameter | seconds | rel. RMSE vs Cycles | rel. RMSE vs brute |", "|---|---|---|---|---|---|"]
+    for r in all_rows:
+        vb = "" if r["rel_rmse_brute"] is None else f"{100 * r['rel_rmse_brute']:.2f}%"
+        md.append(f"| {r['scene']} | {r['method']} | {r['param'] if r['param'] is not None else ''} | {r['seconds']} | "
+                  f"{100 * r['rel_rmse_cycles']:.2f}% | {vb} |")
+    md += ["", "Equal-quality speed-up (Cycles' time to lightcuts' ε = 2% error / lightcuts' time):", "",
+           "| scene | lightcuts 2% error | lightcuts s | speed-up |", "|---|---|---|---|"] + lines
+    with open(os.path.join(out_dir, "chart.md"), "w") as fh:
+        fh.write("\n".join(md) + "\n")
+    print("\n".join(md))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
