@@ -83,14 +83,14 @@ def build(kind: str, points: np.ndarray, intensity: np.ndarray, normals: np.ndar
         s, e = starts[split], ends[split]
         if len(s) == 0:
             break
-        # one segment id per position inside the ranges that split
         lens = e - s
+        last = np.cumsum(lens)
+        first = last - lens
         seg_ids = np.repeat(np.arange(len(s)), lens)
-        pos = np.repeat(s - np.concatenate([[0], np.cumsum(lens)[:-1]]), lens) + np.arange(lens.sum())  # positions
+        pos = np.repeat(s - first, lens) + np.arange(last[-1])  # positions inside those ranges
         k = key[order[pos]]
-        first = np.concatenate([[0], np.cumsum(lens)[:-1]])
-        lo = _segment_reduce(np.minimum, k, first, np.cumsum(lens))
-        hi = _segment_reduce(np.maximum, k, first, np.cumsum(lens))
+        lo = _segment_reduce(np.minimum, k, first, last)
+        hi = _segment_reduce(np.maximum, k, first, last)
         ax = np.argmax(hi - lo, axis=1)
         coord = k[np.arange(len(pos)), ax[seg_ids]]
         resort = np.lexsort((coord, seg_ids))

@@ -207,8 +207,9 @@ def prepare(ctx):
     rel = np.where(total > 0, np.sqrt(var) / np.maximum(total, 1e-300), 0.0)
     cell_rel = np.zeros(grid[0] * grid[1])
     cell_rel[pts.pixel] = rel  # rows are numbered by their grid cell
-    return {"lights": reduced, "columns": len(reps), "rows": len(pts), "cell_rel": cell_rel, "grid": grid,
-            "row_rays": rays, "rows_seconds": round(t_rows, 4), "cluster_seconds": round(t_cluster, 4)}
+    ctx.stats.update(mrcs_columns=len(reps), mrcs_rows=len(pts), mrcs_rows_seconds=round(t_rows, 4),
+                     mrcs_cluster_seconds=round(t_cluster, 4))
+    return {"lights": reduced, "columns": len(reps), "cell_rel": cell_rel, "grid": grid, "row_rays": rays}
 
 
 def subset(ls: LightSet, idx: np.ndarray, scale: np.ndarray) -> LightSet:
@@ -233,7 +234,6 @@ def integrate(points, ctx):
     K = len(points)
     if K == 0 or len(ctx.lights) == 0:
         return np.zeros((K, 3)), np.zeros(K, np.float32), np.zeros(K, np.float32), 0
-    first = "mrcs" not in ctx._cache
     prep = ctx.cache("mrcs", lambda: prepare(ctx))
     sub = dataclasses.replace(ctx, lights=prep["lights"])
     rgb, _, _, rays = brute.integrate(points, sub)
@@ -242,10 +242,5 @@ def integrate(points, ctx):
     px, py = pix % ctx.scene.width - x0, pix // ctx.scene.width - y0
     cell = np.minimum(py * gy // h, gy - 1) * gx + np.minimum(px * gx // w, gx - 1)
     err = prep["cell_rel"][cell].astype(np.float32)
-    if first:
-        rays += prep["row_rays"]
-        ctx.stats["mrcs_columns"] = prep["columns"]
-        ctx.stats["mrcs_rows"] = prep["rows"]
-        ctx.stats["mrcs_rows_seconds"] = prep["rows_seconds"]
-        ctx.stats["mrcs_cluster_seconds"] = prep["cluster_seconds"]
+    rays += prep.pop("row_rays", 0)  # the rows' shadow rays, counted with the first tile
     return rgb, np.full(K, prep["columns"], np.float32), err, rays

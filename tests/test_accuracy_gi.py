@@ -37,27 +37,17 @@ def test_cornell_box_full_diffuse_gi(bpy):
     assert abs(x.mean() / ref.mean() - 1) <= 0.02 and rel_rmse <= 0.05
 
 
-def test_environment_lit_tableau_direct(bpy):
-    """tableau.blend: Blender's forest.exr packed, rotated by a Mapping node; direct light."""
+@pytest.mark.parametrize("bounces,lights", [(0, 8192), (2, 30000)])
+def test_environment_lit_tableau(bpy, bounces, lights):
+    """tableau.blend: Blender's forest.exr packed, rotated by a Mapping node; direct light, then
+    the scene's 2 diffuse bounces. Measured: direct mean −0.1%, RMSE 1.4%; with 2 bounces (30K
+    lights, no clamp) mean −0.4%, RMSE 2.7%. Glossy transport of indirect light is not modelled
+    (vpl.py), as Cycles with Glossy bounces 0 renders it."""
     bpy.ops.wm.open_mainfile(filepath=os.path.join(SCENES, "tableau.blend"))
     scene = bpy.context.scene
     scene.render.resolution_x, scene.render.resolution_y = 80, 60
-    a, b = bs.cycles_pair(scene, 1024, bounces=0)
-    ours = bs.render_manylights(scene, lights=8192, bounces=0)["Combined"]
+    a, b = bs.cycles_pair(scene, 1024, bounces=bounces)
+    ours = bs.render_manylights(scene, lights=lights, bounces=bounces)["Combined"]
     c = bs.compare(ours, a, b)
-    print("tableau direct", c)
-    assert abs(c["mean_ratio"] - 1) <= 0.02 and c["rel_rmse"] <= 0.05
-
-
-def test_environment_lit_tableau_with_indirect_light(bpy):
-    """The same with the scene's 2 diffuse bounces. Measured: mean −0.4%, relative RMSE 2.7%
-    (30K lights, no clamp); glossy transport of indirect light is not modelled (vpl.py), as
-    Cycles with Glossy bounces 0 renders it."""
-    bpy.ops.wm.open_mainfile(filepath=os.path.join(SCENES, "tableau.blend"))
-    scene = bpy.context.scene
-    scene.render.resolution_x, scene.render.resolution_y = 80, 60
-    a, b = bs.cycles_pair(scene, 1024, bounces=2)
-    ours = bs.render_manylights(scene, lights=30000, bounces=2)["Combined"]
-    c = bs.compare(ours, a, b)
-    print("tableau gi", c)
+    print("tableau", bounces, c)
     assert abs(c["mean_ratio"] - 1) <= 0.02 and c["rel_rmse"] <= 0.05
