@@ -196,61 +196,84 @@ def _image_pixels(img, warn) -> np.ndarray:
     return np.ascontiguousarray(px, np.float32)
 
 
-def _environment(node, warn, wname):
-    """(image, rotation) of an Environment Texture node and the Mapping node before it."""
-    if node.projection != "EQUIRECTANGULAR":
-        warn(f"world '{wname}': {node.projection.lower()} projection is not modelled; read as equirectangular")
-    if node.image is None:
-        raise manylights.RenderError(f"world '{wname}': the Environment Texture has no image")
-    rotation = np.eye(3)
+def _direct_environment(node):
+    """(image node, rotation) when an Environment Texture is read directly: equirectangular,
+    looked up along the view direction, at most through one uniform, rotation-only Mapping.
+    None when Blender must evaluate it."""
+    if node.projection != "EQUIRECTANGULAR" or node.image is None:
+        return None
     vec = node.inputs["Vector"]
-    if vec.is_linked:
-        src = vec.links[0].from_node
-        if src.bl_idname == "ShaderNodeMapping":
-            rot = _euler_matrix(src.inputs["Rotation"].default_value)
-            scale = np.array(src.inputs["Scale"].default_value[:3], np.float64)
-            if not np.allclose(scale, scale[0]) or src.inputs["Rotation"].is_linked:
-                warn(f"world '{wname}': a non-uniform or driven Mapping is not modelled; rotation only")
-            rotation = rot.T if src.vector_type == "TEXTURE" else rot
-            inner = src.inputs["Vector"]
-            if inner.is_linked and inner.links[0].from_node.bl_idname != "ShaderNodeTexCoord":
-                warn(f"world '{wname}': '{inner.links[0].from_node.name}' before the Mapping is not modelled")
-        elif src.bl_idname != "ShaderNodeTexCoord":
-            warn(f"world '{wname}': '{src.name}' ({src.bl_idname}) driving the Environment Texture is not modelled")
-    return _image_pixels(node.image, warn), rotation
+    if not vec.is_linked:
+        return node, np.eye(3)
+    src = vec.links[0].from_node
+    if src.bl_idname == "ShaderNodeTexCoord":
+        return (node, np.eye(3)) if vec.links[0].from_socket.identifier == "Generated" else None
+    if src.bl_idname != "ShaderNodeMapping" or src.vector_type not in {"POINT", "VECTOR", "TEXTURE"}:
+        return None
+    if any(s.is_linked for s in src.inputs if s.identifier != "Vector"):
+        return None
+    scale = np.array(src.inputs["Scale"].default_value[:3], np.float64)
+    if not np.allclose(scale, scale[0]) or scale[0] <= 0:
+        return None
+    if src.vector_type == "POINT" and np.any(np.asarray(src.inputs["Location"].default_value[:3]) != 0):
+        return None
+    inner = src.inputs["Vector"]
+    if inner.is_linked and not (inner.links[0].from_node.bl_idname == "ShaderNodeTexCoord"
+                                and inner.links[0].from_socket.identifier == "Generated"):
+        return None
+    rot = _euler_matrix(src.inputs["Rotation"].default_value)
+    return node, (rot.T if src.vector_type == "TEXTURE" else rot)
+
+
+def _direct_world(tree):
+    """The world read without Blender's help — a Background of a constant colour or of an
+    equirectangular Environment Texture — as (colour × strength, image node, rotation), or None."""
+    outs = [n for n in tree.nodes if n.bl_idname == "ShaderNodeOutputWorld"]
+    out_node = next((n for n in outs if n.is_active_output), outs[0] if outs else None)
+    if out_node is None or not out_node.inputs["Surface"].is_linked:
+        return np.zeros(3), None, None
+    link = out_node.inputs["Surface"].links[0]
+    node = link.from_node
+    if link.is_muted or node.mute or node.bl_idname != "ShaderNodeBackground" or node.inputs["Strength"].is_linked:
+        return None
+    k = float(node.inputs["Strength"].default_value)
+    col = node.inputs["Color"]
+    if not col.is_linked:
+        return np.array(col.default_value[:3], np.float64) * k, None, None
+    src = col.links[0].from_node
+    if src.bl_idname != "ShaderNodeTexEnvironment" or src.mute or col.links[0].is_muted:
+        return None
+    env = _direct_environment(src)
+    if env is None:
+        return None
+    return np.full(3, k), env[0], env[1]
 
 
 def export_world(scene, warn) -> World:
+    """The world as the core sees it: read directly when it is a colour or an equirectangular
+    image, else evaluated by Blender into an equirectangular map (world_bake)."""
     w = scene.world
     out = World(transparent=bool(scene.render.film_transparent))
     if w is None:
         return out
     tree = w.node_tree
-    if tree is None:
+    import bpy
+    if tree is None or (bpy.app.version < (5, 0, 0) and not w.use_nodes):
         out.color = np.array(w.color[:3], np.float32)
         return out
-    outs = [n for n in tree.nodes if n.bl_idname == "ShaderNodeOutputWorld"]
-    out_node = next((n for n in outs if n.is_active_output), outs[0] if outs else None)
-    if out_node is None or not out_node.inputs["Surface"].is_linked:
+    direct = _direct_world(tree)
+    if direct is not None:
+        k, env, rotation = direct
+        if env is None:
+            out.color = k.astype(np.float32)
+        else:
+            out.image, out.rotation = _image_pixels(env.image, warn) * np.float32(k[0]), rotation
         return out
-    node = out_node.inputs["Surface"].links[0].from_node
-    if node.bl_idname != "ShaderNodeBackground":
-        warn(f"world '{w.name}': node '{node.name}' ({node.bl_idname}) is not modelled; the world is black")
-        return out
-    col = node.inputs["Color"]
-    strength = node.inputs["Strength"]
-    if strength.is_linked:
-        warn(f"world '{w.name}': a driven Strength is not modelled; using its own value")
-    k = float(strength.default_value)
-    if col.is_linked:
-        src = col.links[0].from_node
-        if src.bl_idname == "ShaderNodeTexEnvironment":
-            image, rotation = _environment(src, warn, w.name)
-            out.image, out.rotation = image * np.float32(k), rotation
-            return out
-        warn(f"world '{w.name}': '{src.name}' ({src.bl_idname}) is not modelled; "
-             "using the Background node's own colour")
-    out.color = (np.array(col.default_value[:3], np.float64) * k).astype(np.float32)
+    from . import world_bake
+    try:
+        out.image = world_bake.bake(w)
+    except world_bake.BakeError as e:
+        warn(f"world '{w.name}': {e}; the world is black")
     return out
 
 

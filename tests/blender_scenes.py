@@ -82,6 +82,35 @@ def black_world(color=(0, 0, 0), strength=1.0):
     return w
 
 
+def sky_world(elevation_deg=35.0, rotation_deg=40.0, strength=0.2):
+    """Blender's default physical sky (multiple scattering in Blender 5, Nishita before)."""
+    w = black_world()
+    tree = w.node_tree
+    sky = tree.nodes.new("ShaderNodeTexSky")
+    sky.sun_elevation = math.radians(elevation_deg)
+    sky.sun_rotation = math.radians(rotation_deg)
+    tree.nodes["Background"].inputs["Strength"].default_value = strength
+    tree.links.new(sky.outputs["Color"], tree.nodes["Background"].inputs["Color"])
+    return w
+
+
+def gradient_world():
+    """A horizon gradient: the view direction's z through a colour ramp, over a blue colour."""
+    w = black_world()
+    tree = w.node_tree
+    coord = tree.nodes.new("ShaderNodeTexCoord")
+    xyz = tree.nodes.new("ShaderNodeSeparateXYZ")
+    ramp = tree.nodes.new("ShaderNodeValToRGB")
+    ramp.color_ramp.elements[0].position = 0.0
+    ramp.color_ramp.elements[0].color = (0.05, 0.04, 0.03, 1)
+    ramp.color_ramp.elements[1].position = 0.6
+    ramp.color_ramp.elements[1].color = (0.3, 0.5, 1.2, 1)
+    tree.links.new(coord.outputs["Generated"], xyz.inputs["Vector"])
+    tree.links.new(xyz.outputs["Z"], ramp.inputs["Fac"])
+    tree.links.new(ramp.outputs["Color"], tree.nodes["Background"].inputs["Color"])
+    return w
+
+
 def stage(width=64, height=48):
     """A floor, a back wall and a box casting shadows, seen from above at an angle."""
     scene = bpy.context.scene

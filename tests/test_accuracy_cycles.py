@@ -38,8 +38,11 @@ LIGHTS = {
         "Emitter", [(-0.3, -0.3, 0), (0.3, -0.3, 0), (0.3, 0.3, 0), (-0.3, 0.3, 0)], [(0, 1, 2, 3)],
         bs.shader_material("Glow", "ShaderNodeEmission", Strength=20.0), location=(0.6, -0.8, 1.5)),
     "world": lambda: bs.black_world((0.4, 0.5, 0.6), 1.5),
+    # world node trees the core does not read: Blender evaluates them into a map (world_bake)
+    "sky_texture": lambda: bs.sky_world(),
+    "gradient_world": lambda: bs.gradient_world(),
 }
-SAMPLES = {"world": 2048, "emissive_mesh": 2048}
+SAMPLES = {"world": 2048, "emissive_mesh": 2048, "sky_texture": 2048, "gradient_world": 2048}
 
 
 @pytest.mark.parametrize("kind", list(LIGHTS))

@@ -146,6 +146,36 @@ def test_linked_texture_input_warns(bpy):
     assert any("ShaderNodeTexChecker" in w for w in hooks().last_warnings)
 
 
+def test_world_node_trees_are_evaluated_by_blender_and_cached(bpy):
+    """A Sky Texture world becomes an equirectangular map (its sun the brightest texel, at the
+    sun's elevation); the same tree is baked once; a changed tree is baked again."""
+    from manylights_addon import export, world_bake
+    bs.stage(8, 8)
+    w = bs.sky_world(elevation_deg=30.0, rotation_deg=0.0)
+    warn = export.Warnings()
+    first = export.export_world(bpy.context.scene, warn)
+    assert warn.items == [] and first.image is not None and first.image.shape == (512, 1024, 3)
+    h = first.image.shape[0]
+    row = np.unravel_index(first.image.mean(2).argmax(), first.image.shape[:2])[0]
+    assert abs((0.5 - (row + 0.5) / h) * 180 - 30.0) < 1.0
+    again = export.export_world(bpy.context.scene, warn)
+    assert again.image is first.image  # cached: an animation bakes once
+    w.node_tree.nodes["Sky Texture"].sun_elevation = math.radians(10.0)
+    changed = export.export_world(bpy.context.scene, warn)
+    assert changed.image is not first.image and not np.allclose(changed.image, first.image)
+
+
+def test_a_world_that_cannot_be_evaluated_warns_and_renders_black(bpy, monkeypatch):
+    from manylights_addon import world_bake
+    monkeypatch.setattr(world_bake, "_cache", {})
+    monkeypatch.setattr(world_bake, "_command", lambda script, args: [os.sys.executable, "-c", "raise SystemExit('no Blender here')"])
+    scene = bs.stage(8, 8)
+    bs.gradient_world()
+    img = bs.render_manylights(scene)["Combined"]
+    assert np.all(img[..., :3] == 0) and hooks().last_error is None
+    assert any("evaluating the world failed: no Blender here" in w for w in hooks().last_warnings), hooks().last_warnings
+
+
 def test_bad_geometry_and_transforms_render_without_nan(bpy):
     scene = bs.stage(16, 12)
     bs.light("POINT", location=(0, -1, 2), energy=200.0)
