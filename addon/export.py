@@ -71,13 +71,35 @@ def export_camera(scene, depsgraph, warn) -> Camera | None:
     if np.any(norms < 1e-12):
         raise manylights.RenderError(f"camera '{ob.name}' has a zero scale")
     m[:3, :3] = rot / norms  # Blender ignores the camera object's scale for projection
-    if getattr(data, "dof", None) is not None and data.dof.use_dof:
-        warn(f"camera '{ob.name}': depth of field is not modelled yet")
     if scene.render.pixel_aspect_x != scene.render.pixel_aspect_y:
         warn("non-square pixel aspect is not modelled")
+    if scene.render.use_motion_blur:
+        warn("motion blur is not modelled; objects are rendered where they are at the frame")
+    radius, focus = _depth_of_field(ob, data, m, warn)
     return Camera(matrix=m, type=data.type, lens=data.lens, sensor_width=data.sensor_width,
                   sensor_height=data.sensor_height, sensor_fit=data.sensor_fit, ortho_scale=data.ortho_scale,
-                  shift_x=data.shift_x, shift_y=data.shift_y, clip_start=data.clip_start, clip_end=data.clip_end)
+                  shift_x=data.shift_x, shift_y=data.shift_y, clip_start=data.clip_start, clip_end=data.clip_end,
+                  aperture_radius=radius, focus_distance=focus)
+
+
+def _depth_of_field(ob, data, m, warn) -> tuple[float, float]:
+    """(aperture radius in metres, focus distance along the view axis), as Cycles derives them:
+    radius = focal length / (2 f-stop); the focus object's distance is measured along the view
+    axis. (0, 10) without depth of field."""
+    dof = getattr(data, "dof", None)
+    if dof is None or not dof.use_dof:
+        return 0.0, 10.0
+    if data.type != "PERSP":
+        warn(f"camera '{ob.name}': depth of field of an orthographic camera is not modelled")
+        return 0.0, 10.0
+    if dof.aperture_blades >= 3 or abs(dof.aperture_ratio - 1.0) > 1e-6:
+        warn(f"camera '{ob.name}': polygonal or anamorphic apertures are not modelled; the aperture is round")
+    focus = float(dof.focus_distance)
+    if dof.focus_object is not None:
+        target = np.array(dof.focus_object.matrix_world.translation, np.float64)
+        view = -m[:3, 2] / np.linalg.norm(m[:3, 2])
+        focus = float(np.dot(target - m[:3, 3], view))
+    return float(data.lens) * 1e-3 / (2.0 * max(float(dof.aperture_fstop), 1e-6)), max(focus, 1e-5)
 
 
 def _mesh_arrays(ob):

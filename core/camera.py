@@ -3,7 +3,10 @@
 Blender's model: the image plane's extent along the *fit* axis is sensor/lens (perspective, at
 unit distance) or ortho_scale (orthographic); AUTO fits the sensor width to the larger image
 side. Shift moves the plane by a fraction of that extent. Clipping is planar, along the view axis.
-Pixel (x, y), row 0 at the top, is sampled at its centre — one sample per pixel.
+Pixel (x, y), row 0 at the top, is sampled at its centre, or at `jitter` within it. With an
+aperture (depth of field) each ray starts at `lens` (a point of the unit disk) on a thin lens
+and passes through the point the pinhole ray meets at the focus distance along the view axis —
+Cycles' model.
 """
 from __future__ import annotations
 
@@ -48,36 +51,43 @@ def _plane_extent(cam: Camera, width: int, height: int) -> tuple[float, float]:
     return full / 2 * width / height, full / 2
 
 
-def eye_rays(cam: Camera, width: int, height: int, xs: np.ndarray, ys: np.ndarray):
-    """World-space rays through the centres of pixels (xs, ys) of a width×height frame.
+def eye_rays(cam: Camera, width: int, height: int, xs: np.ndarray, ys: np.ndarray,
+             jitter: np.ndarray | None = None, lens: np.ndarray | None = None):
+    """World-space rays through pixels (xs, ys) of a width×height frame: through their centres,
+    or at `jitter` (K, 2) in [0, 1)² within them; from `lens` (K, 2), points of the unit disk,
+    when the camera has an aperture.
 
     Returns origins (K,3), unit directions (K,3), and the far distance (K,) per ray; origins are
-    already on the near clipping plane.
+    already on the near clipping plane (pinhole) or on the lens.
     """
     hx, hy = _plane_extent(cam, width, height)
     fit_full = 2 * max(hx, hy) if cam.sensor_fit == "AUTO" else (2 * hx if cam.sensor_fit == "HORIZONTAL" else 2 * hy)
-    px = ((xs + 0.5) / width * 2 - 1) * hx + cam.shift_x * fit_full
-    py = (1 - (ys + 0.5) / height * 2) * hy + cam.shift_y * fit_full
+    jx, jy = (0.5, 0.5) if jitter is None else (jitter[:, 0], jitter[:, 1])
+    px = ((xs + jx) / width * 2 - 1) * hx + cam.shift_x * fit_full
+    py = (1 - (ys + jy) / height * 2) * hy + cam.shift_y * fit_full
     m = np.asarray(cam.matrix, np.float64)
     rot, loc = m[:3, :3], m[:3, 3]
-    # Camera axes carry the object's scale; rays need unit directions in world space.
     k = len(px)
     if cam.type == "ORTHO":
-        local_o = np.stack([px, py, np.full(k, -cam.clip_start)], axis=1)
+        local_o = np.stack([px, py, np.zeros(k)], axis=1)
         local_d = np.tile([0.0, 0.0, -1.0], (k, 1))
-        far = np.full(k, cam.clip_end - cam.clip_start)
-        o = local_o @ rot.T + loc
-        d = local_d @ rot.T
-        dn = np.linalg.norm(d, axis=1, keepdims=True)
-        o_len = 1.0
     else:
-        local_d = np.stack([px, py, -np.ones(k)], axis=1)
-        d = local_d @ rot.T
-        dn = np.linalg.norm(d, axis=1, keepdims=True)
-        o_len = np.linalg.norm(local_d, axis=1)  # distance along the ray per unit of view depth
-        o = loc + d / dn * (cam.clip_start * o_len)[:, None]
-        far = (cam.clip_end - cam.clip_start) * o_len
-    d = d / np.where(dn > 0, dn, 1)
+        local_o = np.zeros((k, 3))
+        local_d = np.stack([px, py, -np.ones(k)], axis=1)  # at unit view depth
+    if lens is not None and cam.aperture_radius > 0:
+        # Thin lens: aim at the pinhole ray's point at the focus depth, from a point on the lens.
+        focus = local_o + local_d * cam.focus_distance
+        local_o = local_o.copy()
+        local_o[:, 0] += lens[:, 0] * cam.aperture_radius
+        local_o[:, 1] += lens[:, 1] * cam.aperture_radius
+        local_d = focus - local_o
+    unit = local_d / np.linalg.norm(local_d, axis=1, keepdims=True)
+    per_depth = 1.0 / np.maximum(-unit[:, 2], 1e-12)  # ray length per unit of view depth
+    o_local = local_o + unit * (cam.clip_start * per_depth)[:, None]  # clipping is planar
+    far = (cam.clip_end - cam.clip_start) * per_depth
+    o = o_local @ rot.T + loc
+    d = unit @ rot.T
+    d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-30)
     return o.astype(np.float32), d.astype(np.float32), np.asarray(far, np.float32)
 
 

@@ -85,6 +85,7 @@ class Context:
     stats: dict = field(default_factory=dict)
     _cache: dict = field(default_factory=dict)
     tile_pixels: np.ndarray | None = None  # full-frame pixel index of each pixel of the current tile
+    sample: int = 0  # which of the pixel's gather samples is being rendered
 
     def cache(self, name, make):
         """Per-render data an integrator builds once (light trees), on first use."""
@@ -124,7 +125,8 @@ def compensate(points, pixel_ids, ctx):
     s = ctx.settings
     S = s.compensation
     K = len(points)
-    u = sampling.pixel_random(s.seed, ctx.scene.frame, "compensation", pixel_ids[points.pixel], 2 * S)
+    purpose = "compensation" if ctx.sample == 0 else f"compensation/{ctx.sample}"
+    u = sampling.pixel_random(s.seed, ctx.scene.frame, purpose, pixel_ids[points.pixel], 2 * S)
     rep = np.repeat(np.arange(K), S)
     uv = u.reshape(K * S, 2)
     N = points.N[rep].astype(np.float64)
@@ -151,6 +153,23 @@ def compensate(points, pixel_ids, ctx):
         kd = ctx.materials.shading(points.material, points.N, points.wo).kd.astype(np.float64)
         np.add.at(out, owner, kd[owner] * L * (share[sel] / S)[:, None])
     return out, rays + len(d)
+
+
+def _eye_samples(scene, settings, pixel_ids):
+    """(jitter, lens) per gather sample for a tile's pixels. One sample: the pixel's centre (as
+    the Cycles references are rendered), on a random lens point if the camera has an aperture.
+    More: R2 points in the pixel and on the lens, shifted per pixel by a hash of (seed, frame,
+    pixel), so samples stratify within a pixel and decorrelate between pixels."""
+    n = settings.samples
+    shift = sampling.pixel_random(settings.seed, scene.frame, "eye", pixel_ids, 4)
+    aperture = scene.camera.aperture_radius > 0
+    g = 1.16730397826141868425  # the R4 sequence's generator, the root of x⁵ = x + 1
+    a = np.array([1 / g, 1 / g**2, 1 / g**3, 1 / g**4])
+    for k in range(n):
+        u = np.mod(shift + (k + 1) * a, 1.0) if n > 1 else shift
+        jitter = u[:, :2] if n > 1 else None
+        lens = sampling.square_to_disk(u[:, 2:]) if aperture else None
+        yield jitter, lens
 
 
 def _tiles(x0, y0, x1, y1, size):
@@ -197,28 +216,36 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
                 raise Cancelled()
             ys, xs = np.mgrid[ty0:ty1, tx0:tx1]
             xs, ys = xs.ravel(), ys.ravel()
-            o, d, far = eye_rays(scene.camera, scene.width, scene.height, xs, ys)
-            prim, dist, u, v = tracer.intersect(o, d, far)
-            hit, pts = shade_hits(scene, prim, u, v, o, d, dist)
+            ctx.tile_pixels = ys * scene.width + xs
             rgb = np.zeros((len(xs), 3), np.float64)
-            cut = np.zeros(len(xs), np.float32)
-            err = np.zeros(len(xs), np.float32)
-            # What the camera sees directly: emitting surfaces, and the world where rays miss.
-            rgb[pts.pixel] += ctx.materials.emission[pts.material]
-            if not scene.world.transparent and not scene.world.is_black:
-                rgb[~hit] += scene.world.radiance(d[~hit])
-            if len(pts):
-                ctx.tile_pixels = ys * scene.width + xs
-                c, cs, e, r = integrate(pts, ctx)
-                if settings.compensation and settings.clamp > 0 and n_vpl:
-                    comp, r2 = compensate(pts, ys * scene.width + xs, ctx)
-                    c = c + comp
-                    r += r2
-                np.add.at(rgb, pts.pixel, c * pts.weight[:, None])
-                np.maximum.at(cut, pts.pixel, cs)
-                np.maximum.at(err, pts.pixel, e)
-                rays += r
-            alpha = np.where(hit | (not scene.world.transparent), 1.0, 0.0)
+            cut = np.zeros(len(xs), np.float64)
+            err = np.zeros(len(xs), np.float64)
+            coverage = np.zeros(len(xs), np.float64)
+            for sample, (jitter, lens) in enumerate(_eye_samples(scene, settings, ctx.tile_pixels)):
+                ctx.sample = sample
+                o, d, far = eye_rays(scene.camera, scene.width, scene.height, xs, ys, jitter, lens)
+                prim, dist, u, v = tracer.intersect(o, d, far)
+                hit, pts = shade_hits(scene, prim, u, v, o, d, dist)
+                part = np.zeros((len(xs), 3), np.float64)
+                # What the camera sees directly: emitting surfaces, and the world where rays miss.
+                part[pts.pixel] += ctx.materials.emission[pts.material]
+                if not scene.world.transparent and not scene.world.is_black:
+                    part[~hit] += scene.world.radiance(d[~hit])
+                if len(pts):
+                    c, cs, e, r = integrate(pts, ctx)
+                    if settings.compensation and settings.clamp > 0 and n_vpl:
+                        comp, r2 = compensate(pts, ctx.tile_pixels, ctx)
+                        c = c + comp
+                        r += r2
+                    np.add.at(part, pts.pixel, c * pts.weight[:, None])
+                    np.add.at(cut, pts.pixel, cs)
+                    np.add.at(err, pts.pixel, e)
+                    rays += r
+                rgb += part
+                coverage += hit | (not scene.world.transparent)
+            n_samples = settings.samples
+            rgb, cut, err = rgb / n_samples, cut / n_samples, err / n_samples
+            alpha = coverage / n_samples
             sy, sx = slice(ty0 - y0, ty1 - y0), slice(tx0 - x0, tx1 - x0)
             h, w = ty1 - ty0, tx1 - tx0
             frame.rgb[sy, sx] = np.nan_to_num(rgb, nan=0.0, posinf=0.0, neginf=0.0).reshape(h, w, 3)

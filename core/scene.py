@@ -62,6 +62,10 @@ class Camera:
     shift_y: float = 0.0
     clip_start: float = 0.1
     clip_end: float = 100.0
+    # Depth of field (a thin round lens, as Cycles): aperture radius in metres (0 = pinhole)
+    # and the focus distance along the view axis.
+    aperture_radius: float = 0.0
+    focus_distance: float = 10.0
 
 
 @dataclass

@@ -119,3 +119,33 @@ def test_cornell_box_direct_light_agrees_with_the_committed_reference(bpy):
     rel_rmse = np.sqrt(max(mse, 0)) / ref.mean()
     print("cornell direct", ours.mean() / ref.mean(), rel_rmse)
     assert abs(ours.mean() / ref.mean() - 1) <= 0.02 and rel_rmse <= 0.05
+
+
+def test_depth_of_field_and_pixel_samples_agree_with_cycles(bpy):
+    """A thin lens (f/0.05 at 35 mm: a 35 cm aperture focused at 2 m, before the stage, so the
+    whole image is blurred) and 256 jittered gather samples per pixel, against Cycles with the
+    Box filter (which averages over the whole pixel, as jittered samples do). One point light of
+    radius 0, so the only noise is the lens and pixel sampling: measured mean 1.0001 and relative
+    RMSE 1.1% (0.24% at 1024 samples); asserted at the issue's 2% / 5%."""
+    scene = bs.stage()
+    _point(shadow_soft_size=0.0)
+    cam = scene.camera.data
+    cam.dof.use_dof = True
+    cam.dof.aperture_fstop = 0.05
+    cam.dof.focus_distance = 2.0  # in front of everything: the whole image is blurred
+    pair = []
+    for seed in (0, 1):
+        bs.cycles_reference.configure(scene, 512, seed, 0)
+        scene.cycles.pixel_filter_type = "BOX"
+        pair.append(bs.cycles_reference.render_to_array(scene))
+    scene.render.engine = "MANYLIGHTS"
+    scene.manylights.samples = 256
+    ours = bs.render_manylights(scene, lights=1)["Combined"]
+    c = bs.compare(ours, *pair)
+    print("dof", {k: round(float(v), 4) for k, v in c.items()})
+    assert abs(c["mean_ratio"] - 1) <= 0.02, c
+    assert c["rel_rmse"] <= 0.05, c
+    # the same camera without the aperture is sharper: the lens did something
+    cam.dof.use_dof = False
+    sharp = bs.render_manylights(scene, lights=1)["Combined"]
+    assert bs.compare(sharp, *pair)["rel_rmse"] > 2 * c["rel_rmse"]

@@ -64,3 +64,30 @@ def test_perspective_near_clip_is_planar():
 def test_rows_run_top_down():
     o, d, _ = eye_rays(cam(), 8, 8, np.array([3.5, 3.5]), np.array([0, 7]))
     assert d[0, 1] > 0 > d[1, 1]
+
+
+def test_thin_lens_rays_start_on_the_lens_and_meet_at_the_focus_plane():
+    """Every ray of a pixel, whatever its lens point, passes through the pinhole ray's point at
+    the focus depth (the view axis is -Z here); the lens disk has the aperture's radius."""
+    c = cam(lens=50, aperture_radius=0.02, focus_distance=3.0, clip_start=0.0)
+    rng = np.random.default_rng(1)
+    k = 500
+    xs, ys = np.full(k, 7.0), np.full(k, 3.0)
+    lens = ml.sampling.square_to_disk(rng.random((k, 2)))
+    o, d, _ = eye_rays(c, 16, 12, xs, ys, lens=lens)
+    o0, d0, _ = eye_rays(c, 16, 12, xs[:1], ys[:1])
+    focus = o0[0] + d0[0] * (3.0 / -d0[0, 2])
+    t = (3.0 + o[:, 2]) / -d[:, 2]
+    assert np.allclose(o + d * t[:, None], focus, atol=1e-5)
+    r = np.linalg.norm(o[:, :2], axis=1)
+    assert r.max() <= 0.02 + 1e-6 and r.max() > 0.018
+    # without an aperture the lens points are ignored: the pinhole rays
+    o2, d2, _ = eye_rays(cam(lens=50, clip_start=0.0), 16, 12, xs, ys, lens=lens)
+    assert np.allclose(d2, d0[0], atol=1e-6) and np.allclose(o2, 0, atol=1e-6)
+
+
+def test_jitter_moves_the_sample_within_its_pixel():
+    c = cam(lens=50)
+    corner = eye_rays(c, 16, 12, np.array([0.0]), np.array([0.0]), jitter=np.array([[0.0, 0.0]]))[1]
+    centre_of_next = eye_rays(c, 16, 12, np.array([-0.5]), np.array([-0.5]))[1]
+    assert np.allclose(corner, centre_of_next, atol=1e-6)
