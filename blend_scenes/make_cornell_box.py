@@ -13,43 +13,12 @@ import sys
 
 import bpy
 
-HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from kit import block, diffuse, mesh_object, render_settings, save  # noqa: E402
 
 WHITE = (0.73, 0.73, 0.73)
 RED = (0.63, 0.065, 0.05)
 GREEN = (0.14, 0.45, 0.091)
-
-
-def diffuse(name, color):
-    mat = bpy.data.materials.new(name)
-    if mat.node_tree is None:  # Blender < 5 makes node trees on request
-        mat.use_nodes = True
-    tree = mat.node_tree
-    tree.nodes.clear()
-    out = tree.nodes.new("ShaderNodeOutputMaterial")
-    bsdf = tree.nodes.new("ShaderNodeBsdfDiffuse")
-    bsdf.inputs["Color"].default_value = (*color, 1.0)
-    tree.links.new(bsdf.outputs["BSDF"], out.inputs["Surface"])
-    return mat
-
-
-def mesh_object(name, verts, faces, mat):
-    me = bpy.data.meshes.new(name)
-    me.from_pydata(verts, [], faces)
-    me.update()
-    ob = bpy.data.objects.new(name, me)
-    ob.data.materials.append(mat)
-    bpy.context.scene.collection.objects.link(ob)
-    return ob
-
-
-def block(name, cx, cy, sx, sy, h, angle, mat):
-    c, s = math.cos(angle), math.sin(angle)
-    corners = [(-sx / 2, -sy / 2), (sx / 2, -sy / 2), (sx / 2, sy / 2), (-sx / 2, sy / 2)]
-    ring = [(cx + c * x - s * y, cy + s * x + c * y) for x, y in corners]
-    verts = [(x, y, 0.0) for x, y in ring] + [(x, y, h) for x, y in ring]
-    faces = [(0, 3, 2, 1), (4, 5, 6, 7), (0, 1, 5, 4), (1, 2, 6, 5), (2, 3, 7, 6), (3, 0, 4, 7)]
-    return mesh_object(name, verts, faces, mat)
 
 
 def build():
@@ -96,32 +65,6 @@ def build():
         scene.manylights.clamp = 4.0
         scene.manylights.compensation = 8
     return scene
-
-
-def render_settings(scene, width, height, bounces):
-    """Resolution, engine, view transform, and Light Paths: `bounces` diffuse bounces, none of
-    the kinds the core does not model (the bundled scenes share these)."""
-    r = scene.render
-    r.resolution_x, r.resolution_y, r.resolution_percentage = width, height, 100
-    r.engine = "MANYLIGHTS" if hasattr(scene, "manylights") else "CYCLES"
-    scene.view_settings.view_transform = "Standard"
-    c = scene.cycles
-    c.diffuse_bounces = c.max_bounces = bounces
-    c.glossy_bounces = c.transmission_bounces = c.volume_bounces = c.transparent_max_bounces = 0
-
-
-def save(build_fn, default_name, argv):
-    """Build a scene and save it (to argv[0], or blend_scenes/default_name)."""
-    out = argv[0] if argv else os.path.join(HERE, default_name)
-    sys.path.insert(0, os.path.dirname(HERE))
-    try:  # store the Many Lights settings and engine in the file when the add-on is at hand
-        import manylights_addon
-        manylights_addon.register()
-    except Exception:  # noqa: BLE001 - the scene is valid without it
-        pass
-    build_fn()
-    bpy.ops.wm.save_as_mainfile(filepath=os.path.abspath(out), compress=True)
-    print(f"wrote {out}")
 
 
 if __name__ == "__main__":

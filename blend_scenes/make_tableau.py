@@ -16,31 +16,12 @@ import bpy
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
-from make_cornell_box import diffuse, render_settings, save  # noqa: E402
-
-
-def principled(name, color, roughness, metallic=0.0):
-    mat = bpy.data.materials.new(name)
-    if mat.node_tree is None:  # Blender < 5 makes node trees on request
-        mat.use_nodes = True
-    node = mat.node_tree.nodes["Principled BSDF"]
-    node.inputs["Base Color"].default_value = (*color, 1.0)
-    node.inputs["Roughness"].default_value = roughness
-    node.inputs["Metallic"].default_value = metallic
-    return mat
+from kit import diffuse, hdri_path, principled, render_settings, save  # noqa: E402
 
 
 def add(ob, mat):
     ob.data.materials.append(mat)
     return ob
-
-
-def hdri_path(name="forest.exr"):
-    base = bpy.utils.system_resource("DATAFILES", path=os.path.join("studiolights", "world"))
-    path = os.path.join(base, name)
-    if not os.path.exists(path):
-        raise SystemExit(f"Blender's world HDRI {path} is missing")
-    return path
 
 
 def build():

@@ -118,26 +118,49 @@ def cut_points(ctx, pts, forest, strict=False):
     pt = np.repeat(np.arange(K), len(roots))
     node = np.tile(roots, K)
     mgv, rays = _evaluate(ctx, pts, pm, forest, pt, node)
+    intensity = forest.intensity.astype(np.float32)
+    est = mgv * intensity[node]
+    lum = est.astype(np.float64) @ LUMA
     bound = _bounds(pts, pm, forest, pt, node, R, kd_max, spec_k)
+    total = np.bincount(pt, weights=lum, minlength=K)  # running estimate per point, kept up to date
+    size = np.bincount(pt, minlength=K)
+    out_rgb = np.zeros((K, 3))
+    out_slack = np.zeros(K)
+
+    def retire(mask):
+        """Move the entries of finished points out of the wavefront into the sums."""
+        d = np.nonzero(mask)[0]
+        if len(d):
+            e = est[d].astype(np.float64)
+            for c in range(3):
+                out_rgb[:, c] += np.bincount(pt[d], weights=e[:, c], minlength=K)
+            out_slack[:] += np.bincount(pt[d], weights=bound[d], minlength=K)
+        return ~mask
+
     for _ in range(4 * forest.depth + 8 if not strict else s.max_cut + 8):  # rounds, not nodes
         if ctx.cancelled():
             raise Cancelled()
-        est = mgv * forest.intensity[node].astype(np.float32)
-        total = np.bincount(pt, weights=est.astype(np.float64) @ LUMA, minlength=K)
-        size = np.bincount(pt, minlength=K)
         want = (bound > s.threshold * total[pt]) & ~forest.leaf[node]
+        # A point is finished when none of its nodes needs refining or its cut is full; its
+        # entries leave the wavefront, so later rounds cost only what is still being refined.
+        busy = np.zeros(K, bool)
+        busy[pt[want]] = True
+        busy &= size < s.max_cut
+        keep = retire(~busy[pt])
+        pt, node, mgv, est, lum, bound, want = (x[keep] for x in (pt, node, mgv, est, lum, bound, want))
         if not np.any(want):
             break
         cand = np.nonzero(want)[0]
-        # largest bound first within each pixel; keep within the pixel's remaining budget
-        order = np.lexsort((-bound[cand], pt[cand]))
-        cand = cand[order]
         cp = pt[cand]
-        first = np.searchsorted(cp, cp, side="left")
-        rank = np.arange(len(cand)) - first
         room = s.max_cut - size[cp]  # each refinement adds one node to the cut
-        take = (rank < room) & ((rank == 0) if strict else True)
-        cand = cand[take]
+        if strict or np.any(np.bincount(cp, minlength=K)[cp] > room):
+            # largest bound first within each point, up to the point's remaining budget
+            order = np.lexsort((-bound[cand], cp))
+            cand, cp, room = cand[order], cp[order], room[order]
+            first = np.searchsorted(cp, cp, side="left")
+            rank = np.arange(len(cand)) - first
+            take = (rank < room) & ((rank == 0) if strict else True)
+            cand = cand[take]
         if len(cand) == 0:
             break
         keep = np.ones(len(pt), bool)
@@ -150,19 +173,24 @@ def cut_points(ctx, pts, forest, strict=False):
         cpt = pt[cand]
         new_mgv, r = _evaluate(ctx, pts, pm, forest, cpt, other)
         rays += r
+        est_same, est_other = mgv[cand] * intensity[same], new_mgv * intensity[other]
+        lum_same, lum_other = est_same.astype(np.float64) @ LUMA, est_other.astype(np.float64) @ LUMA
+        total += np.bincount(cpt, weights=lum_same + lum_other - lum[cand], minlength=K)
+        size += np.bincount(cpt, minlength=K)
+        nb = _bounds(pts, pm, forest, np.concatenate([cpt, cpt]), np.concatenate([same, other]), R, kd_max, spec_k)
         pt = np.concatenate([pt[keep], cpt, cpt])
         node = np.concatenate([node[keep], same, other])
         mgv = np.concatenate([mgv[keep], mgv[cand], new_mgv])
-        nb = _bounds(pts, pm, forest, np.concatenate([cpt, cpt]), np.concatenate([same, other]), R, kd_max, spec_k)
+        est = np.concatenate([est[keep], est_same, est_other])
+        lum = np.concatenate([lum[keep], lum_same, lum_other])
         bound = np.concatenate([bound[keep], nb])
-    est = (mgv * forest.intensity[node].astype(np.float32)).astype(np.float64)
-    rgb = np.stack([np.bincount(pt, weights=est[:, c], minlength=K) for c in range(3)], axis=1)
-    size = np.bincount(pt, minlength=K).astype(np.float32)
+    retire(np.ones(len(pt), bool))
+    rgb = out_rgb
     lum = rgb @ LUMA
-    slack = np.bincount(pt, weights=bound, minlength=K)
+    slack = out_slack
     # a black estimate with a positive bound has an unbounded relative error: report it as huge
     err = np.where(lum > 0, slack / np.maximum(lum, 1e-30), np.where(slack > 0, 1e30, 0.0))
-    return rgb, size, np.minimum(err, 1e30).astype(np.float32), rays
+    return rgb, size.astype(np.float32), np.minimum(err, 1e30).astype(np.float32), rays
 
 
 def integrate(points, ctx):

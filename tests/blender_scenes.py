@@ -5,11 +5,11 @@ import bpy
 import numpy as np
 
 import cycles_reference
-import make_cornell_box
+import kit
 
 
 def diffuse_material(name, color):
-    return make_cornell_box.diffuse(name, color)
+    return kit.diffuse(name, color)
 
 
 def shader_material(name, bl_idname, **inputs):
