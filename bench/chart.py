@@ -1,12 +1,14 @@
 """Error versus time of every method against Cycles, per bundled scene, in one run.
 
-    .venv/bin/python bench/chart.py [--width 96] [--reference-samples 4096] [--scenes cornell_box,tableau]
+    .venv/bin/python bench/chart.py [--scenes cornell_box,kitchen,...] [--width W] [--reference-samples 2048]
 
-For each scene (blend_scenes/*.blend, at --width with its aspect): a converged Cycles reference
-(--reference-samples, two seeds, the scene's own diffuse bounces, settings of
+For each scene (blend_scenes/*.blend, at its own resolution — 320×240, the Cornell box 256² —
+or at --width with its aspect): the converged Cycles reference committed in
+blend_scenes/references/<scene>.exr when it has that size (else one is rendered here with
+--reference-samples, two seeds, the scene's own diffuse bounces, settings of
 blend_scenes/cycles_reference.py), then Cycles at 4…1024 samples, brute force, lightcuts at
 ε = 0.5, 1, 2, 5, 10%, and MRCS at 100, 300, 900, 3000 columns — all in this process, one after
-the other. Relative RMSE (luminance, reference noise subtracted) against the Cycles reference
+the other. Relative RMSE (RGB mean, reference noise subtracted) against the Cycles reference
 versus wall time on a log–log chart, and a second panel of the many-light methods' error against
 brute force over the same lights. Writes bench/results/chart_<scene>.png, chart.csv and
 chart.md, with the equal-quality speed-up: the time Cycles needs to reach lightcuts' (ε = 2%)
@@ -25,7 +27,8 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 sys.path.insert(0, os.path.join(ROOT, "blend_scenes"))
-LUMA = np.array([0.2126, 0.7152, 0.0722])
+# Errors are on the RGB mean, as in the tests and the references' noise estimate (their JSON).
+GREY = np.full(3, 1 / 3)
 CYCLES_SAMPLES = (4, 16, 64, 256, 1024)
 THRESHOLDS = (0.005, 0.01, 0.02, 0.05, 0.1)
 COLUMNS = (100, 300, 900, 3000)
@@ -35,28 +38,44 @@ def rel_rmse(x, ref, noise=0.0):
     return float(np.sqrt(max(np.mean((x - ref) ** 2) - noise, 0.0)) / ref.mean())
 
 
+def reference(scene, name, ref_spp, bounces):
+    """(RGB mean of the converged Cycles image, its own noise as an MSE) at the scene's size."""
+    import json
+    import cycles_reference as cr
+    from manylights import exr
+    path = os.path.join(ROOT, "blend_scenes", "references", f"{name}.exr")
+    w, h = scene.render.resolution_x, scene.render.resolution_y
+    if os.path.exists(path):
+        meta = json.load(open(path[:-4] + ".json"))
+        if (meta["width"], meta["height"], meta["diffuse_bounces"]) == (w, h, bounces):
+            img = exr.read_pass(path, "Combined")[..., :3].astype(np.float64)
+            print(f"{name}: committed reference {path} ({meta['samples']} spp)", flush=True)
+            return img @ GREY, meta["noise_mse_luminance"]
+    a, _ = cr.render_cycles(scene, ref_spp // 2, 0, bounces)
+    b, _ = cr.render_cycles(scene, ref_spp // 2, 1, bounces)
+    la, lb = a[..., :3] @ GREY, b[..., :3] @ GREY
+    return (la + lb) / 2, float(np.mean((la - lb) ** 2) / 4)
+
+
 def run_scene(name, width, ref_spp):
     import bpy
     import cycles_reference as cr
     bpy.ops.wm.open_mainfile(filepath=os.path.join(ROOT, "blend_scenes", f"{name}.blend"))
     scene = bpy.context.scene
-    aspect = scene.render.resolution_y / scene.render.resolution_x
-    scene.render.resolution_x, scene.render.resolution_y = width, max(1, int(round(width * aspect)))
+    if width:
+        aspect = scene.render.resolution_y / scene.render.resolution_x
+        scene.render.resolution_x, scene.render.resolution_y = width, max(1, int(round(width * aspect)))
     scene.render.resolution_percentage = 100
     ml_settings = scene.manylights
-    bounces = int(min(scene.cycles.diffuse_bounces, scene.cycles.max_bounces))
+    bounces = cr.scene_bounces(scene)
     rows = []
-    a, _ = cr.render_cycles(scene, ref_spp // 2, 0, bounces)
-    b, _ = cr.render_cycles(scene, ref_spp // 2, 1, bounces)
-    la, lb = a[..., :3] @ LUMA, b[..., :3] @ LUMA
-    ref = (la + lb) / 2
-    noise = float(np.mean((la - lb) ** 2) / 4)
+    ref, noise = reference(scene, name, ref_spp, bounces)
     for spp in CYCLES_SAMPLES:
         t0 = time.perf_counter()
         img, _ = cr.render_cycles(scene, spp, 7, bounces)
         t = time.perf_counter() - t0
         rows.append({"scene": name, "method": "cycles", "param": spp, "seconds": round(t, 3),
-                     "rel_rmse_cycles": rel_rmse(img[..., :3] @ LUMA, ref, noise), "rel_rmse_brute": None})
+                     "rel_rmse_cycles": rel_rmse(img[..., :3] @ GREY, ref, noise), "rel_rmse_brute": None})
     scene.render.engine = "MANYLIGHTS"
     runs = [("brute", None)] + [("lightcuts", e) for e in THRESHOLDS] + [("mrcs", c) for c in COLUMNS]
     brute = None
@@ -69,7 +88,7 @@ def run_scene(name, width, ref_spp):
         t0 = time.perf_counter()
         img = cr.render_to_array(scene)
         t = time.perf_counter() - t0
-        y = img[..., :3] @ LUMA
+        y = img[..., :3] @ GREY
         if method == "brute":
             brute = y
         rows.append({"scene": name, "method": method, "param": param, "seconds": round(t, 3),
@@ -126,9 +145,9 @@ def plot(name, rows, out):
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--width", type=int, default=96)
-    p.add_argument("--reference-samples", type=int, default=4096)
-    p.add_argument("--scenes", default="cornell_box,tableau")
+    p.add_argument("--width", type=int, default=0, help="render width (default: each scene's own resolution)")
+    p.add_argument("--reference-samples", type=int, default=2048)
+    p.add_argument("--scenes", default="cornell_box,kitchen,tableau,hall,glossy,dof_motion")
     a = p.parse_args(argv)
     import manylights_addon
     manylights_addon.register()
@@ -146,7 +165,8 @@ def main(argv=None):
         w = csv.DictWriter(fh, fieldnames=list(all_rows[0]))
         w.writeheader()
         w.writerows(all_rows)
-    md = [f"Width {a.width} px, Cycles reference {a.reference_samples} spp; one run, this machine.", "",
+    size = f"width {a.width} px" if a.width else "each scene at its own resolution"
+    md = [f"{size}; committed Cycles references (or {a.reference_samples} spp); one run, this machine.", "",
           "| scene | method | parameter | seconds | rel. RMSE vs Cycles | rel. RMSE vs brute |", "|---|---|---|---|---|---|"]
     for r in all_rows:
         vb = "" if r["rel_rmse_brute"] is None else f"{100 * r['rel_rmse_brute']:.2f}%"

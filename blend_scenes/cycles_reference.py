@@ -3,6 +3,12 @@
     .venv/bin/python blend_scenes/cycles_reference.py blend_scenes/cornell_box.blend \
         --samples 4096 --bounces 4 --resolution 128x128 -o blend_scenes/references/cornell_box_gi.exr
 
+Every bundled scene has one at its own resolution and bounces, for the chart (bench/chart.py):
+
+    for s in cornell_box kitchen tableau hall glossy dof_motion; do
+        .venv/bin/python blend_scenes/cycles_reference.py blend_scenes/$s.blend --samples 2048 \
+            -o blend_scenes/references/$s.exr; done
+
 Settings that make Cycles comparable with Many Lights, pixel for pixel:
 - a Gaussian pixel filter of width 0.01 px: Cycles then samples each pixel at its centre, as
   Many Lights does with one sample per pixel (the default 1.5 px Blackman-Harris filter blurs
@@ -90,12 +96,18 @@ def render_cycles(scene, samples: int, seed: int = 0, bounces: int = 0) -> tuple
     return img, meta
 
 
+def scene_bounces(scene) -> int:
+    """The scene's diffuse bounces as Many Lights reads them: diffuse, capped by the total."""
+    return int(min(scene.cycles.diffuse_bounces, scene.cycles.max_bounces))
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("scene")
     p.add_argument("-o", "--output", required=True)
     p.add_argument("--samples", type=int, default=4096)
-    p.add_argument("--bounces", type=int, default=4)
+    p.add_argument("--bounces", type=int, default=None,
+                   help="diffuse bounces (default: the scene's own Light Paths, diffuse capped by total)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--resolution", default=None, help="WxH")
     a = p.parse_args(argv)
@@ -112,8 +124,9 @@ def main(argv=None):
     if a.resolution:
         scene.render.resolution_x, scene.render.resolution_y = (int(v) for v in a.resolution.split("x"))
         scene.render.resolution_percentage = 100
-    half_a, meta = render_cycles(scene, a.samples // 2, a.seed, a.bounces)
-    half_b, meta_b = render_cycles(scene, a.samples // 2, a.seed + 1, a.bounces)
+    bounces = a.bounces if a.bounces is not None else scene_bounces(scene)
+    half_a, meta = render_cycles(scene, a.samples // 2, a.seed, bounces)
+    half_b, meta_b = render_cycles(scene, a.samples // 2, a.seed + 1, bounces)
     img = (half_a + half_b) / 2
     meta["samples"] = 2 * (a.samples // 2)
     meta["seeds"] = [a.seed, a.seed + 1]

@@ -5,7 +5,7 @@ Rerun with:  .venv/bin/python blend_scenes/make_dof_motion.py [OUT.blend]
 
 A row of spheres and boxes receding across a diffuse floor before a wall, seen through a 50 mm
 lens at f/1.4 focused on the third object (depth of field: Many Lights samples the lens with its
-gather samples, 8 per pixel here). A ball flies across the frame between frames 1 and 2, with
+gather samples, 4 per pixel here, over 2 000 lights). A ball flies across the frame between frames 1 and 2, with
 motion blur on (shutter 0.5): Many Lights does not model motion blur yet and says so; the
 Cycles reference shows the blur. An area light and a low sun, one diffuse bounce.
 """
@@ -54,7 +54,8 @@ def build():
     cam.data.dof.focus_object = bpy.data.objects["Ball.2"]
     render_settings(scene, 320, 240, bounces=1)
     if hasattr(scene, "manylights"):
-        scene.manylights.samples = 8
+        scene.manylights.samples = 4
+        scene.manylights.light_budget = 2000
     return scene
 
 

@@ -6,6 +6,7 @@ inside the integrators, per block, so a cancel is honoured within a fraction of 
 """
 from __future__ import annotations
 
+import math
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, asdict
@@ -158,18 +159,27 @@ def compensate(points, pixel_ids, ctx):
 def _eye_samples(scene, settings, pixel_ids):
     """(jitter, lens) per gather sample for a tile's pixels. One sample: the pixel's centre (as
     the Cycles references are rendered), on a random lens point if the camera has an aperture.
-    More: R2 points in the pixel and on the lens, shifted per pixel by a hash of (seed, frame,
-    pixel), so samples stratify within a pixel and decorrelate between pixels."""
+    More: a Latin hypercube per pixel over the four dimensions (pixel x, y, lens u, v) — every
+    dimension stratified into n strata, each used once — with the strata permuted per pixel by
+    k ↦ (a·k + b) mod n (a coprime to n) and jittered inside, all from a hash of (seed, frame,
+    pixel): a jittered edge converges as 1/n, dimensions are decorrelated, no pixel sees
+    another's pattern, and the result does not depend on tiles or threads."""
     n = settings.samples
-    shift = sampling.pixel_random(settings.seed, scene.frame, "eye", pixel_ids, 4)
     aperture = scene.camera.aperture_radius > 0
-    g = 1.16730397826141868425  # the R4 sequence's generator, the root of x⁵ = x + 1
-    a = np.array([1 / g, 1 / g**2, 1 / g**3, 1 / g**4])
+    if n == 1:
+        lens = None
+        if aperture:
+            lens = sampling.square_to_disk(sampling.pixel_random(settings.seed, scene.frame, "eye", pixel_ids, 2))
+        yield None, lens
+        return
+    rnd = sampling.pixel_random(settings.seed, scene.frame, "eye", pixel_ids, 8)
+    coprime = np.array([a for a in range(1, n) if math.gcd(a, n) == 1])  # a few thousand at most
+    mult = coprime[np.minimum((rnd[:, :4] * len(coprime)).astype(np.int64), len(coprime) - 1)]
+    off = np.minimum((rnd[:, 4:] * n).astype(np.int64), n - 1)
     for k in range(n):
-        u = np.mod(shift + (k + 1) * a, 1.0) if n > 1 else shift
-        jitter = u[:, :2] if n > 1 else None
-        lens = sampling.square_to_disk(u[:, 2:]) if aperture else None
-        yield jitter, lens
+        strata = (mult * k + off) % n
+        u = (strata + sampling.pixel_random(settings.seed, scene.frame, f"eye/{k}", pixel_ids, 4)) / n
+        yield u[:, :2], (sampling.square_to_disk(u[:, 2:]) if aperture else None)
 
 
 def _tiles(x0, y0, x1, y1, size):

@@ -125,8 +125,8 @@ def test_depth_of_field_and_pixel_samples_agree_with_cycles(bpy):
     """A thin lens (f/0.05 at 35 mm: a 35 cm aperture focused at 2 m, before the stage, so the
     whole image is blurred) and 256 jittered gather samples per pixel, against Cycles with the
     Box filter (which averages over the whole pixel, as jittered samples do). One point light of
-    radius 0, so the only noise is the lens and pixel sampling: measured mean 1.0001 and relative
-    RMSE 1.1% (0.24% at 1024 samples); asserted at the issue's 2% / 5%."""
+    radius 0, so the only noise is the lens and pixel sampling: measured mean 1.000 and relative
+    RMSE 0.8% (0.4% at 1024 samples); asserted at the issue's 2% / 5%."""
     scene = bs.stage()
     _point(shadow_soft_size=0.0)
     cam = scene.camera.data

@@ -6,7 +6,7 @@ import pytest
 
 import manylights as ml
 from manylights.scene import clean_geometry
-from scenes import cornell_scene, pixel_positions, plane_scene
+from scenes import cornell_scene, pixel_positions, plane_scene, quad
 
 RHO = 0.5
 
@@ -139,3 +139,26 @@ def test_settings_are_validated():
     for bad in ({"method": "nope"}, {"lights": 0}, {"threshold": 0}, {"max_cut": 0}, {"bounces": -1}):
         with pytest.raises(ml.RenderError):
             render(s, **bad)
+
+
+def test_gather_samples_average_over_the_pixel():
+    """An emitting half-plane whose edge runs through the middle of a column of pixels: one
+    sample per pixel (the centre) sees it or not; 64 jittered samples see half of it (the box
+    filter's coverage), within the stratified samples' error; the image stays the same
+    whatever the tile size."""
+    h = 5.0
+    v = np.array(quad((-h, -h, 0), (0.0, -h, 0), (0.0, h, 0), (-h, h, 0))
+                 + quad((0.0, -h, 0), (h, -h, 0), (h, h, 0), (0.0, h, 0)), float)
+    mats = ml.Materials.make([{"base_color": (0.0,) * 3, "emission": (1.0, 1.0, 1.0)}, {"base_color": (0.0,) * 3}])
+    cam = np.eye(4)
+    cam[0, 3] = 1.0 / 16  # 16 px over 2 m: pixel 7 is cut in half by the edge at x = 0
+    cam[2, 3] = 3.0
+    camera = ml.Camera(matrix=cam, type="ORTHO", ortho_scale=2.0, clip_start=0.01, clip_end=100)
+    s = ml.Scene(v, None, np.array([0, 0, 1, 1]), mats, camera, 16, 4)
+    one = ml.render(s, ml.Settings(lights=1)).rgb[..., 0]
+    many = ml.render(s, ml.Settings(lights=1, samples=64)).rgb[..., 0]
+    assert np.all(np.isin(one, [0.0, 1.0]))
+    assert np.allclose(many[:, :7], 1) and np.allclose(many[:, 8:], 0)
+    assert np.all(np.abs(many[:, 7] - 0.5) < 0.05), many[:, 7]
+    again = ml.render(s, ml.Settings(lights=1, samples=64, tile_size=3)).rgb[..., 0]
+    assert np.array_equal(many, again)

@@ -1,0 +1,93 @@
+"""The bundled scenes (blend_scenes/*.blend): each has its script and a committed Cycles
+reference at its own resolution, renders with every method without surprises, and brute force
+agrees with the reference on a window of the full-resolution frame (a render border, so the
+test costs a fraction of the frame)."""
+import json
+import os
+
+import numpy as np
+import pytest
+
+import blender_scenes as bs
+from manylights import exr
+
+pytestmark = pytest.mark.blender
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+SCENES = os.path.join(ROOT, "blend_scenes")
+BUNDLED = ["cornell_box", "kitchen", "tableau", "hall", "glossy", "dof_motion"]
+# What each scene is allowed to say: the features it uses on purpose that the core does not model.
+EXPECTED_WARNINGS = {"dof_motion": ["motion blur is not modelled"]}
+
+
+def open_scene(bpy, name):
+    if bpy.app.version < (5, 0, 0):
+        pytest.skip("the bundled .blend files are saved by Blender 5")
+    bpy.ops.wm.open_mainfile(filepath=os.path.join(SCENES, f"{name}.blend"))
+    return bpy.context.scene
+
+
+def reference(name):
+    path = os.path.join(SCENES, "references", f"{name}.exr")
+    return exr.read_pass(path, "Combined")[..., :3].astype(np.float64), json.load(open(path[:-4] + ".json"))
+
+
+@pytest.mark.parametrize("name", BUNDLED)
+def test_scene_has_its_script_and_a_reference_of_its_own_size(bpy, name):
+    assert os.path.exists(os.path.join(SCENES, f"make_{name}.py"))
+    scene = open_scene(bpy, name)
+    img, meta = reference(name)
+    r = scene.render
+    assert (meta["width"], meta["height"]) == (r.resolution_x * r.resolution_percentage // 100,
+                                               r.resolution_y * r.resolution_percentage // 100)
+    assert meta["diffuse_bounces"] == min(scene.cycles.diffuse_bounces, scene.cycles.max_bounces)
+    assert img.shape[:2] == (meta["height"], meta["width"]) and np.all(np.isfinite(img)) and img.mean() > 0
+
+
+@pytest.mark.parametrize("method", ["lightcuts", "mrcs"])
+@pytest.mark.parametrize("name", BUNDLED)
+def test_scene_renders_with_the_scalable_methods_and_only_its_expected_warnings(bpy, name, method):
+    from manylights_addon.engine import Hooks
+    scene = open_scene(bpy, name)
+    scene.render.resolution_percentage = 20
+    s = scene.manylights
+    s.method, s.light_budget, s.samples = method, min(s.light_budget, 3000), 1
+    passes = bs.render_passes(scene)
+    assert Hooks.last_error is None
+    rgb = passes["Combined"][..., :3]
+    assert np.all(np.isfinite(rgb)) and rgb.mean() > 0
+    assert passes["channels"]["ViewLayer.CutSize.X"].max() > 0
+    allowed = EXPECTED_WARNINGS.get(name, [])
+    unexpected = [w for w in Hooks.last_warnings if not any(a in w for a in allowed)]
+    assert unexpected == [], unexpected
+
+
+# Brute force over each scene's own lights (its stored budget, clamp and compensation) against
+# the committed reference, on a window of the frame. Tolerances are the measured figures with
+# headroom (printed; see the closing note of the scenes issue): VPL noise and the corners that
+# clamping darkens dominate; the reference's own noise (its JSON) is not subtracted on a window.
+WINDOWS = {  # border (min x, max x, min y, max y), relative RMSE and mean tolerances
+    "kitchen": ((0.3, 0.6, 0.3, 0.6), 0.15, 0.05),
+    "hall": ((0.3, 0.6, 0.3, 0.6), 0.15, 0.05),
+    "glossy": ((0.15, 0.45, 0.3, 0.6), 0.15, 0.05),
+}
+
+
+@pytest.mark.parametrize("name", list(WINDOWS))
+def test_brute_force_agrees_with_the_reference_on_a_window(bpy, name):
+    scene = open_scene(bpy, name)
+    ref, meta = reference(name)
+    (x0, x1, y0, y1), tol_rmse, tol_mean = WINDOWS[name]
+    r = scene.render
+    r.use_border, r.use_crop_to_border = True, True
+    r.border_min_x, r.border_max_x, r.border_min_y, r.border_max_y = x0, x1, y0, y1
+    w, h = meta["width"], meta["height"]
+    # Blender truncates border × resolution to whole pixels; rows count from the bottom there.
+    px0, px1, py0, py1 = int(x0 * w), int(x1 * w), int(y0 * h), int(y1 * h)
+    window = ref[h - py1:h - py0, px0:px1].mean(-1)
+    scene.manylights.method = "brute"
+    ours = bs.render_passes(scene)["Combined"][..., :3].astype(np.float64).mean(-1)
+    assert ours.shape == window.shape
+    mean = ours.mean() / window.mean()
+    rmse = np.sqrt(np.mean((ours - window) ** 2)) / window.mean()
+    print(name, "mean", round(mean, 4), "rel rmse", round(rmse, 4))
+    assert abs(mean - 1) <= tol_mean and rmse <= tol_rmse
