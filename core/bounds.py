@@ -21,7 +21,8 @@ h the half-extents), and d_min ≤ |p − x| ≤ d_max, so cos ≤ that / d_min 
 negative); a normal cone of half-angle β turns an angle bound acos k into acos k − β. Each cosine
 takes the smaller of its two bounds.
 Luminance is a positive weighting of RGB, so Y(M ⊙ G I) ≤ max_c(M_c) · G · Y(I) for each light
-and the sum over the cluster follows.
+and the sum over the cluster follows. Inputs may be float32 (as lightcuts passes them): the
+result is raised by MARGIN to cover rounding.
 """
 from __future__ import annotations
 
@@ -30,6 +31,9 @@ import numpy as np
 from .materials import ggx_d
 
 HALF_PI = np.pi / 2
+# Lightcuts evaluates bounds in float32 (2.5-3× faster than float64 here); a bound is raised by
+# this relative margin, far above float32's rounding (6e-8 per operation, a few dozen operations).
+MARGIN = 1 + 1e-4
 
 
 def _angle(a: np.ndarray, v: np.ndarray, vlen: np.ndarray) -> np.ndarray:
@@ -106,6 +110,6 @@ def cluster_bound(kind: str, x, N, wo, R, kd_max, spec, lo, hi, axis, cos_cone, 
         lobe = ggx_d(np.cos(np.minimum(theta_r, np.pi) / 2), a2) * k
         lobe = np.where((cos_n > 0) & ~all_indirect, lobe, 0.0)
         M = M + lobe
-    with np.errstate(invalid="ignore"):
-        out = M * G * lum
+    with np.errstate(invalid="ignore", over="ignore"):
+        out = M * G * lum * MARGIN
     return np.where(M * lum > 0, out, 0.0)

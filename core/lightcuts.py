@@ -28,6 +28,7 @@ from .materials import cosine, glossy_term
 
 KIND_CODE = {"omni": 0, "oriented": 1, "directional": 2}
 POINTS_PER_JOB = 1024
+BOUND_FIELDS = ("lo", "hi", "axis", "cos_cone", "luminance", "soft2", "clamp")
 
 
 class Forest:
@@ -53,6 +54,8 @@ class Forest:
             offset += t.size
         for f in fields:
             setattr(self, f, np.concatenate(parts[f]) if parts[f] else np.zeros(0))
+        for f in BOUND_FIELDS:  # the bounds run in float32 (bounds.py: a relative margin covers it)
+            setattr(self, f, getattr(self, f).astype(np.float32))
         self.kind = np.concatenate(kinds) if kinds else np.zeros(0, np.int8)
         self.leaf = self.left < 0 if offset else np.zeros(0, bool)
         self.size = offset
@@ -97,7 +100,7 @@ def _bounds(pts, pm, forest, pt, node, R, kd_max, spec_k):
             continue
         p, nd = pt[sel], node[sel]
         spec = (pm.alpha[p], spec_k[p]) if pm.any_glossy else None
-        out[sel] = cluster_bound(kind, pts.P[p].astype(np.float64), pts.N[p].astype(np.float64),
+        out[sel] = cluster_bound(kind, pts.P[p], pts.N[p],
                                  pts.wo[p], R[p], kd_max[p], spec, forest.lo[nd], forest.hi[nd], forest.axis[nd],
                                  forest.cos_cone[nd], forest.luminance[nd], forest.soft2[nd], forest.clamp[nd],
                                  forest.all_indirect[nd])
@@ -110,10 +113,10 @@ def cut_points(ctx, pts, forest, strict=False):
     K = len(pts)
     pm = ctx.materials.shading(pts.material, pts.N, pts.wo)
     N64 = pts.N.astype(np.float64)
-    R = 2 * np.sum(pts.wo * N64, axis=1, keepdims=True) * N64 - pts.wo
-    kd_max = pm.kd.max(axis=1) / np.pi
+    R = (2 * np.sum(pts.wo * N64, axis=1, keepdims=True) * N64 - pts.wo).astype(np.float32)
+    kd_max = (pm.kd.max(axis=1) / np.pi).astype(np.float32)
     cos_o = np.sum(pts.N * pts.wo, axis=1)
-    spec_k = np.where(pm.glossy & (cos_o > 0), pm.compensation / (4 * np.maximum(cos_o, 1e-4)), 0.0)
+    spec_k = np.where(pm.glossy & (cos_o > 0), pm.compensation / (4 * np.maximum(cos_o, 1e-4)), 0.0).astype(np.float32)
     roots = np.array(forest.roots, np.int64)
     pt = np.repeat(np.arange(K), len(roots))
     node = np.tile(roots, K)

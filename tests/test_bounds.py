@@ -73,7 +73,11 @@ def test_bound_covers_every_light_in_the_cluster(kind, mat, indirect, seed):
     cos_o = np.sum(N * wo, 1)
     spec_k = np.where(pm.glossy & (cos_o > 0), pm.compensation / (4 * np.maximum(cos_o, 1e-4)), 0.0)
     spec = (pm.alpha, spec_k) if pm.any_glossy else None
-    bound = cluster_bound(kind, x, N, wo, R, pm.kd.max(1) / np.pi, spec, lo, hi, ax, cosc, np.ones(n), s2, cl,
+    # in float32, as lightcuts evaluates them (bounds.MARGIN covers the rounding)
+    f32 = lambda a: np.asarray(a, np.float32)  # noqa: E731
+    spec = None if spec is None else (f32(spec[0]), f32(spec[1]))
+    bound = cluster_bound(kind, f32(x), f32(N), f32(wo), f32(R), f32(pm.kd.max(1) / np.pi), spec, f32(lo), f32(hi),
+                          f32(ax), f32(cosc), f32(np.ones(n)), f32(s2), f32(cl),
                           np.full(n, indirect))
     # exact contribution of each light, unshadowed, max over RGB of M·G (per unit intensity)
     f = np.float32
