@@ -70,11 +70,12 @@ def run_scene(name, width, ref_spp):
     bounces = cr.scene_bounces(scene)
     rows = []
     ref, noise = reference(scene, name, ref_spp, bounces)
+    size = f"{scene.render.resolution_x}x{scene.render.resolution_y}"
     for spp in CYCLES_SAMPLES:
         t0 = time.perf_counter()
         img, _ = cr.render_cycles(scene, spp, 7, bounces)
         t = time.perf_counter() - t0
-        rows.append({"scene": name, "method": "cycles", "param": spp, "seconds": round(t, 3),
+        rows.append({"scene": name, "size": size, "method": "cycles", "param": spp, "seconds": round(t, 3),
                      "rel_rmse_cycles": rel_rmse(img[..., :3] @ GREY, ref, noise), "rel_rmse_brute": None})
     scene.render.engine = "MANYLIGHTS"
     runs = [("brute", None)] + [("lightcuts", e) for e in THRESHOLDS] + [("mrcs", c) for c in COLUMNS]
@@ -91,7 +92,7 @@ def run_scene(name, width, ref_spp):
         y = img[..., :3] @ GREY
         if method == "brute":
             brute = y
-        rows.append({"scene": name, "method": method, "param": param, "seconds": round(t, 3),
+        rows.append({"scene": name, "size": size, "method": method, "param": param, "seconds": round(t, 3),
                      "rel_rmse_cycles": rel_rmse(y, ref, noise),
                      "rel_rmse_brute": None if method == "brute" else rel_rmse(y, brute)})
         print(rows[-1], flush=True)
@@ -161,23 +162,27 @@ def main(argv=None):
         s, lc = speedup(rows)
         lines.append(f"| {name} | {100 * lc['rel_rmse_cycles']:.2f}% | {lc['seconds']:.2f} | "
                      + (f"{s:.2f}× |" if s is not None else "Cycles did not reach it |"))
+        write(all_rows, lines, a, out_dir)  # after every scene: a stopped run keeps what it measured
+
+
+def write(all_rows, lines, a, out_dir):
     with open(os.path.join(out_dir, "chart.csv"), "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(all_rows[0]))
         w.writeheader()
         w.writerows(all_rows)
     size = f"width {a.width} px" if a.width else "each scene at its own resolution"
     md = [f"{size}; committed Cycles references (or {a.reference_samples} spp); one run, this machine.", "",
-          "| scene | method | parameter | seconds | rel. RMSE vs Cycles | rel. RMSE vs brute |", "|---|---|---|---|---|---|"]
+          "| scene | size | method | parameter | seconds | rel. RMSE vs Cycles | rel. RMSE vs brute |",
+          "|---|---|---|---|---|---|---|"]
     for r in all_rows:
         vb = "" if r["rel_rmse_brute"] is None else f"{100 * r['rel_rmse_brute']:.2f}%"
-        md.append(f"| {r['scene']} | {r['method']} | {r['param'] if r['param'] is not None else ''} | {r['seconds']} | "
-                  f"{100 * r['rel_rmse_cycles']:.2f}% | {vb} |")
+        md.append(f"| {r['scene']} | {r['size']} | {r['method']} | {r['param'] if r['param'] is not None else ''} | "
+                  f"{r['seconds']} | {100 * r['rel_rmse_cycles']:.2f}% | {vb} |")
     md += ["", "Equal-quality speed-up (Cycles' time to lightcuts' ε = 2% error / lightcuts' time):", "",
            "| scene | lightcuts 2% error | lightcuts s | speed-up |", "|---|---|---|---|"] + lines
     with open(os.path.join(out_dir, "chart.md"), "w") as fh:
         fh.write("\n".join(md) + "\n")
-    print("\n".join(md))
-
+    print("\n".join(md), flush=True)
 
 if __name__ == "__main__":
     sys.exit(main())
