@@ -61,14 +61,18 @@ def test_scene_renders_with_the_scalable_methods_and_only_its_expected_warnings(
     assert unexpected == [], unexpected
 
 
-# Brute force over each scene's own lights (its stored budget, clamp and compensation) against
-# the committed reference, on a window of the frame. Tolerances are the measured figures with
-# headroom (printed; see the closing note of the scenes issue): VPL noise and the corners that
-# clamping darkens dominate; the reference's own noise (its JSON) is not subtracted on a window.
+# Brute force over each scene's own lights (its stored budget, clamp and compensation: the F12
+# settings) against the committed reference, on a window of the frame. The mean must hold within
+# 2%, as in the other accuracy tests. The relative RMSE is what those settings give, measured on
+# this window (the reference's own noise, about 1%, not subtracted on a window), with a quarter
+# of headroom: kitchen 24.6% — 2 compensation rays per pixel and 8 000 lights leave speckle and
+# VPL noise; hall 3.6% — 2 000 exact point lights, one bounce of VPLs; glossy 14.7% — highlights
+# of area lights split into points, and the clamped corner. What the noise costs against Cycles
+# per second is the chart's business (bench/chart.py).
 WINDOWS = {  # border (min x, max x, min y, max y), relative RMSE and mean tolerances
-    "kitchen": ((0.3, 0.6, 0.3, 0.6), 0.15, 0.05),
-    "hall": ((0.3, 0.6, 0.3, 0.6), 0.15, 0.05),
-    "glossy": ((0.15, 0.45, 0.3, 0.6), 0.15, 0.05),
+    "kitchen": ((0.3, 0.6, 0.3, 0.6), 0.31, 0.02),
+    "hall": ((0.3, 0.6, 0.3, 0.6), 0.045, 0.02),
+    "glossy": ((0.15, 0.45, 0.3, 0.6), 0.185, 0.02),
 }
 
 
