@@ -57,7 +57,9 @@ def reference(scene, name, ref_spp, bounces):
     return (la + lb) / 2, float(np.mean((la - lb) ** 2) / 4)
 
 
-def run_scene(name, width, ref_spp):
+def run_scene(name, width, ref_spp, methods=None, kept=()):
+    """Rows for one scene. `methods` limits what is rendered again (brute force always runs:
+    the right panel needs it); rows of other methods come from `kept` (an earlier chart.csv)."""
     import bpy
     import cycles_reference as cr
     bpy.ops.wm.open_mainfile(filepath=os.path.join(ROOT, "blend_scenes", f"{name}.blend"))
@@ -71,7 +73,7 @@ def run_scene(name, width, ref_spp):
     rows = []
     ref, noise = reference(scene, name, ref_spp, bounces)
     size = f"{scene.render.resolution_x}x{scene.render.resolution_y}"
-    for spp in CYCLES_SAMPLES:
+    for spp in CYCLES_SAMPLES if methods is None or "cycles" in methods else ():
         t0 = time.perf_counter()
         img, _ = cr.render_cycles(scene, spp, 7, bounces)
         t = time.perf_counter() - t0
@@ -79,6 +81,9 @@ def run_scene(name, width, ref_spp):
                      "rel_rmse_cycles": rel_rmse(img[..., :3] @ GREY, ref, noise), "rel_rmse_brute": None})
     scene.render.engine = "MANYLIGHTS"
     runs = [("brute", None)] + [("lightcuts", e) for e in THRESHOLDS] + [("mrcs", c) for c in COLUMNS]
+    if methods is not None:
+        runs = [(m, q) for m, q in runs if m in methods or m == "brute"]
+        rows += [r for r in kept if r["scene"] == name and r["method"] not in methods and r["method"] != "brute"]
     brute = None
     for method, param in runs:
         ml_settings.method = method
@@ -99,10 +104,11 @@ def run_scene(name, width, ref_spp):
     return rows
 
 
-def speedup(rows):
-    """Cycles' time to reach lightcuts' (ε = 2%) error, interpolated log–log, over lightcuts' time."""
+def speedup(rows, method="lightcuts", param=0.02):
+    """Cycles' time to reach a method's error (lightcuts at ε = 2% by default), interpolated
+    log–log between Cycles' sample counts, over that method's time."""
     cyc = sorted((r["rel_rmse_cycles"], r["seconds"]) for r in rows if r["method"] == "cycles")
-    lc = next(r for r in rows if r["method"] == "lightcuts" and r["param"] == 0.02)
+    lc = next(r for r in rows if r["method"] == method and r["param"] == param)
     target = lc["rel_rmse_cycles"]
     errs = np.array([e for e, _ in cyc])
     times = np.array([t for _, t in cyc])
@@ -149,19 +155,37 @@ def main(argv=None):
     p.add_argument("--width", type=int, default=0, help="render width (default: each scene's own resolution)")
     p.add_argument("--reference-samples", type=int, default=2048)
     p.add_argument("--scenes", default="cornell_box,kitchen,tableau,hall,glossy,dof_motion")
+    p.add_argument("--methods", default=None,
+                   help="render only these again (comma-separated: cycles, lightcuts, mrcs; brute force "
+                        "always), keeping the other rows of bench/results/chart.csv")
     a = p.parse_args(argv)
+    methods = None if a.methods is None else set(a.methods.split(","))
+    kept = []
+    if methods is not None:
+        with open(os.path.join(HERE, "results", "chart.csv")) as fh:
+            for r in csv.DictReader(fh):
+                for k in ("seconds", "rel_rmse_cycles", "rel_rmse_brute"):
+                    r[k] = float(r[k]) if r[k] not in ("", "None") else None
+                r["param"] = None if r["param"] in ("", "None") else (
+                    int(r["param"]) if r["method"] in ("cycles", "mrcs") else float(r["param"]))
+                kept.append(r)
     import manylights_addon
     manylights_addon.register()
     out_dir = os.path.join(HERE, "results")
     os.makedirs(out_dir, exist_ok=True)
     all_rows, lines = [], []
     for name in a.scenes.split(","):
-        rows = run_scene(name, a.width, a.reference_samples)
+        rows = run_scene(name, a.width, a.reference_samples, methods, kept)
+        order = {"cycles": 0, "brute": 1, "lightcuts": 2, "mrcs": 3}
+        rows.sort(key=lambda r: (order[r["method"]], r["param"] or 0))
         all_rows += rows
         plot(name, rows, os.path.join(out_dir, f"chart_{name}.png"))
-        s, lc = speedup(rows)
-        lines.append(f"| {name} | {100 * lc['rel_rmse_cycles']:.2f}% | {lc['seconds']:.2f} | "
-                     + (f"{s:.2f}× |" if s is not None else "Cycles did not reach it |"))
+        cells = []
+        for method, param in (("lightcuts", 0.02), ("mrcs", 900)):
+            sp, r = speedup(rows, method, param)
+            cells.append(f"{100 * r['rel_rmse_cycles']:.2f}% | {r['seconds']:.2f} | "
+                         + (f"{sp:.2f}×" if sp is not None else "Cycles did not reach it"))
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
         write(all_rows, lines, a, out_dir)  # after every scene: a stopped run keeps what it measured
 
 
@@ -178,8 +202,10 @@ def write(all_rows, lines, a, out_dir):
         vb = "" if r["rel_rmse_brute"] is None else f"{100 * r['rel_rmse_brute']:.2f}%"
         md.append(f"| {r['scene']} | {r['size']} | {r['method']} | {r['param'] if r['param'] is not None else ''} | "
                   f"{r['seconds']} | {100 * r['rel_rmse_cycles']:.2f}% | {vb} |")
-    md += ["", "Equal-quality speed-up (Cycles' time to lightcuts' ε = 2% error / lightcuts' time):", "",
-           "| scene | lightcuts 2% error | lightcuts s | speed-up |", "|---|---|---|---|"] + lines
+    md += ["", "Equal-quality speed-up: the time Cycles needs to reach a method's error (log–log between its "
+           "sample counts) over the method's time; above 1 we win.", "",
+           "| scene | lightcuts ε=2%: error | s | speed-up | MRCS 900 columns: error | s | speed-up |",
+           "|---|---|---|---|---|---|---|"] + lines
     with open(os.path.join(out_dir, "chart.md"), "w") as fh:
         fh.write("\n".join(md) + "\n")
     print("\n".join(md), flush=True)

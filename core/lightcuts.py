@@ -8,8 +8,11 @@ Starting from the roots, nodes are replaced by their children until every node's
 Vectorised as a wavefront over all the shading points of a block: the cuts are flat arrays of
 (point, node, M·G·V of the representative, estimate, bound). Each round refines *every* node
 above its pixel's threshold at once (the paper refines the largest first; `strict=True` keeps
-that order, one node per pixel per round, to measure the difference); a pixel that would pass
-the maximum cut refines only its largest bounds up to the limit. The child that shares its
+that order, one node per pixel per round, to measure the difference). A pixel whose cut would
+pass TIGHT of the maximum refines, per round, only the bounds within TIER of its largest, and
+at the limit only its largest: without that, pixels that hit the maximum spent it breadth-first
+on small bounds (measured on the hall at ε = 0.5%, 160×120: RMSE against brute force 7.0%, more
+than at ε = 2%; with it 1.7%). The child that shares its
 parent's representative reuses the parent's visibility and M·G, so a refinement costs one new
 shadow ray, and all of a round's rays go to Embree in one batch. Rounds ≈ tree depth.
 
@@ -28,6 +31,8 @@ from .materials import cosine, glossy_term
 
 KIND_CODE = {"omni": 0, "oriented": 1, "directional": 2}
 POINTS_PER_JOB = 1024
+TIGHT = 0.8  # … when its cut would pass this share of the maximum
+TIER = 0.25  # per round, refine the bounds ≥ TIER × the point's largest (0: every bound over ε)
 BOUND_FIELDS = ("lo", "hi", "axis", "cos_cone", "luminance", "soft2", "clamp")
 
 
@@ -155,6 +160,17 @@ def cut_points(ctx, pts, forest, strict=False):
             break
         cand = np.nonzero(want)[0]
         cp = pt[cand]
+        if TIER > 0 and not strict:
+            # close to the paper's largest-first order where the budget is short: a point that
+            # would pass TIGHT × the maximum cut refines only the bounds within a factor TIER of
+            # its largest one this round
+            n_c = np.bincount(cp, minlength=K)
+            tight = (size + n_c) > TIGHT * s.max_cut
+            if np.any(tight[cp]):
+                top = np.zeros(K)
+                np.maximum.at(top, cp, bound[cand])
+                cand = cand[~tight[cp] | (bound[cand] >= TIER * top[cp])]
+                cp = pt[cand]
         room = s.max_cut - size[cp]  # each refinement adds one node to the cut
         if strict or np.any(np.bincount(cp, minlength=K)[cp] > room):
             # largest bound first within each point, up to the point's remaining budget
