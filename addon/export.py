@@ -291,6 +291,9 @@ def export_world(scene, warn) -> World:
         else:
             out.image, out.rotation = _image_pixels(env.image, warn) * np.float32(k[0]), rotation
         return out
+    for node in tree.nodes:
+        if node.bl_idname in {"ShaderNodeTexEnvironment", "ShaderNodeTexImage"} and node.image is None:
+            warn(f"world '{w.name}': '{node.name}' has no image; Blender shows it magenta")
     from . import world_bake
     try:
         out.image = world_bake.bake(w)

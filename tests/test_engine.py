@@ -274,3 +274,15 @@ def test_scalable_methods_render_through_the_engine_with_their_aovs(bpy, method)
     else:
         assert np.all(cut == cut[0]) and 0 < cut[0] <= 120
     assert np.all(np.isfinite(err)) and err.max() > 0 and hooks().last_frame.stats["method"] == method
+
+
+def test_an_environment_texture_without_image_is_named(bpy):
+    """Blender shows a missing image magenta; the render says which node has none."""
+    from manylights_addon import export
+    bs.stage(8, 8)
+    w = bs.black_world()
+    env = w.node_tree.nodes.new("ShaderNodeTexEnvironment")
+    w.node_tree.links.new(env.outputs["Color"], w.node_tree.nodes["Background"].inputs["Color"])
+    warn = export.Warnings()
+    export.export_world(bpy.context.scene, warn)
+    assert any("has no image" in x and env.name in x for x in warn.items), warn.items
