@@ -47,15 +47,9 @@ def box(name, center, size, mat):
 
 
 def camera(location, rotation_deg, lens=35.0, **kw):
-    cam = bpy.data.cameras.new("Camera")
-    cam.lens = lens
+    ob = kit.camera(location, rotation_deg, lens)
     for k, v in kw.items():
-        setattr(cam, k, v)
-    ob = bpy.data.objects.new("Camera", cam)
-    ob.location = location
-    ob.rotation_euler = tuple(math.radians(a) for a in rotation_deg)
-    bpy.context.scene.collection.objects.link(ob)
-    bpy.context.scene.camera = ob
+        setattr(ob.data, k, v)
     return ob
 
 
@@ -63,35 +57,16 @@ def light(kind, location=(0, 0, 2), rotation_deg=(0, 0, 0), **props):
     data = bpy.data.lights.new(kind.lower(), kind)
     for k, v in props.items():
         setattr(data, k, v)
-    ob = bpy.data.objects.new(kind.lower(), data)
-    ob.location = location
-    ob.rotation_euler = tuple(math.radians(a) for a in rotation_deg)
-    ob.visible_camera = False
-    bpy.context.scene.collection.objects.link(ob)
-    return ob
+    return kit.light(kind.lower(), data, location, tuple(math.radians(a) for a in rotation_deg))
 
 
 def black_world(color=(0, 0, 0), strength=1.0):
-    w = bpy.data.worlds.new("World")
-    if w.node_tree is None:
-        w.use_nodes = True
-    bg = w.node_tree.nodes["Background"]
-    bg.inputs["Color"].default_value = (*color, 1)
-    bg.inputs["Strength"].default_value = strength
-    bpy.context.scene.world = w
-    return w
+    return kit.world(color, strength)
 
 
 def sky_world(elevation_deg=35.0, rotation_deg=40.0, strength=0.2):
     """Blender's default physical sky (multiple scattering in Blender 5, Nishita before)."""
-    w = black_world()
-    tree = w.node_tree
-    sky = tree.nodes.new("ShaderNodeTexSky")
-    sky.sun_elevation = math.radians(elevation_deg)
-    sky.sun_rotation = math.radians(rotation_deg)
-    tree.nodes["Background"].inputs["Strength"].default_value = strength
-    tree.links.new(sky.outputs["Color"], tree.nodes["Background"].inputs["Color"])
-    return w
+    return kit.sky_world(math.radians(elevation_deg), math.radians(rotation_deg), strength)
 
 
 def gradient_world():
