@@ -9,17 +9,23 @@ import bpy
 HERE = os.path.dirname(os.path.abspath(__file__))
 
 
-def diffuse(name, color):
+def shader_material(name, bl_idname, **inputs):
+    """A material of one shader node (`bl_idname`) with the given input values."""
     mat = bpy.data.materials.new(name)
     if mat.node_tree is None:  # Blender < 5 makes node trees on request
         mat.use_nodes = True
     tree = mat.node_tree
     tree.nodes.clear()
     out = tree.nodes.new("ShaderNodeOutputMaterial")
-    bsdf = tree.nodes.new("ShaderNodeBsdfDiffuse")
-    bsdf.inputs["Color"].default_value = (*color, 1.0)
-    tree.links.new(bsdf.outputs["BSDF"], out.inputs["Surface"])
+    node = tree.nodes.new(bl_idname)
+    for key, value in inputs.items():
+        node.inputs[key].default_value = value
+    tree.links.new(node.outputs[0], out.inputs["Surface"])
     return mat
+
+
+def diffuse(name, color):
+    return shader_material(name, "ShaderNodeBsdfDiffuse", Color=(*color, 1.0))
 
 
 def mesh_object(name, verts, faces, mat):

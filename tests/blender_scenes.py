@@ -13,17 +13,7 @@ def diffuse_material(name, color):
 
 
 def shader_material(name, bl_idname, **inputs):
-    mat = bpy.data.materials.new(name)
-    if mat.node_tree is None:  # Blender < 5 makes node trees on request
-        mat.use_nodes = True
-    tree = mat.node_tree
-    tree.nodes.clear()
-    out = tree.nodes.new("ShaderNodeOutputMaterial")
-    node = tree.nodes.new(bl_idname)
-    for key, value in inputs.items():
-        node.inputs[key].default_value = value
-    tree.links.new(node.outputs[0], out.inputs["Surface"])
-    return mat
+    return kit.shader_material(name, bl_idname, **inputs)
 
 
 def mesh(name, verts, faces, mat=None, location=(0, 0, 0)):
