@@ -120,6 +120,20 @@ def test_tree_nodes_contain_their_lights_and_cones():
             assert t.rep[i] in (t.rep[t.left[i]], t.rep[t.right[i]])
 
 
+def test_tree_splits_at_the_median_of_the_longest_axis():
+    rng = np.random.default_rng(4)
+    n = 3001
+    p = rng.random((n, 3)) * [4.0, 1.0, 2.0]
+    t = build("omni", p, rng.random((n, 3)))
+    assert t.size == 2 * n - 1 and sorted(t.lights.tolist()) == list(range(n))
+    for i in np.nonzero(~t.is_leaf)[0][rng.integers(0, n - 1, 400)]:
+        a, b = t.left[i], t.right[i]
+        na, nb = t.end[a] - t.start[a], t.end[b] - t.start[b]
+        assert na + nb == t.end[i] - t.start[i] and 0 <= na - nb <= 1
+        ax = np.argmax(t.hi[i] - t.lo[i])
+        assert p[t.lights[t.start[a]:t.end[a]], ax].max() <= p[t.lights[t.start[b]:t.end[b]], ax].min()
+
+
 def test_representatives_follow_intensity():
     """The root's representative is light j with probability ∝ its luminance."""
     I = np.array([[1.0, 1, 1], [3.0, 3, 3]])
