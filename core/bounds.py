@@ -23,6 +23,12 @@ takes the smaller of its two bounds.
 Luminance is a positive weighting of RGB, so Y(M ⊙ G I) ≤ max_c(M_c) · G · Y(I) for each light
 and the sum over the cluster follows. Inputs may be float32 (as lightcuts passes them): the
 result is raised by MARGIN to cover rounding.
+
+Layout: the kernel `bound_rows` works on rows (structure of arrays: one contiguous float32 row
+per component), which NumPy runs 1.5-2× faster than (n, 3) arrays with einsum; a node is stored
+as its box's centre and half-extent (padded outwards by a few float32 ulps, so rounding never
+shrinks the box), bounding-sphere radius and cone half-angle, precomputed once per tree
+(`node_rows`). `cluster_bound` is the same kernel behind an (n, 3) interface.
 """
 from __future__ import annotations
 
@@ -30,86 +36,114 @@ import numpy as np
 
 from .materials import ggx_d
 
-HALF_PI = np.pi / 2
+HALF_PI = np.float32(np.pi / 2)
 # Lightcuts evaluates bounds in float32 (2.5-3× faster than float64 here); a bound is raised by
 # this relative margin, far above float32's rounding (6e-8 per operation, a few dozen operations).
-MARGIN = 1 + 1e-4
+MARGIN = np.float32(1 + 1e-4)
+# rows of a receiver: position, shading normal, mirror direction, max-channel diffuse albedo / π,
+# GGX alpha, glossy factor (compensation / (4 N·wo), 0 where not glossy)
+P, N, R, KD, ALPHA, SPEC_K = slice(0, 3), slice(3, 6), slice(6, 9), 9, 10, 11
+POINT_ROWS = 12
+# rows of a node: box centre, half-extent, bounding-sphere radius, cone axis and half-angle,
+# luminance, least softening, largest clamp, 1 if every light is a VPL
+C, H, RAD, AXIS, BETA, LUM, SOFT2, CLAMP, INDIRECT = slice(0, 3), slice(3, 6), 6, slice(7, 10), 10, 11, 12, 13, 14
+NODE_ROWS = 15
 
 
-def _angle(a: np.ndarray, v: np.ndarray, vlen: np.ndarray) -> np.ndarray:
-    """Angle between unit vectors a (n, 3) and vectors v (n, 3) of length vlen."""
-    c = np.einsum("nd,nd->n", a, v) / np.maximum(vlen, 1e-30)
-    return np.arccos(np.clip(c, -1.0, 1.0))
+def point_rows(x, n, r, kd_max, alpha, spec_k) -> np.ndarray:
+    """(k, POINT_ROWS) float32 receivers (one row each; `bound_rows` wants them transposed)."""
+    k = len(x)
+    return np.column_stack([x, n, r, kd_max, np.zeros(k) if alpha is None else alpha,
+                            np.zeros(k) if spec_k is None else spec_k]).astype(np.float32)
 
 
-def box_distance2(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    d = np.maximum(np.maximum(lo - x, x - hi), 0.0)
-    return np.einsum("nd,nd->n", d, d)
+def node_rows(lo, hi, axis, cos_cone, lum, soft2, clamp, all_indirect) -> np.ndarray:
+    """(m, NODE_ROWS) float32 nodes from their boxes (float64 or float32) and cones."""
+    lo, hi = np.asarray(lo, np.float64), np.asarray(hi, np.float64)
+    c = (lo + hi) * 0.5
+    h = (hi - lo) * 0.5
+    h = h + (np.abs(c) + h) * 2.0 ** -21  # a few float32 ulps outwards: rounding never shrinks the box
+    return np.column_stack([c, h, np.linalg.norm(h, axis=1), axis, np.arccos(np.clip(cos_cone, -1, 1)), lum,
+                            soft2, clamp, np.asarray(all_indirect, np.float64)]).astype(np.float32)
 
 
-def support_cos(a, v, h, dmin, far):
-    """Upper bound of cos∠(a, (c + u) − x) over offsets |u_i| ≤ h_i, v = c − x: the largest
-    a·(p − x) over the box, z, divided by the least distance when z ≥ 0 and by the largest when
-    z < 0 (1 where the box touches x)."""
-    z = np.einsum("nd,nd->n", a, v) + np.einsum("nd,nd->n", np.abs(a), h)
-    dmax = np.sqrt(np.einsum("nd,nd->n", v, v)) + np.sqrt(np.einsum("nd,nd->n", h, h))
-    k = np.where(z >= 0, z / np.maximum(dmin, 1e-30), z / np.maximum(dmax, 1e-30))
-    return np.where(far, np.clip(k, -1.0, 1.0), 1.0)
+def _dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _acos_of(a, v, vlen):
+    """Angle between unit rows a (3, n) and rows v (3, n) of length vlen."""
+    return np.arccos(np.clip(_dot(a, v) / np.maximum(vlen, np.float32(1e-30)), -1, 1))
+
+
+def _support_cos(a, v, h, dmin, dmax, far):
+    """Upper bound of cos∠(a, p − x) over the box p ∈ c ± h, v = c − x: the largest a·(p − x)
+    over the box, z, divided by the least distance when z ≥ 0 and by the largest when z < 0
+    (1 where the box touches x)."""
+    z = _dot(a, v) + _dot(np.abs(a), h)
+    k = z / np.where(z >= 0, dmin, dmax)
+    return np.where(far, np.clip(k, -1, 1), np.float32(1))
+
+
+def _cos_capped(theta):
+    """cos θ for θ < π/2, else 0 (θ ≥ 0)."""
+    return np.where(theta < HALF_PI, np.cos(theta), np.float32(0))
+
+
+def bound_rows(kind: str, X: np.ndarray, Cn: np.ndarray, glossy: bool) -> np.ndarray:
+    """Upper bound (n,) float32 of the luminance each node sends to its receiver, pair by pair:
+    X (POINT_ROWS, n) receivers and Cn (NODE_ROWS, n) nodes, float32 rows."""
+    x, nrm, refl = X[P], X[N], X[R]
+    axis, beta = Cn[AXIS], Cn[BETA]
+    tiny = np.float32(1e-30)
+    if kind == "directional":
+        # the cone of directions: its axis and half-angle play the box's part
+        one = np.ones(X.shape[1], np.float32)
+        cos_n = _cos_capped(np.maximum(_acos_of(nrm, axis, one) - beta, 0))
+        theta_r = np.maximum(_acos_of(refl, axis, one) - beta, 0)
+        G = one
+    else:
+        h, r = Cn[H], Cn[RAD]
+        v = Cn[C] - x
+        D = np.sqrt(_dot(v, v))
+        spread = np.where(D <= r, np.float32(np.pi), np.arcsin(np.minimum(r / np.maximum(D, tiny), 1)))
+        cos_n = _cos_capped(np.maximum(_acos_of(nrm, v, D) - spread, 0))
+        theta_r = np.maximum(_acos_of(refl, v, D) - spread, 0)
+        d = np.maximum(np.abs(v) - h, 0)
+        d2 = _dot(d, d)
+        dmin = np.sqrt(d2)
+        dmax = D + r
+        far = dmin > np.float32(1e-12)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            if kind == "omni":
+                G = np.float32(1) / (d2 + Cn[SOFT2])
+            else:
+                # emitter side: the directions from the box to x against the normal cone, bounded
+                # by the bounding sphere's angle and by the box's support function; each cosine
+                # takes the smaller of its bounds
+                cos_l = _cos_capped(np.maximum(_acos_of(axis, -v, D) - spread - beta, 0))
+                theta_k = np.arccos(_support_cos(axis, -v, h, dmin, dmax, far)) - beta
+                cos_l = np.minimum(cos_l, _cos_capped(np.maximum(theta_k, 0)))
+                G = np.where(cos_l > 0, cos_l / d2, np.float32(0))
+                G = np.minimum(G, Cn[CLAMP])
+            cos_n = np.maximum(np.minimum(cos_n, _support_cos(nrm, v, h, dmin, dmax, far)), 0)
+    M = X[KD] * cos_n
+    if glossy:
+        a2 = X[ALPHA] * X[ALPHA]
+        lobe = ggx_d(np.cos(np.minimum(theta_r, np.float32(np.pi)) * np.float32(0.5)), a2) * X[SPEC_K]
+        M = M + np.where((cos_n > 0) & (Cn[INDIRECT] == 0), lobe, np.float32(0))
+    lum = Cn[LUM]
+    with np.errstate(invalid="ignore", over="ignore"):
+        out = M * G * lum * MARGIN
+    return np.where(M * lum > 0, out, np.float32(0)).astype(np.float32)
 
 
 def cluster_bound(kind: str, x, N, wo, R, kd_max, spec, lo, hi, axis, cos_cone, lum, soft2, clamp,
                   all_indirect):
-    """Upper bound (n,) of the luminance a cluster sends to receivers, pair by pair.
-
-    x, N, wo, R (n, 3): receiver position, shading normal, view and mirror directions;
-    kd_max (n,): max-channel diffuse albedo / π; spec: None, or (alpha (n,), comp_over_4cos_o (n,))
-    for glossy receivers (comp · 1/(4 N·wo), 0 where not glossy); the rest are the nodes' fields.
-    """
-    if kind == "directional":
-        # the cone of directions: its axis and half-angle play the box's part
-        half = np.arccos(np.clip(cos_cone, -1, 1))
-        theta_n = np.maximum(_angle(N, axis, np.ones(len(x))) - half, 0.0)
-        theta_r = np.maximum(_angle(R, axis, np.ones(len(x))) - half, 0.0)
-        G = np.ones(len(x))
-    else:
-        c = (lo + hi) * 0.5
-        r = np.linalg.norm(hi - lo, axis=1) * 0.5
-        v = c - x
-        D = np.sqrt(np.einsum("nd,nd->n", v, v))
-        inside = D <= r
-        spread = np.where(inside, np.pi, np.arcsin(np.clip(r / np.maximum(D, 1e-30), 0, 1)))
-        theta_n = np.maximum(_angle(N, v, D) - spread, 0.0)
-        theta_r = np.maximum(_angle(R, v, D) - spread, 0.0)
-        d2 = box_distance2(x, lo, hi)
-        h = (hi - lo) * 0.5
-        dmin = np.sqrt(d2)
-        far = dmin > 1e-12
-        if kind == "omni":
-            with np.errstate(divide="ignore"):
-                G = 1.0 / (d2 + soft2)
-        else:
-            # emitter side: directions from the box to x, against the normal cone
-            theta_l = np.maximum(_angle(axis, -v, D) - spread - np.arccos(np.clip(cos_cone, -1, 1)), 0.0)
-            cos_l = np.where(theta_l < HALF_PI, np.cos(theta_l), 0.0)
-            # emitter cosine from the box: the axis is at least acos(k) from every direction to x,
-            # so a normal in the cone is at least acos(k) − β from it
-            k = support_cos(axis, -v, h, dmin, far)
-            theta_k = np.arccos(k) - np.arccos(np.clip(cos_cone, -1, 1))
-            cone_k = np.where(theta_k < HALF_PI, np.cos(np.maximum(theta_k, 0.0)), 0.0)
-            cos_l = np.maximum(np.minimum(cos_l, cone_k), 0.0)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                G = np.where(cos_l > 0, cos_l / d2, 0.0)
-            G = np.minimum(G, clamp)
-    cos_n = np.where(theta_n < HALF_PI, np.cos(theta_n), 0.0)
-    if kind != "directional":
-        cos_n = np.maximum(np.minimum(cos_n, support_cos(N, v, h, dmin, far)), 0.0)
-    M = kd_max * cos_n
-    if spec is not None:
-        alpha, k = spec
-        a2 = alpha * alpha
-        lobe = ggx_d(np.cos(np.minimum(theta_r, np.pi) / 2), a2) * k
-        lobe = np.where((cos_n > 0) & ~all_indirect, lobe, 0.0)
-        M = M + lobe
-    with np.errstate(invalid="ignore", over="ignore"):
-        out = M * G * lum * MARGIN
-    return np.where(M * lum > 0, out, 0.0)
+    """`bound_rows` for (n, 3) inputs: x, N, wo, R receiver position, shading normal, view and
+    mirror directions; kd_max (n,) max-channel diffuse albedo / π; spec None, or (alpha (n,),
+    comp_over_4cos_o (n,)); the rest are the nodes' fields (box lo/hi, cone, luminance, …)."""
+    alpha, k = spec if spec is not None else (None, None)
+    X = np.ascontiguousarray(point_rows(x, N, R, kd_max, alpha, k).T)
+    Cn = np.ascontiguousarray(node_rows(lo, hi, axis, cos_cone, lum, soft2, clamp, all_indirect).T)
+    return bound_rows(kind, X, Cn, spec is not None)

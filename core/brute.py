@@ -90,7 +90,7 @@ def integrate(points, ctx):
         return rgb, np.full(K, n_lights, np.float32), np.zeros(K, np.float32), 0
     pm_all = ctx.materials.shading(points.material, points.N, points.wo)
     kb = max(1, PAIRS_PER_BLOCK // LIGHTS_PER_BLOCK)
-    jobs = [slice(i, min(i + kb, K)) for i in range(0, K, kb)]
+    jobs = ctx.chunks(K, kb, least=16)
 
     def job(ps):
         if ctx.cancelled():

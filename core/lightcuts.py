@@ -1,7 +1,7 @@
 """Lightcuts (Walter et al. 2005): per pixel, a cut through the light trees.
 
 A cut is a set of tree nodes covering every light once. A node (cluster) C is estimated with its
-representative j as  M_j G_j V_j ⊙ I_C,  and bounded by `bounds.cluster_bound` (visibility ≤ 1).
+representative j as  M_j G_j V_j ⊙ I_C,  and bounded by `bounds.bound_rows` (visibility ≤ 1).
 Starting from the roots, nodes are replaced by their children until every node's bound is below
 ε times the pixel's running estimate (luminance), or the cut reaches its maximum size.
 
@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .bounds import cluster_bound
+from .bounds import NODE_ROWS, bound_rows, node_rows, point_rows
 from .brute import Cancelled, visible_pairs
 from .lights import incident_pairs
 from .lighttree import LUMA, build_all
@@ -33,9 +33,6 @@ KIND_CODE = {"omni": 0, "oriented": 1, "directional": 2}
 POINTS_PER_JOB = 1024
 TIGHT = 0.8  # … when its cut would pass this share of the maximum
 TIER = 0.25  # per round, refine the bounds ≥ TIER × the point's largest (0: every bound over ε)
-BOUND_FIELDS = ("lo", "hi", "axis", "cos_cone", "luminance", "soft2", "clamp")
-
-
 class Forest:
     """The light trees of a render, their nodes numbered in one table."""
 
@@ -59,8 +56,10 @@ class Forest:
             offset += t.size
         for f in fields:
             setattr(self, f, np.concatenate(parts[f]) if parts[f] else np.zeros(0))
-        for f in BOUND_FIELDS:  # the bounds run in float32 (bounds.py: a relative margin covers it)
-            setattr(self, f, getattr(self, f).astype(np.float32))
+        # the bounds' inputs: float32 rows (NODE_ROWS, nodes), gathered per refinement
+        self.bound_table = np.ascontiguousarray(node_rows(
+            self.lo, self.hi, self.axis, self.cos_cone, self.luminance, self.soft2, self.clamp, self.all_indirect).T
+            if offset else np.zeros((NODE_ROWS, 0), np.float32))
         self.kind = np.concatenate(kinds) if kinds else np.zeros(0, np.int8)
         self.leaf = self.left < 0 if offset else np.zeros(0, bool)
         self.size = offset
@@ -96,19 +95,16 @@ def _evaluate(ctx, pts, pm, forest, pt, node):
     return mgv, rays
 
 
-def _bounds(pts, pm, forest, pt, node, R, kd_max, spec_k):
-    out = np.zeros(len(pt))
+def _bounds(point_table, glossy, forest, pt, node):
+    out = np.zeros(len(pt), np.float32)
     inner = ~forest.leaf[node]
     for kind, code in KIND_CODE.items():
         sel = np.nonzero(inner & (forest.kind[node] == code))[0]
         if len(sel) == 0:
             continue
-        p, nd = pt[sel], node[sel]
-        spec = (pm.alpha[p], spec_k[p]) if pm.any_glossy else None
-        out[sel] = cluster_bound(kind, pts.P[p], pts.N[p],
-                                 pts.wo[p], R[p], kd_max[p], spec, forest.lo[nd], forest.hi[nd], forest.axis[nd],
-                                 forest.cos_cone[nd], forest.luminance[nd], forest.soft2[nd], forest.clamp[nd],
-                                 forest.all_indirect[nd])
+        X = np.take(point_table, pt[sel], axis=1)  # rows: structure of arrays (bounds.py)
+        Cn = np.take(forest.bound_table, node[sel], axis=1)
+        out[sel] = bound_rows(kind, X, Cn, glossy)
     return out
 
 
@@ -118,10 +114,10 @@ def cut_points(ctx, pts, forest, strict=False):
     K = len(pts)
     pm = ctx.materials.shading(pts.material, pts.N, pts.wo)
     N64 = pts.N.astype(np.float64)
-    R = (2 * np.sum(pts.wo * N64, axis=1, keepdims=True) * N64 - pts.wo).astype(np.float32)
-    kd_max = (pm.kd.max(axis=1) / np.pi).astype(np.float32)
+    R = 2 * np.sum(pts.wo * N64, axis=1, keepdims=True) * N64 - pts.wo
     cos_o = np.sum(pts.N * pts.wo, axis=1)
-    spec_k = np.where(pm.glossy & (cos_o > 0), pm.compensation / (4 * np.maximum(cos_o, 1e-4)), 0.0).astype(np.float32)
+    spec_k = np.where(pm.glossy & (cos_o > 0), pm.compensation / (4 * np.maximum(cos_o, 1e-4)), 0.0)
+    point_table = np.ascontiguousarray(point_rows(pts.P, pts.N, R, pm.kd.max(axis=1) / np.pi, pm.alpha, spec_k).T)
     roots = np.array(forest.roots, np.int64)
     pt = np.repeat(np.arange(K), len(roots))
     node = np.tile(roots, K)
@@ -129,7 +125,7 @@ def cut_points(ctx, pts, forest, strict=False):
     intensity = forest.intensity.astype(np.float32)
     est = mgv * intensity[node]
     lum = est.astype(np.float64) @ LUMA
-    bound = _bounds(pts, pm, forest, pt, node, R, kd_max, spec_k)
+    bound = _bounds(point_table, pm.any_glossy, forest, pt, node)
     total = np.bincount(pt, weights=lum, minlength=K)  # running estimate per point, kept up to date
     size = np.bincount(pt, minlength=K)
     out_rgb = np.zeros((K, 3))
@@ -196,7 +192,7 @@ def cut_points(ctx, pts, forest, strict=False):
         lum_same, lum_other = est_same.astype(np.float64) @ LUMA, est_other.astype(np.float64) @ LUMA
         total += np.bincount(cpt, weights=lum_same + lum_other - lum[cand], minlength=K)
         size += np.bincount(cpt, minlength=K)
-        nb = _bounds(pts, pm, forest, np.concatenate([cpt, cpt]), np.concatenate([same, other]), R, kd_max, spec_k)
+        nb = _bounds(point_table, pm.any_glossy, forest, np.concatenate([cpt, cpt]), np.concatenate([same, other]))
         pt = np.concatenate([pt[keep], cpt, cpt])
         node = np.concatenate([node[keep], same, other])
         mgv = np.concatenate([mgv[keep], mgv[cand], new_mgv])
@@ -218,7 +214,7 @@ def integrate(points, ctx):
     if K == 0 or len(ctx.lights) == 0:
         return np.zeros((K, 3)), np.zeros(K, np.float32), np.zeros(K, np.float32), 0
     forest = ctx.cache("forest", lambda: Forest(ctx.lights, ctx.settings.seed))
-    jobs = [slice(i, min(i + POINTS_PER_JOB, K)) for i in range(0, K, POINTS_PER_JOB)]
+    jobs = ctx.chunks(K, POINTS_PER_JOB)
 
     def job(sl):
         sub = points.take(sl)

@@ -83,6 +83,7 @@ class Context:
     far: float
     cancelled: callable
     pool: ThreadPoolExecutor | None = None
+    threads: int = 1
     stats: dict = field(default_factory=dict)
     _cache: dict = field(default_factory=dict)
     tile_pixels: np.ndarray | None = None  # full-frame pixel index of each pixel of the current tile
@@ -95,6 +96,13 @@ class Context:
             self._cache[name] = make()
             self.stats[f"{name}_seconds"] = round(time.perf_counter() - t0, 4)
         return self._cache[name]
+
+    def chunks(self, n, size, least=128):
+        """Slices of range(n), at most `size` long, and at least one per thread when each would
+        still hold `least` items (so a small last tile keeps every core busy)."""
+        k = max(-(-n // size), min(self.threads, n // least))
+        edges = np.linspace(0, n, k + 1).astype(np.int64) if k else np.zeros(1, np.int64)
+        return [slice(a, b) for a, b in zip(edges[:-1], edges[1:]) if b > a]
 
     def map(self, fn, items):
         """fn over items on every core, results in item order (so sums are deterministic)."""
@@ -210,7 +218,8 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
     lights, n_vpl = make_lights(scene, settings, tracer, table)
     t_lights = time.perf_counter() - t_lights
     pool = ThreadPoolExecutor(threads) if threads > 1 else None
-    ctx = Context(scene, settings, tracer, lights, table, far=4 * scene.size, cancelled=cancelled, pool=pool)
+    ctx = Context(scene, settings, tracer, lights, table, far=4 * scene.size, cancelled=cancelled, pool=pool,
+                  threads=threads)
     x0, y0, x1, y1 = scene.border or (0, 0, scene.width, scene.height)
     x0, y0 = max(0, x0), max(0, y0)
     x1, y1 = min(scene.width, x1), min(scene.height, y1)
