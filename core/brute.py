@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .lights import incident, intensities, light_slices
+from .lighttree import LUMA
+from .lights import KINDS, incident, intensities, light_slices
 from .materials import cosine, glossy_term
 
 # Pairs per block: (points × lights) evaluated in one vectorised step (~60 bytes per pair).
@@ -72,22 +73,38 @@ def block_terms(ctx, P, N, Ng, wo, pm, kind, sl):
     return W, spec, I, rays
 
 
-def shade_block(ctx, P, N, Ng, wo, pm, kind, sl):
-    """Shadowed contribution (K, 3) of lights `sl` of `kind` at K points; returns (rgb, rays)."""
+def shade_block(ctx, P, N, Ng, wo, pm, kind, sl, square_weights=None):
+    """Shadowed contribution (K, 3) of lights `sl` of `kind` at K points; returns (rgb, rays,
+    squares): squares (K,) = Σ_l square_weights[l] · Y_l², Y_l light l's luminance at the point
+    (None without weights)."""
     W, spec, I, rays = block_terms(ctx, P, N, Ng, wo, pm, kind, sl)
-    rgb = (pm.kd / np.float32(np.pi)).astype(np.float64) * (W.astype(np.float64) @ I)
+    kd = (pm.kd / np.float32(np.pi)).astype(np.float64)
+    rgb = kd * (W.astype(np.float64) @ I)
     if spec is not None:
         rgb[pm.glossy] += np.einsum("kld,ld->kd", spec.astype(np.float64), I)
-    return rgb, rays
+    squares = None
+    if square_weights is not None:
+        Y = W * ((kd * LUMA) @ I.T)
+        if spec is not None:
+            Y[pm.glossy] += np.einsum("kld,ld->kl", spec.astype(np.float64), I * LUMA)
+        squares = (Y * Y) @ square_weights
+    return rgb, rays, squares
 
 
-def integrate(points, ctx):
-    """Returns rgb (K, 3) float64, cut size (K,), error (K,), shadow rays."""
+def integrate(points, ctx, square_weights=None):
+    """Returns rgb (K, 3) float64, cut size (K,), error (K,), shadow rays; with square_weights
+    (one per light, in KINDS order) the error slot holds Σ_l square_weights[l] · Y_l² (K,)."""
     K = len(points)
     rgb = np.zeros((K, 3), np.float64)
+    sq = np.zeros(K, np.float64)
     n_lights = len(ctx.lights)
     if K == 0 or n_lights == 0:
-        return rgb, np.full(K, n_lights, np.float32), np.zeros(K, np.float32), 0
+        return rgb, np.full(K, n_lights, np.float32), sq if square_weights is not None else np.zeros(K, np.float32), 0
+    offset = {}
+    o = 0
+    for kind in KINDS:
+        offset[kind] = o
+        o += ctx.lights.count(kind)
     pm_all = ctx.materials.shading(points.material, points.N, points.wo)
     kb = max(1, PAIRS_PER_BLOCK // LIGHTS_PER_BLOCK)
     jobs = ctx.chunks(K, kb, least=16)
@@ -98,17 +115,23 @@ def integrate(points, ctx):
         P, N, Ng, wo = points.P[ps], points.N[ps], points.Ng[ps], points.wo[ps]
         pm = pm_all.take(ps)
         out = np.zeros((len(P), 3), np.float64)
+        squares = np.zeros(len(P), np.float64)
         rays = 0
         for kind, sl in light_slices(ctx.lights, LIGHTS_PER_BLOCK):
             if ctx.cancelled():
                 raise Cancelled()
-            c, r = shade_block(ctx, P, N, Ng, wo, pm, kind, sl)
+            w = None if square_weights is None else square_weights[offset[kind] + sl.start:offset[kind] + sl.stop]
+            c, r, s2 = shade_block(ctx, P, N, Ng, wo, pm, kind, sl, w)
             out += c
             rays += r
-        return ps, out, rays
+            if s2 is not None:
+                squares += s2
+        return ps, out, squares, rays
 
     total_rays = 0
-    for ps, out, rays in ctx.map(job, jobs):
+    for ps, out, squares, rays in ctx.map(job, jobs):
         rgb[ps] = out
+        sq[ps] = squares
         total_rays += rays
-    return rgb, np.full(K, n_lights, np.float32), np.zeros(K, np.float32), total_rays
+    err = sq if square_weights is not None else np.zeros(K, np.float32)
+    return rgb, np.full(K, n_lights, np.float32), err, total_rays

@@ -17,10 +17,16 @@ unsampled pixels. They get clusters of their own, contiguous runs along a Morton
 positions, a tenth of the columns at most, with representatives drawn ∝ intensity (weight
 Σ_C Y(I)/Y(I_j)): still unbiased, just noisier there.
 
-Error AOV: the estimator's standard error relative to the estimate, computed exactly at each
-row from the clustering (Var = Σ_C (S_C Σ_{j∈C} ρ_j²/‖ρ_j‖ − (Σ_{j∈C} ρ_j)²)) and given to
-every pixel of the row's grid cell. It covers the lit clusters; dark clusters add variance the
-rows cannot see.
+Error AOV: the estimator's standard error relative to the estimate, per pixel. The variance of
+cluster C's term at a pixel is modelled as v_C x_C², x_C the pixel's value of C's column and v_C
+the cluster's relative variance, Σ_i Var_iC / Σ_i B_iC² over rows i (B_iC = Σ_{j∈C} A_ij, and
+Var_iC = T_C Σ_{j∈C} A_ij²/p_j − B_iC² for draws ∝ p_j, T_C = Σ_C p). The clusters are built to
+be coherent on the sampled rows, so those rows understate the variance elsewhere (measured: 2 SE
+held the actual error on 65% of pixels): v_C is measured on VALIDATION × r more rows, drawn
+independently and used for nothing else, which also sees dark clusters. Pixel SE = √(Σ_C v_C x_C²)
+(the columns' squared luminances summed in the column pass). Measured over 20 seeds
+(tests/test_mrcs.py): the actual error is within 1/2/3 SE on 72%/91%/96% of pixels — the errors
+are heavier-tailed than a Gaussian (a rare bright column), so 2 SE covers less than 95%.
 """
 from __future__ import annotations
 
@@ -35,6 +41,7 @@ from .lights import LightSet, KINDS
 from .lighttree import LUMA
 
 PROJECT_DIM = 64
+VALIDATION = 0.25  # held-out rows, as a share of the rows, that measure the clusters' variance
 
 
 def _kind_offsets(ls):
@@ -54,7 +61,7 @@ def _positions(ls):
 
 
 def sample_rows(ctx, r, gen):
-    """Pixels of a jittered grid of about r cells over the region, and their cell shape."""
+    """Pixels of a jittered grid of about r cells over the region, and the grid's shape."""
     sc = ctx.scene
     x0, y0, x1, y1 = sc.border or (0, 0, sc.width, sc.height)
     w, h = x1 - x0, y1 - y0
@@ -164,15 +171,38 @@ def _pick(labels, weight, n_clusters, gen):
     return order[pos[keep]], total[keep]
 
 
+def _row_points(ctx, r, gen):
+    """The shading points of about r rows on a jittered grid over the region."""
+    px, py, _ = sample_rows(ctx, r, gen)
+    o, d, far = eye_rays(ctx.scene.camera, ctx.scene.width, ctx.scene.height, px, py)
+    prim, dist, u, v = ctx.tracer.intersect(o, d, far)
+    return shade_hits(ctx.scene, prim, u, v, o, d, dist)[1]
+
+
+def cluster_variance(Rv, labels, p, totals, fallback):
+    """Each cluster's relative variance v_C = Σ_i Var_iC / Σ_i B_iC² over the rows Rv (r, m),
+    for the estimator that draws j ∈ C with probability p_j / T_C and scales it by T_C / p_j:
+    Var_iC = T_C Σ_{j∈C} Rv_ij² / p_j − B_iC², B_iC = Σ_{j∈C} Rv_ij. Clusters no row sees get
+    `fallback`."""
+    k = len(totals)
+    member = np.nonzero(labels >= 0)[0]
+    order = member[np.argsort(labels[member], kind="stable")]
+    lab = labels[order]
+    starts = np.searchsorted(lab, np.arange(k))
+    Rf = Rv[:, order].astype(np.float64)
+    A = np.add.reduceat(Rf * Rf / np.maximum(p[order], 1e-300), starts, axis=1)
+    B = np.add.reduceat(Rf, starts, axis=1)
+    var = (totals[None, :] * A - B * B).sum(axis=0)
+    b2 = np.einsum("ik,ik->k", B, B)
+    return np.where(b2 > 0, var / np.maximum(b2, 1e-300), fallback).clip(0)
+
+
 def prepare(ctx):
-    """The c weighted representative lights, and the per-row relative standard error."""
+    """The c weighted representative lights, and each one's relative variance."""
     s = ctx.settings
     ls = ctx.lights
     gen = sampling.rng(s.seed, ctx.scene.frame, "mrcs")
-    px, py, grid = sample_rows(ctx, s.rows, gen)
-    o, d, far = eye_rays(ctx.scene.camera, ctx.scene.width, ctx.scene.height, px, py)
-    prim, dist, u, v = ctx.tracer.intersect(o, d, far)
-    hit, pts = shade_hits(ctx.scene, prim, u, v, o, d, dist)
+    pts = _row_points(ctx, s.rows, gen)
     t0 = time.perf_counter()
     R, rays = row_matrix(ctx, pts)
     t_rows = time.perf_counter() - t0
@@ -182,6 +212,12 @@ def prepare(ctx):
     labels, k, w = cluster(R, max(1, s.columns - c_dark), gen)
     reps, totals = _pick(labels, w, k, gen)
     scale = totals / np.maximum(w[reps], 1e-300)
+    prob = w.copy()  # what each column is drawn in proportion to
+    # in-sample relative variance of the lit clusters: Σ_i Var_iC sums to S_C² − ‖B_C‖²
+    B = np.zeros((len(R), k))
+    np.add.at(B.T, labels[labels >= 0], R[:, labels >= 0].T.astype(np.float64))
+    b2 = np.einsum("ik,ik->k", B, B)
+    fallback = np.where(b2 > 0, totals * totals / np.maximum(b2, 1e-300) - 1, 0.0)
     if c_dark:
         dark = np.nonzero(dark_all)[0]
         order = dark[np.argsort(_morton(_positions(ls)[dark]), kind="stable")]
@@ -191,25 +227,25 @@ def prepare(ctx):
         dreps, dtot = _pick(dl, y, c_dark, gen)
         reps = np.concatenate([reps, dreps])
         scale = np.concatenate([scale, dtot / np.maximum(y[dreps], 1e-300)])
+        labels = np.where(dl >= 0, dl + k, labels)
+        prob[dark] = y[dark]
+        totals = np.concatenate([totals, dtot])
+        fallback = np.concatenate([fallback, np.zeros(len(dtot))])
     reduced = subset(ls, reps, scale)
     t_cluster = time.perf_counter() - t0 - t_rows
-    # relative standard error at each row, from the lit clusters
-    lit = labels >= 0
-    order = np.nonzero(lit)[0][np.argsort(labels[lit], kind="stable")]
-    lab = labels[order]
-    starts = np.searchsorted(lab, np.arange(k))
-    Rf = R[:, order].astype(np.float64)
-    A = np.add.reduceat(Rf * Rf / np.maximum(w[order], 1e-300), starts, axis=1)  # (r, k)
-    B = np.add.reduceat(Rf, starts, axis=1)
-    S = np.bincount(lab, weights=w[order], minlength=k)
-    var = np.maximum((A * S[None, :] - B * B).sum(axis=1), 0.0)
-    total = R.astype(np.float64).sum(axis=1)
-    rel = np.where(total > 0, np.sqrt(var) / np.maximum(total, 1e-300), 0.0)
-    cell_rel = np.zeros(grid[0] * grid[1])
-    cell_rel[pts.pixel] = rel  # rows are numbered by their grid cell
-    ctx.stats.update(mrcs_columns=len(reps), mrcs_rows=len(pts), mrcs_rows_seconds=round(t_rows, 4),
-                     mrcs_cluster_seconds=round(t_cluster, 4))
-    return {"lights": reduced, "columns": len(reps), "cell_rel": cell_rel, "grid": grid, "row_rays": rays}
+    # The clusters were built to be coherent on the rows, so the rows understate their variance
+    # at other pixels: it is measured on VALIDATION of rows more, drawn independently.
+    t1 = time.perf_counter()
+    vpts = _row_points(ctx, max(8, int(round(s.rows * VALIDATION))), gen)
+    Rv, vrays = row_matrix(ctx, vpts)
+    v = cluster_variance(Rv, labels, prob, totals, fallback)
+    t_rows += time.perf_counter() - t1
+    # in the reduced light set's order (subset groups its lights by kind, keeping their order)
+    ends = np.cumsum([ls.count(kd) for kd in KINDS])
+    v = v[np.argsort(np.searchsorted(ends, reps, side="right"), kind="stable")]
+    ctx.stats.update(mrcs_columns=len(reps), mrcs_rows=len(pts), mrcs_validation_rows=len(vpts),
+                     mrcs_rows_seconds=round(t_rows, 4), mrcs_cluster_seconds=round(t_cluster, 4))
+    return {"lights": reduced, "columns": len(reps), "variance": v, "row_rays": rays + vrays}
 
 
 def subset(ls: LightSet, idx: np.ndarray, scale: np.ndarray) -> LightSet:
@@ -236,11 +272,8 @@ def integrate(points, ctx):
         return np.zeros((K, 3)), np.zeros(K, np.float32), np.zeros(K, np.float32), 0
     prep = ctx.cache("mrcs", lambda: prepare(ctx))
     sub = dataclasses.replace(ctx, lights=prep["lights"])
-    rgb, _, _, rays = brute.integrate(points, sub)
-    gx, gy, x0, y0, w, h = prep["grid"]
-    pix = ctx.tile_pixels[points.pixel]
-    px, py = pix % ctx.scene.width - x0, pix // ctx.scene.width - y0
-    cell = np.minimum(py * gy // h, gy - 1) * gx + np.minimum(px * gx // w, gx - 1)
-    err = prep["cell_rel"][cell].astype(np.float32)
+    rgb, _, squares, rays = brute.integrate(points, sub, square_weights=prep["variance"])
+    y = rgb @ LUMA
+    err = np.where(y > 0, np.sqrt(squares) / np.maximum(y, 1e-300), 0.0).astype(np.float32)
     rays += prep.pop("row_rays", 0)  # the rows' shadow rays, counted with the first tile
     return rgb, np.full(K, prep["columns"], np.float32), err, rays

@@ -74,11 +74,17 @@ def test_unbiased_over_20_seeds_and_error_band():
     X, E = np.array(imgs), np.array(errs)
     lit = ref > 1e-6
     assert abs(X.mean(0)[lit].sum() / ref[lit].sum() - 1) <= 0.005
-    # The Error AOV (relative standard error of the cell's row) under-covers a Gaussian band —
-    # measured: |actual| ≤ 1·SE on 45%, ≤ 2·SE on 65%, ≤ 3·SE on 73% of (pixel, seed) pairs —
-    # because a row cannot see the variance of pixels it does not sample. Stated rate: 2·SE ≥ 60%.
+    # The Error AOV is the estimated relative standard error (mrcs.py: cluster variances
+    # measured on held-out rows). A Gaussian would give 68/95/99.7% within 1/2/3 SE; MRCS's
+    # errors are heavier-tailed (rare bright columns). Measured here 71.8/90.8/95.5% (with the
+    # rows' own variance it was 45/65/73%); asserted a few points below.
     actual = np.abs(X - ref[None]) / np.maximum(X, 1e-9)
-    assert np.mean((actual <= 2 * E)[:, lit]) >= 0.60
+    cover = [np.mean((actual <= k * E)[:, lit]) for k in (1, 2, 3)]
+    print("within 1/2/3 SE", cover)
+    assert cover[0] >= 0.65 and cover[1] >= 0.87 and cover[2] >= 0.93
+    # and it is not a band made wide to cover: the median SE is within 2× of the seeds' spread
+    ratio = np.median(E.mean(0)[lit] * X.mean(0)[lit] / np.maximum(X.std(0)[lit], 1e-12))
+    assert 0.7 <= ratio <= 2.0, ratio
 
 
 def test_dark_columns_keep_it_unbiased():
