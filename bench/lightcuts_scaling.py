@@ -1,9 +1,10 @@
 """Lightcuts against brute force as the light count grows, and cut-size heat maps.
 
-    .venv/bin/python bench/lightcuts_scaling.py [--resolution 96] [--counts 1000,10000,100000,1000000]
+    .venv/bin/python bench/lightcuts_scaling.py [--resolution 256] [--counts 1000,10000,100000,1000000]
 
-The Cornell box (blend_scenes/cornell_box.blend), direct light: its area light as N oriented
-lights. For each N, lightcuts (ε = 2%, max cut 1000) and brute force run side by side in this
+The Cornell box (blend_scenes/cornell_box.blend) at its own 256² by default, direct light: its
+area light as N oriented lights. The light tree is built once per frame, so at small
+resolutions its build weighs on the speed-up (100K lights at 96²: 41×, at 256²: 69×). For each N, lightcuts (ε = 2%, max cut 1000) and brute force run side by side in this
 process: wall time, mean cut size, shadow rays per pixel, and lightcuts' relative error against
 brute force. Brute force above --brute-full lights renders only a centred border region of
 --subset pixels and is extrapolated by pixel count (said so in the table). Writes
@@ -62,10 +63,10 @@ def heat_maps(resolution, out_dir):
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--resolution", type=int, default=96)
+    p.add_argument("--resolution", type=int, default=256)
     p.add_argument("--counts", default="1000,10000,100000,1000000")
     p.add_argument("--brute-full", type=int, default=100000, help="above this, brute force renders a subset")
-    p.add_argument("--subset", type=int, default=24, help="side of the centred square brute force renders")
+    p.add_argument("--subset", type=int, default=48, help="side of the centred square brute force renders")
     p.add_argument("--no-maps", action="store_true")
     a = p.parse_args(argv)
     import manylights_addon
