@@ -116,78 +116,80 @@ def build(kind: str, points: np.ndarray, intensity: np.ndarray, normals: np.ndar
         size = float(np.linalg.norm(pts.max(0) - pts.min(0)))
         key = np.concatenate([pts, np.asarray(normals, np.float64) * 8 * max(size, 1e-6)], axis=1)
     order, level_nodes = _split_levels(key)
-    # Number the nodes level by level, and link children: a node's children are the ranges of the
-    # next level that start at its start and at its midpoint.
+    # Number the nodes level by level, each level in order of its ranges. The children of a
+    # level's inner nodes, taken in order, are the next level's nodes in order (left, right, left,
+    # …), so the k-th inner node of level l has children first(l + 1) + 2k and + 1.
     all_s = np.concatenate([s for s, _ in level_nodes])
     all_e = np.concatenate([e for _, e in level_nodes])
-    level_of = np.concatenate([np.full(len(s), i) for i, (s, _) in enumerate(level_nodes)])
+    first = np.cumsum([0] + [len(s) for s, _ in level_nodes])
     m = len(all_s)
-    ids = np.arange(m)
     left = np.full(m, -1, np.int64)
     right = np.full(m, -1, np.int64)
     inner = (all_e - all_s) > 1
-    # (level, start) → node id, vectorised with a sorted key
-    code = level_of.astype(np.int64) * (n + 1) + all_s
-    sorter = np.argsort(code)
-    mids = all_s + (all_e - all_s + 1) // 2
-
-    def find(levels, st):
-        c = levels.astype(np.int64) * (n + 1) + st
-        return sorter[np.searchsorted(code, c, sorter=sorter)]
-
-    left[inner] = find(level_of[inner] + 1, all_s[inner])
-    right[inner] = find(level_of[inner] + 1, mids[inner])
+    inner_at = []  # per level: ids of its inner nodes
+    for lev in range(len(level_nodes)):  # a loop over tree levels, vectorised inside
+        ids = first[lev] + np.nonzero(inner[first[lev]:first[lev + 1]])[0]
+        inner_at.append(ids)
+        left[ids] = first[lev + 1] + 2 * np.arange(len(ids))
+        right[ids] = left[ids] + 1
     # Per-node data, from the leaves up: level by level, deepest first.
     I = np.asarray(intensity, np.float64)[order]
     P = pts[order]
     Nrm = np.asarray(normals, np.float64)[order] if normals is not None else (P if kind == "directional" else None)
+    one_normal = Nrm is not None and not np.any(np.ptp(Nrm, axis=0) > 0)  # one area light: no cone
     lo = np.zeros((m, 3))
     hi = np.zeros((m, 3))
     inten = np.zeros((m, 3))
     axis = np.zeros((m, 3))
-    cos_cone = np.ones(m)
+    half = np.zeros(m)  # cone half-angle
     rep = np.zeros(m, np.int64)
     soft = np.zeros(m)
     clampn = np.full(m, np.inf)
     allind = np.zeros(m, bool)
-    leaf = ~inner
-    li = ids[leaf]
-    lights_at = order[all_s[leaf]]
-    lo[li] = hi[li] = P[all_s[leaf]]
-    inten[li] = I[all_s[leaf]]
+    li = np.nonzero(~inner)[0]
+    lights_at = order[all_s[li]]
+    lo[li] = hi[li] = P[all_s[li]]
+    inten[li] = I[all_s[li]]
     rep[li] = lights_at
-    if Nrm is not None:
-        axis[li] = Nrm[all_s[leaf]]
+    if one_normal:
+        axis[:] = Nrm[0]
+    elif Nrm is not None:
+        axis[li] = Nrm[all_s[li]]
     soft[li] = np.asarray(soft2, np.float64)[lights_at] if soft2 is not None else 0.0
     clampn[li] = np.asarray(clamp, np.float64)[lights_at] if clamp is not None else np.inf
     allind[li] = np.asarray(indirect)[lights_at] > 0 if indirect is not None else False
+    lum = np.zeros(m)
+    lum[li] = inten[li] @ LUMA
     for lev in range(len(level_nodes) - 1, -1, -1):  # a loop over tree levels, vectorised inside
-        nodes = ids[(level_of == lev) & inner]
+        nodes = inner_at[lev]
         if len(nodes) == 0:
             continue
-        a, b = left[nodes], right[nodes]
+        a = slice(first[lev + 1], first[lev + 1] + 2 * len(nodes), 2)
+        b = slice(first[lev + 1] + 1, first[lev + 1] + 2 * len(nodes), 2)
         lo[nodes] = np.minimum(lo[a], lo[b])
         hi[nodes] = np.maximum(hi[a], hi[b])
         inten[nodes] = inten[a] + inten[b]
-        wa = (inten[a] @ LUMA)
-        wb = (inten[b] @ LUMA)
+        wa, wb = lum[a], lum[b]
+        lum[nodes] = wa + wb
         pick_a = gen.random(len(nodes)) * np.maximum(wa + wb, 1e-300) < wa
         pick_a |= (wa + wb) <= 0
         rep[nodes] = np.where(pick_a, rep[a], rep[b])
         soft[nodes] = np.minimum(soft[a], soft[b])
         clampn[nodes] = np.maximum(clampn[a], clampn[b])
         allind[nodes] = allind[a] & allind[b]
-        if Nrm is not None:
+        if Nrm is not None and not one_normal:
             # cone: axis = normalised sum of the children's axes; half-angle covers both cones
             ax = axis[a] * wa[:, None].clip(1e-12) + axis[b] * wb[:, None].clip(1e-12)
-            ln = np.linalg.norm(ax, axis=1, keepdims=True)
+            ln = np.sqrt(np.einsum("nd,nd->n", ax, ax))[:, None]
             ax = np.where(ln > 1e-9, ax / np.maximum(ln, 1e-300), axis[a])
-            ang_a = np.arccos(np.clip(np.sum(ax * axis[a], 1), -1, 1)) + np.arccos(np.clip(cos_cone[a], -1, 1))
-            ang_b = np.arccos(np.clip(np.sum(ax * axis[b], 1), -1, 1)) + np.arccos(np.clip(cos_cone[b], -1, 1))
+            ang_a = np.arccos(np.clip(np.einsum("nd,nd->n", ax, axis[a]), -1, 1)) + half[a]
+            ang_b = np.arccos(np.clip(np.einsum("nd,nd->n", ax, axis[b]), -1, 1)) + half[b]
             axis[nodes] = ax
-            cos_cone[nodes] = np.cos(np.minimum(np.maximum(ang_a, ang_b), np.pi))
+            half[nodes] = np.minimum(np.maximum(ang_a, ang_b), np.pi)
+    cos_cone = np.cos(half)
+    cos_cone[half == 0] = 1.0
     return LightTree(kind=kind, lights=order, start=all_s, end=all_e, left=left, right=right, lo=lo, hi=hi,
-                     axis=axis, cos_cone=cos_cone, intensity=inten, luminance=inten @ LUMA, rep=rep, soft2=soft,
+                     axis=axis, cos_cone=cos_cone, intensity=inten, luminance=lum, rep=rep, soft2=soft,
                      clamp=clampn, all_indirect=allind, depth=len(level_nodes))
 
 
