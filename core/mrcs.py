@@ -107,15 +107,19 @@ def _morton(p):
 def cluster(R, c, gen):
     """Cluster the columns of R (r, m) into at most c clusters of lit columns: labels (m,), -1
     for dark columns, and the number of clusters."""
-    w = np.sqrt(np.einsum("km,km->m", R.astype(np.float64), R.astype(np.float64)))
+    w = np.sqrt(np.einsum("km,km->m", R, R, dtype=np.float64))
     lit = np.nonzero(w > 0)[0]
     labels = np.full(R.shape[1], -1, np.int64)
     if len(lit) == 0:
         return labels, 0, w
-    X = R[:, lit].T.astype(np.float64) / w[lit, None]  # ρ̂, (n, r)
-    if X.shape[1] > PROJECT_DIM:
-        X = X @ (gen.normal(size=(X.shape[1], PROJECT_DIM)) / np.sqrt(PROJECT_DIM))
-        X /= np.maximum(np.linalg.norm(X, axis=1, keepdims=True), 1e-30)
+    # ρ̂ (n, d) in float32: the directions only steer the clustering (the estimate's weights are w)
+    Rl = R[:, lit]
+    if R.shape[0] > PROJECT_DIM:  # project the columns first, then normalise: one (64 × r) product
+        G = (gen.normal(size=(PROJECT_DIM, R.shape[0])) / np.sqrt(PROJECT_DIM)).astype(np.float32)
+        X = np.ascontiguousarray((G @ Rl).T)
+    else:
+        X = np.ascontiguousarray(Rl.T)
+    X /= np.maximum(np.sqrt(np.einsum("nd,nd->n", X, X)), np.float32(1e-30))[:, None]
     wl = w[lit]
     c = min(c, len(lit))
     c1 = max(1, (2 * c) // 3)

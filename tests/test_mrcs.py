@@ -109,3 +109,23 @@ def test_subset_scales_intensities():
 def test_settings_validated():
     with pytest.raises(ml.RenderError):
         ml.render(cornell_scene(4, 4), ml.Settings(method="mrcs", rows=0))
+
+
+def test_known_failure_unclamped_vpls_is_reported_by_the_error_aov():
+    """Unclamped VPLs make the matrix high-rank (a bright splotch is one column few rows see):
+    900 columns miss the 2% target by far. The Error AOV must say so rather than look confident.
+    Measured (48², 10K lights, frames 1-3): RMSE 7.3/16.4/8.8%, the RMSE the Error AOV predicts
+    3.3/12.3/5.4%; with the clamp at 4, 0.8% against 0.7-0.9% predicted."""
+    s = cornell_scene(48, 48)
+    kw = dict(lights=10000, bounces=1, clamp=0.0)
+    ref = lum(ml.render(s, ml.Settings(method="brute", **kw)))
+    for f in range(3):
+        s.frame = f + 1
+        m = ml.render(s, ml.Settings(method="mrcs", **kw))
+        y = lum(m)
+        actual = rel_rmse(y, ref)
+        predicted = np.sqrt(np.mean((m.error * y) ** 2)) / ref.mean()
+        print("frame", f + 1, "rmse", actual, "predicted", predicted)
+        assert actual > 0.02 and predicted > 0.02  # it fails, and says so
+        assert actual / 3 <= predicted <= actual * 3
+    s.frame = 1
