@@ -107,3 +107,16 @@ def test_same_image_whatever_tiles_or_threads():
     a = ml.render(s, ml.Settings(method="lightcuts", lights=3000, bounces=1, tile_size=64, threads=2))
     b = ml.render(s, ml.Settings(method="lightcuts", lights=3000, bounces=1, tile_size=13, threads=1))
     assert np.array_equal(a.rgb, b.rgb) and np.array_equal(a.cut_size, b.cut_size)
+
+
+def test_known_failure_cuts_grow_in_shadow():
+    """The visibility bound is 1, so where most of a light is occluded the bounds stay large
+    against a small estimate and the cut grows (the paper's known weak spot). Measured (32²,
+    4000 lights, direct): median cut 83 where lit, 256 in the table's penumbra."""
+    s = cornell_scene(32, 32)
+    y = ml.render(s, ml.Settings(method="brute", lights=4000)).rgb.astype(np.float64) @ LUMA
+    lc = ml.render(s, ml.Settings(method="lightcuts", lights=4000))
+    lit = y > 0.2 * np.median(y[y > 0])
+    penumbra = (y > 0) & ~lit
+    assert penumbra.sum() >= 8
+    assert np.median(lc.cut_size[penumbra]) >= 2 * np.median(lc.cut_size[lit])
