@@ -26,8 +26,7 @@ result is raised by MARGIN to cover rounding.
 
 Layout: the kernel `bound_rows` works on rows (structure of arrays: one contiguous float32 row
 per component), which NumPy runs 1.5-2× faster than (n, 3) arrays with einsum; a node is stored
-as its box's centre and half-extent (padded outwards by a few float32 ulps, so rounding never
-shrinks the box), bounding-sphere radius and cone half-angle, precomputed once per tree
+as its box's centre and half-extent (see `node_rows` on their rounding), bounding-sphere radius and cone half-angle, precomputed once per tree
 (`node_rows`). `cluster_bound` is the same kernel behind an (n, 3) interface.
 """
 from __future__ import annotations
@@ -51,20 +50,32 @@ NODE_ROWS = 15
 
 
 def point_rows(x, n, r, kd_max, alpha, spec_k) -> np.ndarray:
-    """(k, POINT_ROWS) float32 receivers (one row each; `bound_rows` wants them transposed)."""
+    """(POINT_ROWS, k) float32 rows of k receivers."""
     k = len(x)
-    return np.column_stack([x, n, r, kd_max, np.zeros(k) if alpha is None else alpha,
-                            np.zeros(k) if spec_k is None else spec_k]).astype(np.float32)
+    out = np.empty((POINT_ROWS, k), np.float32)
+    out[P], out[N], out[R] = np.asarray(x).T, np.asarray(n).T, np.asarray(r).T
+    out[KD] = kd_max
+    out[ALPHA] = 0 if alpha is None else alpha
+    out[SPEC_K] = 0 if spec_k is None else spec_k
+    return out
 
 
 def node_rows(lo, hi, axis, cos_cone, lum, soft2, clamp, all_indirect) -> np.ndarray:
-    """(m, NODE_ROWS) float32 nodes from their boxes (float64 or float32) and cones."""
+    """(NODE_ROWS, m) float32 rows of m nodes, from their boxes (float64 or float32) and cones."""
     lo, hi = np.asarray(lo, np.float64), np.asarray(hi, np.float64)
     c = (lo + hi) * 0.5
     h = (hi - lo) * 0.5
-    h = h + (np.abs(c) + h) * 2.0 ** -21  # a few float32 ulps outwards: rounding never shrinks the box
-    return np.column_stack([c, h, np.linalg.norm(h, axis=1), axis, np.arccos(np.clip(cos_cone, -1, 1)), lum,
-                            soft2, clamp, np.asarray(all_indirect, np.float64)]).astype(np.float32)
+    # Not padded: rounding c and h to float32 may move a face by half an ulp, so a light on a
+    # face, seen at a grazing angle, may get a cosine bound of 0 where its cosine is ~1e-7 — an
+    # absolute slip of that size, far below any threshold. Padding the box outwards instead made
+    # every near-coplanar cluster (VPLs on the receiver's own wall, a few ulps off its plane)
+    # unprovably "in front": +5% nodes on the Cornell box.
+    out = np.empty((NODE_ROWS, len(lo)), np.float32)
+    out[C], out[H], out[AXIS] = c.T, h.T, np.asarray(axis).T
+    out[RAD] = np.sqrt(np.einsum("nd,nd->n", h, h))
+    out[BETA] = np.arccos(np.clip(cos_cone, -1, 1))
+    out[LUM], out[SOFT2], out[CLAMP], out[INDIRECT] = lum, soft2, clamp, all_indirect
+    return out
 
 
 def _dot(a, b):
@@ -144,6 +155,6 @@ def cluster_bound(kind: str, x, N, wo, R, kd_max, spec, lo, hi, axis, cos_cone, 
     mirror directions; kd_max (n,) max-channel diffuse albedo / π; spec None, or (alpha (n,),
     comp_over_4cos_o (n,)); the rest are the nodes' fields (box lo/hi, cone, luminance, …)."""
     alpha, k = spec if spec is not None else (None, None)
-    X = np.ascontiguousarray(point_rows(x, N, R, kd_max, alpha, k).T)
-    Cn = np.ascontiguousarray(node_rows(lo, hi, axis, cos_cone, lum, soft2, clamp, all_indirect).T)
+    X = point_rows(x, N, R, kd_max, alpha, k)
+    Cn = node_rows(lo, hi, axis, cos_cone, lum, soft2, clamp, all_indirect)
     return bound_rows(kind, X, Cn, spec is not None)

@@ -16,6 +16,12 @@ than at ε = 2%; with it 1.7%). The child that shares its
 parent's representative reuses the parent's visibility and M·G, so a refinement costs one new
 shadow ray, and all of a round's rays go to Embree in one batch. Rounds ≈ tree depth.
 
+Threads: jobs of POINTS_PER_JOB points run on the render's pool, but two threads gain almost
+nothing (measured: 2 × 2048 points 0.19 s serial, 0.18-0.21 s on 2 threads): py-spy shows the
+GIL held ~60% of a job's time, in operations NumPy runs without releasing it — bincount,
+matmul and einsum over (n, 3), ufunc.at, reduceat — each fast alone, but together the bulk of
+a round's bookkeeping. The bounds and Embree, alone, do scale (bounds 2.0×, evaluation 1.7×).
+
 AOVs: CutSize = nodes in the pixel's final cut; Error = Σ bounds / estimate (the certificate).
 Leaves are exact (their representative is their light), so their bound is 0.
 """
@@ -33,11 +39,13 @@ KIND_CODE = {"omni": 0, "oriented": 1, "directional": 2}
 POINTS_PER_JOB = 1024
 TIGHT = 0.8  # … when its cut would pass this share of the maximum
 TIER = 0.25  # per round, refine the bounds ≥ TIER × the point's largest (0: every bound over ε)
+
+
 class Forest:
     """The light trees of a render, their nodes numbered in one table."""
 
-    def __init__(self, lights, seed):
-        self.trees = build_all(lights, seed)
+    def __init__(self, lights, seed, pool=None):
+        self.trees = build_all(lights, seed, pool)
         offset = 0
         self.roots, self.offsets = [], {}
         fields = ("left", "right", "lo", "hi", "axis", "cos_cone", "intensity", "luminance", "rep", "soft2",
@@ -49,17 +57,17 @@ class Forest:
             self.roots.append(offset)
             for f in fields:
                 v = getattr(t, f)
-                if f in ("left", "right"):
+                if f in ("left", "right") and offset:
                     v = np.where(v >= 0, v + offset, -1)
                 parts[f].append(v)
             kinds.append(np.full(t.size, KIND_CODE[kind], np.int8))
             offset += t.size
-        for f in fields:
-            setattr(self, f, np.concatenate(parts[f]) if parts[f] else np.zeros(0))
+        for f in fields:  # one kind (the usual case): its arrays as they are
+            p = parts[f]
+            setattr(self, f, p[0] if len(p) == 1 else np.concatenate(p) if p else np.zeros(0))
         # the bounds' inputs: float32 rows (NODE_ROWS, nodes), gathered per refinement
-        self.bound_table = np.ascontiguousarray(node_rows(
-            self.lo, self.hi, self.axis, self.cos_cone, self.luminance, self.soft2, self.clamp, self.all_indirect).T
-            if offset else np.zeros((NODE_ROWS, 0), np.float32))
+        self.bound_table = node_rows(self.lo, self.hi, self.axis, self.cos_cone, self.luminance, self.soft2,
+                                     self.clamp, self.all_indirect) if offset else np.zeros((NODE_ROWS, 0), np.float32)
         self.kind = np.concatenate(kinds) if kinds else np.zeros(0, np.int8)
         self.leaf = self.left < 0 if offset else np.zeros(0, bool)
         self.size = offset
@@ -117,7 +125,7 @@ def cut_points(ctx, pts, forest, strict=False):
     R = 2 * np.sum(pts.wo * N64, axis=1, keepdims=True) * N64 - pts.wo
     cos_o = np.sum(pts.N * pts.wo, axis=1)
     spec_k = np.where(pm.glossy & (cos_o > 0), pm.compensation / (4 * np.maximum(cos_o, 1e-4)), 0.0)
-    point_table = np.ascontiguousarray(point_rows(pts.P, pts.N, R, pm.kd.max(axis=1) / np.pi, pm.alpha, spec_k).T)
+    point_table = point_rows(pts.P, pts.N, R, pm.kd.max(axis=1) / np.pi, pm.alpha, spec_k)
     roots = np.array(forest.roots, np.int64)
     pt = np.repeat(np.arange(K), len(roots))
     node = np.tile(roots, K)
@@ -213,7 +221,7 @@ def integrate(points, ctx):
     K = len(points)
     if K == 0 or len(ctx.lights) == 0:
         return np.zeros((K, 3)), np.zeros(K, np.float32), np.zeros(K, np.float32), 0
-    forest = ctx.cache("forest", lambda: Forest(ctx.lights, ctx.settings.seed))
+    forest = ctx.cache("forest", lambda: Forest(ctx.lights, ctx.settings.seed, ctx.pool))
     jobs = ctx.chunks(K, POINTS_PER_JOB)
 
     def job(sl):

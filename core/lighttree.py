@@ -53,14 +53,32 @@ class LightTree:
         return self.left < 0
 
 
-def _split_levels(key):
+def morton_code(p: np.ndarray) -> np.ndarray:
+    """30-bit Morton codes (uint64) of points (n, 3), 10 bits per axis over their bounding box."""
+    lo, hi = p.min(0), p.max(0)
+    q = ((p - lo) / np.maximum(hi - lo, 1e-12) * 1023).astype(np.uint64)
+    code = np.zeros(len(p), np.uint64)
+    for bit in range(10):  # a loop over 10 bits, vectorised over points
+        for axis in range(3):
+            code |= ((q[:, axis] >> np.uint64(bit)) & np.uint64(1)) << np.uint64(3 * bit + axis)
+    return code
+
+
+def _split_levels(key, pool=None):
     """Median splits, level by level: the final order of the lights and each level's ranges.
 
     One permutation per key axis holds the lights sorted by that axis inside each range, so a
     range's bounding box is its first and last entries, and its median along any axis is at its
     middle. Splitting a range keeps every permutation sorted: the lights going left (the first
     half along the chosen axis) are moved before the others, in order (a stable partition by
-    a cumulative count), O(n) per axis and level — no sort after the first."""
+    a cumulative count), O(n) per axis and level — no sort after the first. The axes are
+    independent, so with a thread pool they are partitioned in parallel (NumPy releases the GIL
+    in these gathers, cumulative sums and scatters)."""
+    # Ties along an axis (VPLs on a wall share a normal) are split by index: number the lights
+    # in Morton order of their position first, so the lights a split sends left among equals are
+    # a compact patch, not a scatter (measured: Cornell box 48² with VPLs, mean cut 157 → 99).
+    morton = np.argsort(morton_code(key[:, :3]), kind="stable")
+    key = key[morton]
     spread = np.ptp(key, axis=0) > 0
     if np.any(spread):
         key = key[:, spread]  # axes without extent (one normal for a whole area light) never split
@@ -71,7 +89,6 @@ def _split_levels(key):
     pos = np.arange(n, dtype=np.int32)
     dim_ids = np.arange(dims)[:, None]
     left = np.empty(n, bool)
-    out = np.empty(n, np.int32)
     while True:
         split = (ends - starts) > 1
         if not np.any(split):
@@ -84,26 +101,34 @@ def _split_levels(key):
         mid_at = np.repeat(mid.astype(np.int32), lens)
         # the lights in the first half of their range along its axis go left
         left[perm.ravel()[np.repeat(ax * n, lens) + pos]] = pos < mid_at
-        for a in range(dims):  # a loop over key axes (3 or 6), vectorised over lights
+
+        def partition(a):
             f = left[perm[a]]
             cl = np.cumsum(f, dtype=np.int32)
             cl -= f  # lefts before each position …
             before = cl - np.repeat(cl[starts], lens)  # … inside its range
             dest = np.where(f, start_at + before, mid_at + (pos - start_at - before))
+            out = np.empty(n, np.int32)
             out[dest] = perm[a]
             perm[a] = out
+
+        if pool is None:
+            for a in range(dims):  # a loop over key axes (3 or 6), vectorised over lights
+                partition(a)
+        else:
+            list(pool.map(partition, range(dims)))
         s, e, m = starts[split], ends[split], mid[split]
         cs, ce = np.concatenate([s, m]), np.concatenate([m, e])
         srt = np.argsort(cs)
         levels.append((cs[srt], ce[srt]))
         starts = np.sort(np.concatenate([starts[~split], cs]))
         ends = np.sort(np.concatenate([ends[~split], ce]))
-    return perm[0], levels
+    return morton[perm[0]], levels
 
 
 def build(kind: str, points: np.ndarray, intensity: np.ndarray, normals: np.ndarray | None = None,
           soft2: np.ndarray | None = None, clamp: np.ndarray | None = None, indirect: np.ndarray | None = None,
-          gen: np.random.Generator | None = None) -> LightTree | None:
+          gen: np.random.Generator | None = None, pool=None) -> LightTree | None:
     """Build the tree of n lights of one kind. `points` are positions (or unit directions for
     directional lights); `normals` the oriented lights' normals."""
     n = len(points)
@@ -115,7 +140,7 @@ def build(kind: str, points: np.ndarray, intensity: np.ndarray, normals: np.ndar
     if normals is not None:
         size = float(np.linalg.norm(pts.max(0) - pts.min(0)))
         key = np.concatenate([pts, np.asarray(normals, np.float64) * 8 * max(size, 1e-6)], axis=1)
-    order, level_nodes = _split_levels(key)
+    order, level_nodes = _split_levels(key, pool)
     # Number the nodes level by level, each level in order of its ranges. The children of a
     # level's inner nodes, taken in order, are the next level's nodes in order (left, right, left,
     # …), so the k-th inner node of level l has children first(l + 1) + 2k and + 1.
@@ -193,16 +218,18 @@ def build(kind: str, points: np.ndarray, intensity: np.ndarray, normals: np.ndar
                      clamp=clampn, all_indirect=allind, depth=len(level_nodes))
 
 
-def build_all(lights, seed: int = 0) -> dict[str, LightTree]:
-    """The trees of a LightSet, one per kind that has lights."""
+def build_all(lights, seed: int = 0, pool=None) -> dict[str, LightTree]:
+    """The trees of a LightSet, one per kind that has lights (pool: a thread pool to share)."""
     from .sampling import rng
     out = {}
     if lights.count("omni"):
         out["omni"] = build("omni", lights.omni_pos, lights.omni_I, soft2=lights.omni_soft2,
-                            gen=rng(seed, 0, "tree/omni"))
+                            gen=rng(seed, 0, "tree/omni"), pool=pool)
     if lights.count("oriented"):
         out["oriented"] = build("oriented", lights.ori_pos, lights.ori_I, normals=lights.ori_normal,
-                                clamp=lights.ori_clamp, indirect=lights.ori_indirect, gen=rng(seed, 0, "tree/oriented"))
+                                clamp=lights.ori_clamp, indirect=lights.ori_indirect, gen=rng(seed, 0, "tree/oriented"),
+                                pool=pool)
     if lights.count("directional"):
-        out["directional"] = build("directional", lights.dir_dir, lights.dir_E, gen=rng(seed, 0, "tree/directional"))
+        out["directional"] = build("directional", lights.dir_dir, lights.dir_E, gen=rng(seed, 0, "tree/directional"),
+                                   pool=pool)
     return out

@@ -38,7 +38,7 @@ import numpy as np
 from . import brute, sampling
 from .camera import eye_rays, shade_hits
 from .lights import LightSet, KINDS
-from .lighttree import LUMA
+from .lighttree import LUMA, morton_code
 
 PROJECT_DIM = 64
 VALIDATION = 0.25  # held-out rows, as a share of the rows, that measure the clusters' variance
@@ -92,16 +92,6 @@ def row_matrix(ctx, pts):
         R[:, o + sl.start:o + sl.stop] = lum
         rays += r
     return R, rays
-
-
-def _morton(p):
-    lo, hi = p.min(0), p.max(0)
-    q = ((p - lo) / np.maximum(hi - lo, 1e-12) * 1023).astype(np.uint64)
-    code = np.zeros(len(p), np.uint64)
-    for bit in range(10):  # a loop over 10 bits, vectorised over lights
-        for axis in range(3):
-            code |= ((q[:, axis] >> np.uint64(bit)) & np.uint64(1)) << np.uint64(3 * bit + axis)
-    return code
 
 
 def cluster(R, c, gen):
@@ -224,7 +214,7 @@ def prepare(ctx):
     fallback = np.where(b2 > 0, totals * totals / np.maximum(b2, 1e-300) - 1, 0.0)
     if c_dark:
         dark = np.nonzero(dark_all)[0]
-        order = dark[np.argsort(_morton(_positions(ls)[dark]), kind="stable")]
+        order = dark[np.argsort(morton_code(_positions(ls)[dark]), kind="stable")]
         dl = np.full(len(w), -1, np.int64)
         dl[order] = np.arange(len(order)) * c_dark // len(order)
         y = _intensity_luma(ls)
