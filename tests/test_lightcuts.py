@@ -55,9 +55,9 @@ def check(rel, cert, eps):
     assert np.mean(rel <= 2 * eps) >= 0.99, f"p99 = {np.percentile(rel, 99):.4f} > 2ε"
 
 
-GAP = ("the target is not met yet: with ~100 clusters each bounded just under ε, errors add up "
-       "(measured p95/p99: Cornell 12K 2.5%/3.9%, 3000 point lights 4.3%/5.5%, ε=0.5% 1.5%/2.0%); "
-       "the certificate holds on every pixel (test_*_certificate)")
+GAP = ("the target is not met: ~100-200 clusters, each bounded just under ε, add their errors "
+       "(bench/lightcuts_error.py: p95/p99 Cornell 12K 2.9%/4.1%, 3000 point lights 4.4%/5.4%; "
+       "without occluders still 3.2% p95) — the certificate holds on every pixel (test_*_certificate)")
 
 
 def certificate(rel, cert):
