@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from .lighttree import LUMA
-from .lights import KINDS, incident, intensities, light_slices
+from .lights import incident, intensities, kind_offsets, light_slices
 from .materials import cosine, glossy_term
 
 # Pairs per block: (points × lights) evaluated in one vectorised step (~60 bytes per pair).
@@ -100,11 +100,7 @@ def integrate(points, ctx, square_weights=None):
     n_lights = len(ctx.lights)
     if K == 0 or n_lights == 0:
         return rgb, np.full(K, n_lights, np.float32), sq if square_weights is not None else np.zeros(K, np.float32), 0
-    offset = {}
-    o = 0
-    for kind in KINDS:
-        offset[kind] = o
-        o += ctx.lights.count(kind)
+    offset = {k: a for k, (a, _) in kind_offsets(ctx.lights).items()}
     pm_all = ctx.materials.shading(points.material, points.N, points.wo)
     kb = max(1, PAIRS_PER_BLOCK // LIGHTS_PER_BLOCK)
     jobs = ctx.chunks(K, kb, least=16)

@@ -351,6 +351,15 @@ def incident_pairs(ls: LightSet, kind: str, idx: np.ndarray, P: np.ndarray, far:
     return wi, dist, g.astype(np.float32)
 
 
+def kind_offsets(ls: LightSet) -> dict:
+    """(start, end) of each kind's lights in the global light order (KINDS order)."""
+    off, out = 0, {}
+    for k in KINDS:
+        out[k] = (off, off + ls.count(k))
+        off += ls.count(k)
+    return out
+
+
 def light_slices(ls: LightSet, block: int):
     """(kind, slice) blocks covering every light, in a fixed order."""
     for kind in KINDS:

@@ -37,19 +37,11 @@ import numpy as np
 
 from . import brute, sampling
 from .camera import eye_rays, shade_hits
-from .lights import LightSet, KINDS
+from .lights import LightSet, kind_offsets
 from .lighttree import LUMA, morton_code
 
 PROJECT_DIM = 64
 VALIDATION = 0.25  # held-out rows, as a share of the rows, that measure the clusters' variance
-
-
-def _kind_offsets(ls):
-    off, out = 0, {}
-    for k in KINDS:
-        out[k] = (off, off + ls.count(k))
-        off += ls.count(k)
-    return out
 
 
 def _intensity_luma(ls):
@@ -61,7 +53,7 @@ def _positions(ls):
 
 
 def sample_rows(ctx, r, gen):
-    """Pixels of a jittered grid of about r cells over the region, and the grid's shape."""
+    """Pixels of a jittered grid of about r cells over the region."""
     sc = ctx.scene
     x0, y0, x1, y1 = sc.border or (0, 0, sc.width, sc.height)
     w, h = x1 - x0, y1 - y0
@@ -72,13 +64,13 @@ def sample_rows(ctx, r, gen):
     u = gen.random((len(cx), 2))
     px = x0 + np.minimum(((cx + u[:, 0]) * w / gx).astype(np.int64), w - 1)
     py = y0 + np.minimum(((cy + u[:, 1]) * h / gy).astype(np.int64), h - 1)
-    return px, py, (gx, gy, x0, y0, w, h)
+    return px, py
 
 
 def row_matrix(ctx, pts):
     """Luminance of every light at the row points, with visibility: (r, m) float32, and rays."""
     pm = ctx.materials.shading(pts.material, pts.N, pts.wo)
-    offsets = _kind_offsets(ctx.lights)
+    offsets = kind_offsets(ctx.lights)
     m = len(ctx.lights)
     R = np.zeros((len(pts), m), np.float32)
     kdl = (pm.kd / np.pi).astype(np.float64) * LUMA  # (K, 3)
@@ -167,7 +159,7 @@ def _pick(labels, weight, n_clusters, gen):
 
 def _row_points(ctx, r, gen):
     """The shading points of about r rows on a jittered grid over the region."""
-    px, py, _ = sample_rows(ctx, r, gen)
+    px, py = sample_rows(ctx, r, gen)
     o, d, far = eye_rays(ctx.scene.camera, ctx.scene.width, ctx.scene.height, px, py)
     prim, dist, u, v = ctx.tracer.intersect(o, d, far)
     return shade_hits(ctx.scene, prim, u, v, o, d, dist)[1]
@@ -207,11 +199,7 @@ def prepare(ctx):
     reps, totals = _pick(labels, w, k, gen)
     scale = totals / np.maximum(w[reps], 1e-300)
     prob = w.copy()  # what each column is drawn in proportion to
-    # in-sample relative variance of the lit clusters: Σ_i Var_iC sums to S_C² − ‖B_C‖²
-    B = np.zeros((len(R), k))
-    np.add.at(B.T, labels[labels >= 0], R[:, labels >= 0].T.astype(np.float64))
-    b2 = np.einsum("ik,ik->k", B, B)
-    fallback = np.where(b2 > 0, totals * totals / np.maximum(b2, 1e-300) - 1, 0.0)
+    fallback = cluster_variance(R, labels, prob, totals, 0.0)  # on the rows it was clustered on
     if c_dark:
         dark = np.nonzero(dark_all)[0]
         order = dark[np.argsort(morton_code(_positions(ls)[dark]), kind="stable")]
@@ -235,7 +223,7 @@ def prepare(ctx):
     v = cluster_variance(Rv, labels, prob, totals, fallback)
     t_rows += time.perf_counter() - t1
     # in the reduced light set's order (subset groups its lights by kind, keeping their order)
-    ends = np.cumsum([ls.count(kd) for kd in KINDS])
+    ends = [e for _, e in kind_offsets(ls).values()]
     v = v[np.argsort(np.searchsorted(ends, reps, side="right"), kind="stable")]
     ctx.stats.update(mrcs_columns=len(reps), mrcs_rows=len(pts), mrcs_validation_rows=len(vpts),
                      mrcs_rows_seconds=round(t_rows, 4), mrcs_cluster_seconds=round(t_cluster, 4))
@@ -244,7 +232,7 @@ def prepare(ctx):
 
 def subset(ls: LightSet, idx: np.ndarray, scale: np.ndarray) -> LightSet:
     """The lights `idx` (global column order: omni, oriented, directional), intensities × scale."""
-    offsets = _kind_offsets(ls)
+    offsets = kind_offsets(ls)
     parts = {}
     for kind, (a, b) in offsets.items():
         sel = (idx >= a) & (idx < b)

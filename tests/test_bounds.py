@@ -8,7 +8,7 @@ import pytest
 import manylights as ml
 from manylights.bounds import cluster_bound
 from manylights.lights import LightSet, incident_pairs
-from manylights.lighttree import LUMA, build
+from manylights.lighttree import build
 from manylights.materials import MaterialTable, material_term
 
 PAIRS = 4000
