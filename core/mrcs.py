@@ -25,7 +25,7 @@ be coherent on the sampled rows, so those rows understate the variance elsewhere
 held the actual error on 65% of pixels): v_C is measured on VALIDATION × r more rows, drawn
 independently and used for nothing else, which also sees dark clusters. Pixel SE = √(Σ_C v_C x_C²)
 (the columns' squared luminances summed in the column pass). Measured over 20 seeds
-(tests/test_mrcs.py): the actual error is within 1/2/3 SE on 72%/91%/96% of pixels — the errors
+(tests/test_mrcs.py): the actual error is within 1/2/3 SE on 72%/92%/96% of pixels — the errors
 are heavier-tailed than a Gaussian (a rare bright column), so 2 SE covers less than 95%.
 """
 from __future__ import annotations

@@ -63,7 +63,7 @@ def test_error_falls_as_columns_grow(cornell_brute):
 
 def test_unbiased_over_20_seeds_and_error_band():
     s = cornell_scene(32, 32)
-    kw = dict(lights=5000, bounces=1, clamp=4.0)
+    kw = dict(lights=10000, bounces=1, clamp=4.0)
     ref = lum(ml.render(s, ml.Settings(method="brute", **kw)))
     imgs, errs = [], []
     for f in range(20):
@@ -76,8 +76,8 @@ def test_unbiased_over_20_seeds_and_error_band():
     assert abs(X.mean(0)[lit].sum() / ref[lit].sum() - 1) <= 0.005
     # The Error AOV is the estimated relative standard error (mrcs.py: cluster variances
     # measured on held-out rows). A Gaussian would give 68/95/99.7% within 1/2/3 SE; MRCS's
-    # errors are heavier-tailed (rare bright columns). Measured here 71.8/90.8/95.5% (with the
-    # rows' own variance it was 45/65/73%); asserted a few points below.
+    # errors are heavier-tailed (rare bright columns). Measured here 71.9/91.8/96.0% (at 5 000
+    # lights 71.8/90.8/95.5%; with the rows' own variance it was 45/65/73%); asserted a few points below.
     actual = np.abs(X - ref[None]) / np.maximum(X, 1e-9)
     cover = [np.mean((actual <= k * E)[:, lit]) for k in (1, 2, 3)]
     print("within 1/2/3 SE", cover)
