@@ -5,8 +5,9 @@
 The Cornell box (blend_scenes/cornell_box.blend) at its own 256² by default, direct light: its
 area light as N oriented lights. The light tree is built once per frame, so at small
 resolutions its build weighs on the speed-up (100K lights, measured: 96² 41×, 256² 62×). For
-each N, lightcuts (ε = 2%, max cut 1000) and brute force run side by side in this process: wall time, mean cut size, shadow rays per pixel, and lightcuts' relative error against
-brute force. Brute force above --brute-full lights renders only a centred border region of
+each N, lightcuts (ε = 2%, max cut 1000) and brute force run side by side in this process:
+wall time, mean cut size, shadow rays per pixel, and lightcuts' relative error against brute
+force. Brute force above --brute-full lights renders only a centred border region of
 --subset pixels and is extrapolated by pixel count (said so in the table). Writes
 bench/results/lightcuts_scaling.csv and, for every bundled scene, a CutSize heat map
 bench/results/cutsize_<scene>.png.
