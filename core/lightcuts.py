@@ -48,10 +48,9 @@ class Forest:
         self.trees = build_all(lights, seed, pool)
         offset = 0
         self.roots, self.offsets = [], {}
-        fields = ("left", "right", "lo", "hi", "axis", "cos_cone", "intensity", "luminance", "rep", "soft2",
-                  "clamp", "all_indirect")
+        fields = ("left", "right", "intensity", "rep")  # what the cut walks; the bounds get rows
         parts = {f: [] for f in fields}
-        kinds = []
+        kinds, rows = [], []
         for kind, t in self.trees.items():
             self.offsets[kind] = offset
             self.roots.append(offset)
@@ -60,14 +59,14 @@ class Forest:
                 if f in ("left", "right") and offset:
                     v = np.where(v >= 0, v + offset, -1)
                 parts[f].append(v)
+            # the bounds' inputs: float32 rows (NODE_ROWS, nodes), gathered per refinement
+            rows.append(node_rows(t.lo, t.hi, t.axis, t.cos_cone, t.luminance, t.soft2, t.clamp, t.all_indirect))
             kinds.append(np.full(t.size, KIND_CODE[kind], np.int8))
             offset += t.size
         for f in fields:  # one kind (the usual case): its arrays as they are
             p = parts[f]
             setattr(self, f, p[0] if len(p) == 1 else np.concatenate(p) if p else np.zeros(0))
-        # the bounds' inputs: float32 rows (NODE_ROWS, nodes), gathered per refinement
-        self.bound_table = node_rows(self.lo, self.hi, self.axis, self.cos_cone, self.luminance, self.soft2,
-                                     self.clamp, self.all_indirect) if offset else np.zeros((NODE_ROWS, 0), np.float32)
+        self.bound_table = np.concatenate(rows, axis=1) if rows else np.zeros((NODE_ROWS, 0), np.float32)
         self.kind = np.concatenate(kinds) if kinds else np.zeros(0, np.int8)
         self.leaf = self.left < 0 if offset else np.zeros(0, bool)
         self.size = offset

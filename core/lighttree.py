@@ -76,7 +76,7 @@ def _split_levels(key, pool=None):
     in these gathers, cumulative sums and scatters)."""
     # Ties along an axis (VPLs on a wall share a normal) are split by index: number the lights
     # in Morton order of their position first, so the lights a split sends left among equals are
-    # a compact patch, not a scatter (measured: Cornell box 48² with VPLs, mean cut 157 → 99).
+    # a compact patch, not a scatter (measured: Cornell box 48² with VPLs, mean cut 157 → 98).
     morton = np.argsort(morton_code(key[:, :3]), kind="stable")
     key = key[morton]
     spread = np.ptp(key, axis=0) > 0
@@ -212,7 +212,6 @@ def build(kind: str, points: np.ndarray, intensity: np.ndarray, normals: np.ndar
             axis[nodes] = ax
             half[nodes] = np.minimum(np.maximum(ang_a, ang_b), np.pi)
     cos_cone = np.cos(half)
-    cos_cone[half == 0] = 1.0
     return LightTree(kind=kind, lights=order, start=all_s, end=all_e, left=left, right=right, lo=lo, hi=hi,
                      axis=axis, cos_cone=cos_cone, intensity=inten, luminance=lum, rep=rep, soft2=soft,
                      clamp=clampn, all_indirect=allind, depth=len(level_nodes))
