@@ -127,6 +127,14 @@ def _mesh_arrays(ob):
         ob.to_mesh_clear()
 
 
+def _terminator_offset(ob, warn) -> float:
+    """The object's Shadow Terminator Geometry Offset (manylights.terminator); its Shading
+    Offset is not modelled."""
+    if getattr(ob, "shadow_terminator_shading_offset", 0.0) > 0:
+        warn(f"object '{ob.name}': Shadow Terminator Shading Offset is not modelled")
+    return float(getattr(ob, "shadow_terminator_geometry_offset", 0.1))
+
+
 def _light_power(data) -> np.ndarray:
     exposure = getattr(data, "exposure", 0.0) or 0.0
     return np.array(data.color[:3], np.float64) * data.energy * (2.0 ** exposure)
@@ -310,7 +318,7 @@ def export(depsgraph) -> manylights.Scene:
     camera = export_camera(scene, depsgraph, warn)
     materials: list[dict] = []
     mat_index: dict = {}
-    verts, norms, mats = [], [], []
+    verts, norms, mats, terms = [], [], [], []
     out = manylights.Scene(np.zeros((0, 3, 3)), np.zeros((0, 3, 3)), np.zeros(0), manylights.Materials.make([]),
                            camera, width, height, border=border(scene, width, height), frame=scene.frame_current)
 
@@ -348,11 +356,14 @@ def export(depsgraph) -> manylights.Scene:
         verts.append(v.astype(np.float32))
         norms.append((n.astype(np.float64) @ nm.T).astype(np.float32))
         mats.append(lut[np.clip(slot, 0, len(lut) - 1)])
+        terms.append(np.full(len(v), _terminator_offset(ob, warn), np.float32))
     if verts:
-        v, n, mt, _dropped = clean_geometry(np.concatenate(verts), np.concatenate(norms), np.concatenate(mats))
+        v, n, mt, tm, _dropped = clean_geometry(np.concatenate(verts), np.concatenate(norms), np.concatenate(mats),
+                                                np.concatenate(terms))
     else:
         v, n, mt = np.zeros((0, 3, 3), np.float32), np.zeros((0, 3, 3), np.float32), np.zeros(0, np.int32)
-    out.vertices, out.normals, out.material = v, n, mt
+        tm = np.zeros(0, np.float32)
+    out.vertices, out.normals, out.material, out.terminator = v, n, mt, tm
     out.materials = manylights.Materials.make(materials)
     out.world = export_world(scene, warn)
     out.warnings = warn.items

@@ -40,20 +40,22 @@ HALF_PI = np.float32(np.pi / 2)
 # this relative margin, far above float32's rounding (6e-8 per operation, a few dozen operations).
 MARGIN = np.float32(1 + 1e-4)
 # rows of a receiver: position, shading normal, mirror direction, max-channel diffuse albedo / π,
-# GGX alpha, glossy factor (compensation / (4 N·wo), 0 where not glossy)
-P, N, R, KD, ALPHA, SPEC_K = slice(0, 3), slice(3, 6), slice(6, 9), 9, 10, 11
-POINT_ROWS = 12
+# GGX alpha, glossy factor (the lobes' weights / (4 Nr·wo), 0 where not glossy), the specular
+# lobes' normal Nr (materials.valid_specular_normal)
+P, N, R, KD, ALPHA, SPEC_K, NR = slice(0, 3), slice(3, 6), slice(6, 9), 9, 10, 11, slice(12, 15)
+POINT_ROWS = 15
 # rows of a node: box centre, half-extent, bounding-sphere radius, cone axis and half-angle,
 # luminance, least softening, largest clamp, 1 if every light is a VPL
 C, H, RAD, AXIS, BETA, LUM, SOFT2, CLAMP, INDIRECT = slice(0, 3), slice(3, 6), 6, slice(7, 10), 10, 11, 12, 13, 14
 NODE_ROWS = 15
 
 
-def point_rows(x, n, r, kd_max, alpha, spec_k) -> np.ndarray:
-    """(POINT_ROWS, k) float32 rows of k receivers."""
+def point_rows(x, n, r, kd_max, alpha, spec_k, n_spec=None) -> np.ndarray:
+    """(POINT_ROWS, k) float32 rows of k receivers; n_spec defaults to n."""
     k = len(x)
     out = np.empty((POINT_ROWS, k), np.float32)
     out[P], out[N], out[R] = np.asarray(x).T, np.asarray(n).T, np.asarray(r).T
+    out[NR] = np.asarray(n if n_spec is None else n_spec).T
     out[KD] = kd_max
     out[ALPHA] = 0 if alpha is None else alpha
     out[SPEC_K] = 0 if spec_k is None else spec_k
@@ -133,6 +135,8 @@ def bound_rows(kind: str, X: np.ndarray, Cn: np.ndarray, glossy: bool) -> np.nda
         one = np.ones(X.shape[1], np.float32)
         cos_n = _cos_capped(np.maximum(_acos_of(nrm, axis, one) - beta, 0))
         theta_r = np.maximum(_acos_of(refl, axis, one) - beta, 0)
+        if glossy:
+            cos_g = _cos_capped(np.maximum(_acos_of(X[NR], axis, one) - beta, 0))
         G = one
     else:
         h, r = Cn[H], Cn[RAD]
@@ -159,11 +163,15 @@ def bound_rows(kind: str, X: np.ndarray, Cn: np.ndarray, glossy: bool) -> np.nda
                 G = np.where(cos_l > 0, cos_l / d2, np.float32(0))
                 G = np.minimum(G, Cn[CLAMP])
             cos_n = np.maximum(np.minimum(cos_n, _support_cos(nrm, v, h, dmin, dmax, far)), 0)
+            if glossy:  # the specular lobes' own cosine, about Nr
+                nr = X[NR]
+                cos_g = _cos_capped(np.maximum(_acos_of(nr, v, D) - spread, 0))
+                cos_g = np.minimum(cos_g, _support_cos(nr, v, h, dmin, dmax, far))
     M = X[KD] * cos_n
     if glossy:
         a2 = X[ALPHA] * X[ALPHA]
         lobe = ggx_d(np.cos(np.minimum(theta_r, np.float32(np.pi)) * np.float32(0.5)), a2) * X[SPEC_K]
-        M = M + np.where((cos_n > 0) & (Cn[INDIRECT] == 0), lobe, np.float32(0))
+        M = M + np.where((cos_g > 0) & (Cn[INDIRECT] == 0), lobe, np.float32(0))
     lum = Cn[LUM]
     with np.errstate(invalid="ignore", over="ignore"):
         out = M * G * lum * MARGIN
@@ -190,11 +198,12 @@ def whole_rows(kind: str, X: np.ndarray, Cn: np.ndarray) -> np.ndarray:
 
 
 def cluster_bound(kind: str, x, N, wo, R, kd_max, spec, lo, hi, axis, cos_cone, lum, soft2, clamp,
-                  all_indirect):
+                  all_indirect, n_spec=None):
     """`bound_rows` for (n, 3) inputs: x, N, wo, R receiver position, shading normal, view and
     mirror directions; kd_max (n,) max-channel diffuse albedo / π; spec None, or (alpha (n,),
-    comp_over_4cos_o (n,)); the rest are the nodes' fields (box lo/hi, cone, luminance, …)."""
+    spec_k (n,)); the rest are the nodes' fields (box lo/hi, cone, luminance, …); n_spec the
+    specular lobes' normal (default N)."""
     alpha, k = spec if spec is not None else (None, None)
-    X = point_rows(x, N, R, kd_max, alpha, k)
+    X = point_rows(x, N, R, kd_max, alpha, k, n_spec)
     Cn = node_rows(lo, hi, axis, cos_cone, lum, soft2, clamp, all_indirect)
     return bound_rows(kind, X, Cn, spec is not None)

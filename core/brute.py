@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import terminator
 from .lighttree import LUMA
 from .lights import incident, intensities, kind_offsets, light_slices
 from .materials import cosine, glossy_term
@@ -21,18 +22,39 @@ class Cancelled(Exception):
     pass
 
 
-def visible_pairs(ctx, P, Ng, w, dist, parallel=False):
-    """Visibility (n,) of n segments from points P (offset off their surface along ±Ng, on the
-    light's side) in unit directions w, of lengths dist (shortened by the ray epsilon)."""
+def shadow_origins(ctx, pts, k, w):
+    """Origins (n, 3) of shadow rays from points k of `pts` in unit directions w (n, 3): off the
+    surface along ±Ng by the ray epsilon, on the light's side, and lifted off smooth-shaded
+    triangles as Cycles does near the terminator (terminator.py)."""
     eps = ctx.tracer.epsilon
-    side = np.where(np.einsum("kd,kd->k", Ng, w) < 0, -eps, eps).astype(np.float32)
-    org = P + Ng * side[:, None]
+    Ng = np.take(pts.Ng, k, axis=0)
+    ngl = np.einsum("kd,kd->k", Ng, w)
+    org = np.take(pts.P, k, axis=0) + Ng * np.where(ngl < 0, -eps, eps).astype(np.float32)[:, None]
+    if pts.cutoff is None:
+        return org
+    cut = np.take(pts.cutoff, k)
+    s = np.nonzero(cut > 0)[0]
+    if len(s):
+        ks, ws = k[s], w[s]
+        nl = np.einsum("kd,kd->k", np.take(pts.N, ks, axis=0), ws)
+        back = nl < 0  # Cycles: light behind the shading normal leaves from the back side
+        amt = terminator.amount(np.abs(nl), np.where(back, -ngl[s], ngl[s]), cut[s])
+        lift = np.where(back[:, None], np.take(pts.lift_back, ks, axis=0), np.take(pts.lift, ks, axis=0))
+        org[s] += lift * amt[:, None]
+    return org
+
+
+def visible_pairs(ctx, pts, k, w, dist, parallel=False):
+    """Visibility (n,) of n segments from points k of `pts` (`shadow_origins`) in unit directions
+    w, of lengths dist (shortened by the ray epsilon)."""
+    eps = ctx.tracer.epsilon
+    org = shadow_origins(ctx, pts, k, w)
     tmax = dist * np.float32(1 - 1e-4) - np.float32(2 * eps)
     np.maximum(tmax, 0, out=tmax)
     return ~ctx.tracer.occluded(org, w, tmax, parallel=parallel)
 
 
-def shadow_rays(ctx, P, Ng, wi, dist, live):
+def shadow_rays(ctx, pts, wi, dist, live):
     """Visibility (K, L) of the pairs where `live`; other pairs are left False."""
     K, L = live.shape
     flat = np.flatnonzero(live)
@@ -43,41 +65,41 @@ def shadow_rays(ctx, P, Ng, wi, dist, live):
             w = np.take(wi[0], flat % L, axis=0)
         else:
             w = np.take(wi.reshape(-1, 3), flat, axis=0)
-        visible[flat] = visible_pairs(ctx, np.take(P, k, axis=0), np.take(Ng, k, axis=0), w,
-                                      np.take(dist.reshape(-1), flat))
+        visible[flat] = visible_pairs(ctx, pts, k, w, np.take(dist.reshape(-1), flat))
     return visible.reshape(K, L), len(flat)
 
 
-def block_terms(ctx, P, N, Ng, wo, pm, kind, sl):
-    """Per-light terms of lights `sl` of `kind` at K points, shadowed: the diffuse weight W (K, L)
-    (G · cos · V; the diffuse contribution is kd/π ⊙ W I), the glossy points' RGB lobe times
-    G · V (Kg, L, 3) or None, the lights' intensities I (L, 3) and the shadow rays cast."""
-    wi, dist, G = incident(ctx.lights, kind, sl, P, ctx.far)
+def block_terms(ctx, pts, pm, kind, sl):
+    """Per-light terms of lights `sl` of `kind` at the K points `pts`, shadowed: the diffuse
+    weight W (K, L) (G · cos · V; the diffuse contribution is kd/π ⊙ W I), the glossy points'
+    RGB lobe times G · V (Kg, L, 3) or None, the lights' intensities I (L, 3) and the shadow
+    rays cast."""
+    wi, dist, G = incident(ctx.lights, kind, sl, pts.P, ctx.far)
     I = intensities(ctx.lights, kind, sl).astype(np.float64)
-    cos_i = cosine(N, wi)
+    cos_i = cosine(pts.N, wi)
     W = G * cos_i  # (K, L), the diffuse lobe's scalar weight
     glossy = pm.glossy
     live = W > 0
     spec = None
     has_vpls = kind == "oriented" and np.any(ctx.lights.ori_indirect[sl] > 0)
     if pm.any_glossy:
-        spec = glossy_term(pm.take(glossy), N[glossy], wo[glossy], wi[glossy], cos_i[glossy])
+        spec = glossy_term(pm.take(glossy), pts.wo[glossy], wi[glossy])
         spec *= G[glossy][..., None]
         if has_vpls:  # VPL light reaches glossy receivers through the diffuse lobe only (vpl.py)
             spec *= (1 - ctx.lights.ori_indirect[sl])[None, :, None]
         live[glossy] |= np.any(spec > 0, axis=2)
-    visible, rays = shadow_rays(ctx, P, Ng, wi, dist, live)
+    visible, rays = shadow_rays(ctx, pts, wi, dist, live)
     W *= visible
     if spec is not None:
         spec *= visible[glossy][..., None]
     return W, spec, I, rays
 
 
-def shade_block(ctx, P, N, Ng, wo, pm, kind, sl, square_weights=None):
+def shade_block(ctx, pts, pm, kind, sl, square_weights=None):
     """Shadowed contribution (K, 3) of lights `sl` of `kind` at K points; returns (rgb, rays,
     squares): squares (K,) = Σ_l square_weights[l] · Y_l², Y_l light l's luminance at the point
     (None without weights)."""
-    W, spec, I, rays = block_terms(ctx, P, N, Ng, wo, pm, kind, sl)
+    W, spec, I, rays = block_terms(ctx, pts, pm, kind, sl)
     kd = (pm.kd / np.float32(np.pi)).astype(np.float64)
     rgb = kd * (W.astype(np.float64) @ I)
     if spec is not None:
@@ -101,23 +123,23 @@ def integrate(points, ctx, square_weights=None):
     if K == 0 or n_lights == 0:
         return rgb, np.full(K, n_lights, np.float32), sq if square_weights is not None else np.zeros(K, np.float32), 0
     offset = {k: a for k, (a, _) in kind_offsets(ctx.lights).items()}
-    pm_all = ctx.materials.shading(points.material, points.N, points.wo)
+    pm_all = ctx.materials.shading(points.material, points.N, points.wo, points.Ng)
     kb = max(1, PAIRS_PER_BLOCK // LIGHTS_PER_BLOCK)
     jobs = ctx.chunks(K, kb, least=16)
 
     def job(ps):
         if ctx.cancelled():
             raise Cancelled()
-        P, N, Ng, wo = points.P[ps], points.N[ps], points.Ng[ps], points.wo[ps]
+        sub = points.take(ps)
         pm = pm_all.take(ps)
-        out = np.zeros((len(P), 3), np.float64)
-        squares = np.zeros(len(P), np.float64)
+        out = np.zeros((len(sub), 3), np.float64)
+        squares = np.zeros(len(sub), np.float64)
         rays = 0
         for kind, sl in light_slices(ctx.lights, LIGHTS_PER_BLOCK):
             if ctx.cancelled():
                 raise Cancelled()
             w = None if square_weights is None else square_weights[offset[kind] + sl.start:offset[kind] + sl.stop]
-            c, r, s2 = shade_block(ctx, P, N, Ng, wo, pm, kind, sl, w)
+            c, r, s2 = shade_block(ctx, sub, pm, kind, sl, w)
             out += c
             rays += r
             if s2 is not None:

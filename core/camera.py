@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import terminator
 from .scene import Camera
 
 
@@ -23,18 +24,24 @@ class ShadingPoints:
 
     P: np.ndarray  # positions
     Ng: np.ndarray  # geometric normal, flipped towards the viewer
-    N: np.ndarray  # shading normal, flipped to the viewer's side
+    N: np.ndarray  # shading normal, flipped with Ng (it may still face away from Ng or the viewer)
     wo: np.ndarray  # unit direction towards the viewer
     material: np.ndarray  # (K,) int32
     pixel: np.ndarray  # (K,) int64 index into the tile's pixels
     weight: np.ndarray  # (K,) sample weight within its pixel (1 for one sample per pixel)
+    # Shadow terminator (terminator.py): the lift of a shadow ray's origin leaving on the front
+    # (viewer's) side and on the back side of Ng, and the cutoff (0: flat, never lifted).
+    lift: np.ndarray | None = None  # (K, 3)
+    lift_back: np.ndarray | None = None  # (K, 3)
+    cutoff: np.ndarray | None = None  # (K,)
+
+    FIELDS = ("P", "Ng", "N", "wo", "material", "pixel", "weight", "lift", "lift_back", "cutoff")
 
     def __len__(self) -> int:
         return len(self.P)
 
     def take(self, idx) -> "ShadingPoints":
-        return ShadingPoints(self.P[idx], self.Ng[idx], self.N[idx], self.wo[idx], self.material[idx],
-                             self.pixel[idx], self.weight[idx])
+        return ShadingPoints(*(None if getattr(self, f) is None else getattr(self, f)[idx] for f in self.FIELDS))
 
 
 def _plane_extent(cam: Camera, width: int, height: int) -> tuple[float, float]:
@@ -104,14 +111,26 @@ def shade_hits(scene, prim, u, v, origins, directions, dist) -> tuple[np.ndarray
     Ng /= np.maximum(np.linalg.norm(Ng, axis=1, keepdims=True), 1e-30)
     nrm = scene.normals[t].astype(np.float64)
     N = (1 - bu - bv) * nrm[:, 0] + bu * nrm[:, 1] + bv * nrm[:, 2]
-    N /= np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-30)
+    ln = np.linalg.norm(N, axis=1, keepdims=True)
+    N = np.where(ln > 1e-12, N / np.maximum(ln, 1e-30), Ng)  # Cycles: a zero normal is Ng
     wo = -directions[idx].astype(np.float64)
-    # Surfaces are two-sided, as in Cycles: face both normals towards the viewer.
+    # Surfaces are two-sided, as in Cycles: a back face flips both normals, so the shading
+    # normal keeps its side of the face (a custom normal may point into it).
     flip = np.sum(Ng * wo, axis=1) < 0
     Ng[flip] *= -1
-    N[np.sum(N * Ng, axis=1) < 0] *= -1
+    N[flip] *= -1
+    cutoff = scene.terminator_offsets()[t]
+    smooth = (cutoff > 0) & np.any(np.abs(nrm - nrm[:, :1]) > 1e-6, axis=(1, 2))
+    lift = np.zeros((len(idx), 3), np.float32)
+    lift_back = np.zeros((len(idx), 3), np.float32)
+    if np.any(smooth):
+        s = np.nonzero(smooth)[0]
+        args = (tri[s], nrm[s], bu[s, 0], bv[s, 0])
+        lift[s] = terminator.lift(*args, Ng[s])
+        lift_back[s] = terminator.lift(*args, -Ng[s])
     pts = ShadingPoints(
         P=P.astype(np.float32), Ng=Ng.astype(np.float32), N=N.astype(np.float32), wo=wo.astype(np.float32),
         material=scene.material[t].astype(np.int32), pixel=idx.astype(np.int64),
-        weight=np.ones(len(idx), np.float32))
+        weight=np.ones(len(idx), np.float32), lift=lift, lift_back=lift_back,
+        cutoff=np.where(smooth, cutoff, 0).astype(np.float32))
     return hit, pts

@@ -157,13 +157,13 @@ def _evaluate(ctx, pts, pm, forest, pt, node, vis, whole):
                 gl = gl & (ctx.lights.ori_indirect[light] == 0)  # VPL light: diffuse lobe only (vpl.py)
             g = np.nonzero(gl)[0]
             if len(g):
-                lobe = glossy_term(pm.take(p[g]), N[g], pts.wo[p[g]], wi[g][:, None, :], cos_i[g][:, None])[:, 0]
+                lobe = glossy_term(pm.take(p[g]), pts.wo[p[g]], wi[g][:, None, :])[:, 0]
                 m[g] += lobe * G[g, None]
-        live = np.nonzero((cos_i > 0) & (G > 0))[0]
+        live = np.nonzero(np.any(m > 0, axis=1))[0]
         trace = live[vis[sel[live]] < 0]
         if len(trace):  # a shadow ray to the representative itself
             wr, dr, _ = incident_pairs(ctx.lights, kind, light[trace], P[trace], ctx.far)
-            vis[sel[trace]] = visible_pairs(ctx, P[trace], pts.Ng[p[trace]], wr, dr)
+            vis[sel[trace]] = visible_pairs(ctx, pts, p[trace], wr, dr)
             rays += len(trace)
         mgv[sel[live]] = m[live] * vis[sel[live], None]
     return mgv, rays
@@ -191,12 +191,10 @@ def cut_points(ctx, pts, forest, strict=False):
     """Lightcuts at K shading points: rgb (K, 3), cut size (K,), relative error bound (K,), rays."""
     s = ctx.settings
     K = len(pts)
-    pm = ctx.materials.shading(pts.material, pts.N, pts.wo)
-    N64 = pts.N.astype(np.float64)
-    R = 2 * np.sum(pts.wo * N64, axis=1, keepdims=True) * N64 - pts.wo
-    cos_o = np.sum(pts.N * pts.wo, axis=1)
-    spec_k = np.where(pm.glossy & (cos_o > 0), pm.compensation / (4 * np.maximum(cos_o, 1e-4)), 0.0)
-    point_table = point_rows(pts.P, pts.N, R, pm.kd.max(axis=1) / np.pi, pm.alpha, spec_k)
+    pm = ctx.materials.shading(pts.material, pts.N, pts.wo, pts.Ng)
+    Nr = pm.n_spec.astype(np.float64)
+    R = 2 * np.sum(pts.wo * Nr, axis=1, keepdims=True) * Nr - pts.wo
+    point_table = point_rows(pts.P, pts.N, R, pm.kd.max(axis=1) / np.pi, pm.alpha, pm.spec_k, pm.n_spec)
     roots = np.array(forest.roots, np.int64)
     pt = np.repeat(np.arange(K), len(roots))
     node = np.tile(roots, K)

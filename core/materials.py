@@ -1,37 +1,58 @@
-"""The BRDF model: Lambert diffuse plus one GGX microfacet lobe (Cycles' Principled BSDF, simplified).
+"""Cycles' Principled BSDF (Blender 4.x–5.x, `kernel/svm/closure.h`), reflection only.
 
-    f(wi, wo) = kd / π  +  F(wo·h) · D(h) · G2(wi, wo) / (4 (N·wi)(N·wo)),     h = (wi + wo)/|wi + wo|
+Cycles builds the Principled BSDF as layers, top down, each attenuating the weight left for
+the layers below it (coat, sheen, transmission and subsurface are not modelled: warned):
 
-with kd = base_color · (1 − metallic) · (1 − F_dielectric(N·wo)): diffuse sits under the dielectric
-coat and gets what the coat does not reflect towards the viewer. D is GGX with α = roughness² (Cycles' mapping),
-G2 Smith's height-correlated masking-shadowing. F mixes, by metallic, the exact dielectric Fresnel
-of the IOR that gives the dielectric F0 (Cycles' Principled uses the real Fresnel equations) and
-Schlick's curve from the base colour for metal. Cycles' default "Multiscatter GGX" keeps the
-energy single scattering loses; that is approximated by Turquin's compensation: the lobe times
-1 + F0 (1 − E)/E, with E(N·wo, α) the single-scattering albedo, tabulated once by quadrature.
-Not modelled: the coat's exact (roughness-dependent) albedo, and anisotropy.
-The material term returned here already includes the receiver's cosine:
+1. **metal**, weight m (Metallic): GGX with the F82-tint Fresnel — Schlick's curve from the
+   base colour F0, dipped by Specular Tint around 82° — then the weight below is (1 − m);
+2. **dielectric specular**, weight w = 1 − m: GGX with the real dielectric Fresnel of the IOR
+   (after Specular IOR Level), remapped so it starts at F0 · Specular Tint ("generalized
+   Schlick" with a negative exponent); it then attenuates what lies below by its *albedo* at
+   the view direction, A(μo) = mix(F0·tint, 1, s(roughness, μo, IOR)), where s is the lobe's
+   average Fresnel interpolation factor over the visible normals (Cycles' `ggx_gen_schlick_ior_s`
+   table): w_below = w · (1 − max_rgb(darkening · A)). On a rough surface at a grazing view this
+   is far from the smooth-surface Fresnel of μo (which tends to 1 and would leave no diffuse);
+3. **diffuse**, Lambert, base colour × w_below.
 
-    M(wi) = f · (N·wi) = kd/π · (N·wi) + F · D · G2 · C / (4 (N·wo)),   C the compensation.
+Multiscatter GGX (Blender's default distribution) restores the energy single scattering loses:
+each lobe is scaled by 1 + F_ms (1 − E)/E, with E(roughness, μo) the single-scattering albedo,
+E_avg its cosine-weighted mean and F_ms = F_ss E_avg / (1 − F_ss (1 − E_avg)) the multi-bounce
+Fresnel of the lobe's average single-scattering Fresnel F_ss (Kulla & Conty 2017, as Cycles'
+`microfacet_ggx_preserve_energy`); "darkening" above is that scale over 1 + (1 − E)/E.
 
-An upper bound over a box of light positions exists (lightcuts needs one): reflection about h is a
-rotation by π, so the angle between wi and the mirror direction r is at most twice the angle
-between h and N; D falls with that angle, so D(θ_h ≥ ∠(wi, r)/2) bounds it, with G2 ≤ 1, F ≤ 1,
-and N·wo and C fixed per shading point.
+The three tables (E 32², E_avg 32, s 16³) are Cycles' definitions, computed here by quadrature
+over the distribution of visible normals at Cycles' own grid nodes and read with its linear
+interpolation (`_lut`). D is GGX with α = roughness², G2 Smith's height-correlated term; a lobe
+with α² ≤ 1e-7 is a mirror, which Cycles does not evaluate for lights either.
+
+The specular lobes use the shading normal raised so that the mirror direction stays above the
+surface (`valid_specular_normal`, Cycles' `ensure_valid_specular_reflection`); the diffuse lobe
+uses the shading normal itself. The material term returned here includes the receiver cosine:
+
+    M(wi) = kd/π · max(0, N·wi) + D · G2 · F_w(wi·h) / (4 Nr·wo),
+    F_w = m·C_m ⊙ F82 + w·C_d ⊙ F_dielectric,   C the multiscatter scales.
+
+An upper bound over a box of light positions exists (lightcuts needs one): reflection about h is
+a rotation by π, so the angle between wi and the mirror direction r is at most twice the angle
+between h and Nr; D falls with that angle, so D(θ_h ≥ ∠(wi, r)/2) bounds it, with G2 ≤ 1, each
+Fresnel ≤ 1, and the weights and 1/(4 Nr·wo) fixed per shading point (`PointMaterial.spec_k`).
 """
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
-MIN_ALPHA = 1e-3  # below this the lobe is a mirror that point lights cannot sample
+ALPHA2_MIRROR = 1e-7  # Cycles evaluates no lobe with α_x α_y at or below this (a mirror)
+_QUAD = 32  # quadrature points per axis of the visible-normal sample square
 
 
 def ggx_alpha(roughness: np.ndarray) -> np.ndarray:
-    return np.maximum(np.asarray(roughness, np.float32) ** 2, MIN_ALPHA).astype(np.float32)
+    return (np.clip(np.asarray(roughness, np.float32), 0, 1) ** 2).astype(np.float32)
 
 
 def fresnel_dielectric(cos, eta):
-    """Unpolarised Fresnel reflectance of a dielectric of relative IOR eta ≥ 1, from outside."""
+    """Unpolarised Fresnel reflectance of a dielectric of relative IOR eta, from outside."""
     c = np.abs(cos)
     g2 = eta * eta - 1 + c * c
     g = np.sqrt(np.maximum(g2, 0))
@@ -41,93 +62,237 @@ def fresnel_dielectric(cos, eta):
 
 
 def eta_from_f0(f0):
-    r = np.sqrt(np.clip(f0, 0, 0.999))
+    """Cycles' `ior_from_F0` (F0 clamped to 0.99)."""
+    r = np.sqrt(np.clip(f0, 0, 0.99))
     return (1 + r) / (1 - r)
 
 
-_ALBEDO = None
+def f0_from_eta(eta):
+    return ((eta - 1) / (eta + 1)) ** 2
 
 
-def _albedo_table():
-    """E(μo, α): directional albedo of the single-scattering GGX lobe with F = 1, on a 32×32 grid
-    (μo in [0.02, 1], α in [0, 1]), by midpoint quadrature over the hemisphere of wi."""
-    global _ALBEDO
-    if _ALBEDO is None:
-        mus = np.linspace(0.02, 1, 32)
-        alphas = np.linspace(0, 1, 32)
-        n = 192
-        ct = (np.arange(n) + 0.5) / n  # cos θi, uniform in solid angle
-        ph = (np.arange(2 * n) + 0.5) / (2 * n) * 2 * np.pi
-        CT, PH = np.meshgrid(ct, ph, indexing="ij")
-        st = np.sqrt(1 - CT * CT)
-        wi = np.stack([st * np.cos(PH), st * np.sin(PH), CT], -1).reshape(-1, 3)
-        table = np.ones((32, 32))
-        for i, mu in enumerate(mus):  # 32 × 32 small quadratures, once per process
-            wo = np.array([np.sqrt(1 - mu * mu), 0, mu])
-            h = wi + wo
-            h /= np.linalg.norm(h, axis=1, keepdims=True)
-            for j, al in enumerate(alphas):
-                a2 = max(al * al, 0.0025)  # α below 0.05 loses no energy worth modelling
-                g2 = 1 / (1 + smith_lambda(wi[:, 2], a2) + smith_lambda(mu, a2))
-                val = ggx_d(h[:, 2], a2) * g2 / (4 * mu)  # f·cos_i with F = 1
-                table[i, j] = min(val.mean() * 2 * np.pi, 1.0)
-        _ALBEDO = (mus, alphas, table)
-    return _ALBEDO
+def fresnel_dielectric_fss(eta):
+    """Mean single-scattering Fresnel of a dielectric, ∫ 2μ F(μ) dμ: Cycles' fit (Kulla & Conty)."""
+    return (eta - 1) / (4.08567 + 1.00071 * eta)
 
 
-def single_scatter_albedo(mu, alpha):
-    mus, alphas, table = _albedo_table()
-    x = np.interp(np.clip(mu, mus[0], 1), mus, np.arange(32))
-    y = np.interp(np.clip(alpha, 0, 1), alphas, np.arange(32))
-    x0, y0 = np.minimum(x.astype(int), 30), np.minimum(y.astype(int), 30)
-    fx, fy = x - x0, y - y0
-    t = table
-    return ((1 - fx) * (1 - fy) * t[x0, y0] + fx * (1 - fy) * t[x0 + 1, y0]
-            + (1 - fx) * fy * t[x0, y0 + 1] + fx * fy * t[x0 + 1, y0 + 1])
+def smith_lambda(cos_t, a2):
+    c2 = np.maximum(cos_t * cos_t, 1e-12)
+    return 0.5 * (np.sqrt(1 + a2 * (1 - c2) / c2) - 1)
+
+
+def ggx_d(cos_h, a2):
+    t = cos_h * cos_h * (a2 - 1) + 1
+    return a2 / (np.float32(np.pi) * t * t)
+
+
+def _visible_normals(mu, alpha, n=_QUAD):
+    """Quadrature of GGX's distribution of visible normals (Heitz 2018) seen from wi = (√(1−μ²),
+    0, μ): for rough (R,) × mu (U,) the half vectors (R, U, n², 3) at the n² midpoints of the
+    sample square (an area-preserving map of it onto the visible normals), and wi."""
+    u = (np.arange(n) + 0.5) / n
+    u1, u2 = (a.reshape(-1) for a in np.meshgrid(u, u, indexing="ij"))
+    al = alpha[:, None, None]
+    wi = np.stack([np.sqrt(1 - mu * mu), np.zeros_like(mu), mu], -1)  # (U, 3)
+    s = np.stack([al * wi[None, :, None, 0], np.zeros((len(alpha), len(mu), 1)),
+                  np.broadcast_to(wi[None, :, None, 2], (len(alpha), len(mu), 1))], -1)
+    s /= np.linalg.norm(s, axis=-1, keepdims=True)  # the stretched view direction (R, U, 1, 3)
+    # basis: T1 = (−s_y, s_x, 0)/|…| = (0, 1, 0) for a view in the x–z plane, T2 = s × T1
+    t2x, t2z = -s[..., 2], s[..., 0]
+    r, phi = np.sqrt(u1), 2 * np.pi * u2
+    p1, p2 = r * np.cos(phi), r * np.sin(phi)
+    h = 0.5 * (1 + s[..., 2])
+    p2 = (1 - h) * np.sqrt(np.maximum(1 - p1 * p1, 0)) + h * p2
+    pz = np.sqrt(np.maximum(1 - p1 * p1 - p2 * p2, 0))
+    nx = p2 * t2x + pz * s[..., 0]
+    ny = p1 + 0 * nx
+    nz = p2 * t2z + pz * s[..., 2]
+    m = np.stack([al * nx, al * ny, np.maximum(nz, 0)], -1)
+    m /= np.maximum(np.linalg.norm(m, axis=-1, keepdims=True), 1e-30)
+    return m, wi
+
+
+def _grid(n, lo=1e-4, hi=1.0):
+    return np.clip(np.arange(n) / (n - 1), lo, hi)
+
+
+@functools.lru_cache(maxsize=1)
+def tables():
+    """(E (32 mu, 32 rough), E_avg (32,), s (16 z, 16 mu, 16 rough)) on Cycles' nodes: roughness
+    and μ at i/(n − 1) (at least 1e-4), the IOR axis z at k/15 (in [1e-4, 0.99]) with
+    IOR = ior_from_F0(z⁴). E averages G2/G1(wi) over the visible normals (0 where the reflected
+    direction falls below the surface), s averages the remapped Fresnel factor
+    saturate((F(wi·h) − F0)/(1 − F0)) likewise; E_avg = ∫ 2μ E(μ) dμ (midpoint rule, 64 points).
+    About a second, once per process."""
+    def albedo(rough, mu):
+        """(U,) mean of G2/G1(wi) over the visible normals at one roughness."""
+        alpha = np.array([rough * rough])
+        m, wi = _visible_normals(mu, alpha)
+        c = np.einsum("rusd,ud->rus", m, wi)
+        wo_z = 2 * c * m[..., 2] - wi[None, :, None, 2]
+        li = smith_lambda(wi[None, :, None, 2], alpha[0] ** 2)
+        lo = smith_lambda(np.maximum(wo_z, 1e-12), alpha[0] ** 2)
+        return np.where(wo_z > 0, (1 + li) / (1 + li + lo), 0).mean(-1)[0]
+
+    mu, mid = _grid(32), (np.arange(64) + 0.5) / 64
+    rows = [albedo(r, np.concatenate([mu, mid])) for r in _grid(32)]  # one row per roughness node
+    E = np.clip(np.array([r[:32] for r in rows]), 0, 1).T.copy()  # (mu, rough)
+    E_avg = np.clip(np.array([(2 * mid * r[32:]).mean() for r in rows]), 0, 1)
+    rough16 = _grid(16)
+    m, wi = _visible_normals(_grid(16), rough16 * rough16)
+    c = np.einsum("rusd,ud->rus", m, wi)
+    valid = (2 * c * m[..., 2] - wi[None, :, None, 2]) > 0
+    S = np.empty((16, 16, 16))
+    for k, zk in enumerate(_grid(16, 1e-4, 0.99)):  # a loop over the 16 IORs, vectorised over the rest
+        eta = eta_from_f0(zk ** 4)
+        f0 = f0_from_eta(eta)
+        s = np.clip((fresnel_dielectric(c, eta) - f0) / (1 - f0), 0, 1)
+        S[k] = np.where(valid, s, 0).mean(-1).T  # (mu, rough)
+    return E.astype(np.float32), E_avg.astype(np.float32), np.clip(S, 0, 1).astype(np.float32)
+
+
+def _lut(table, *coords):
+    """Cycles' `lookup_table_read_{1,2,3}D`: coords (x, y[, z]) in [0, 1] (clamped) over a table
+    indexed [z][y][x], nodes at i/(n − 1), linear in each axis."""
+    idx, wts = [], []
+    for ax, c in enumerate(coords):  # at most three axes
+        n = table.shape[table.ndim - 1 - ax]
+        x = np.clip(np.asarray(c, np.float32), 0, 1) * (n - 1)
+        i = np.minimum(x.astype(np.int32), n - 1)
+        idx.append((i, np.minimum(i + 1, n - 1)))
+        wts.append(x - i)
+    out = 0
+    for corner in range(1 << len(coords)):  # 2, 4 or 8 corners
+        w, key = 1, []
+        for ax in range(len(coords)):
+            bit = (corner >> ax) & 1
+            w = w * (wts[ax] if bit else 1 - wts[ax])
+            key.append(idx[ax][bit])
+        out = out + w * table[tuple(reversed(key))]
+    return out
+
+
+def single_scatter_albedo(mu, roughness):
+    """E(μo, roughness): the single-scattering GGX albedo with F = 1 (Cycles' `ggx_E`)."""
+    return _lut(tables()[0], roughness, mu)
+
+
+def valid_specular_normal(Ng, wo, N):
+    """Cycles' `ensure_valid_specular_reflection`: N raised towards Ng just enough that the mirror
+    direction of wo lies above the surface (Ng·R ≥ min(0.9 Ng·wo, 0.01)); N where it already
+    does. Ng faces the viewer. (K, 3) each."""
+    Ng, wo, N = (np.asarray(a, np.float64) for a in (Ng, wo, N))
+    R = 2 * np.sum(N * wo, 1, keepdims=True) * N - wo
+    Iz = np.sum(wo * Ng, 1)
+    thr = np.minimum(0.9 * Iz, 0.01)
+    bad = np.sum(Ng * R, 1) < thr
+    if not np.any(bad):
+        return N.astype(np.float32)
+    g, i, n, t, iz = Ng[bad], wo[bad], N[bad], thr[bad], Iz[bad]
+    X = n - np.sum(n * g, 1, keepdims=True) * g
+    xl = np.linalg.norm(X, axis=1, keepdims=True)
+    X = np.where(xl > 1e-12, X / np.maximum(xl, 1e-30), n)
+    ix = np.sum(i * X, 1)
+    a = ix * ix + iz * iz
+    b = 2 * (a + iz * t)
+    c = (t + iz) ** 2
+    root = np.sqrt(np.maximum(b * b - 4 * a * c, 0))
+    nz2 = np.where(ix < 0, 0.25 * (b + root), 0.25 * (b - root)) / np.maximum(a, 1e-30)
+    out = N.copy()
+    out[bad] = np.sqrt(np.maximum(1 - nz2, 0))[:, None] * X + np.sqrt(np.clip(nz2, 0, 1))[:, None] * g
+    return out.astype(np.float32)
 
 
 class MaterialTable:
-    """Per-material BRDF coefficients, gathered per shading point by index."""
+    """Per-material constants of the layered model, gathered per shading point by index."""
 
     def __init__(self, materials):
-        base = np.asarray(materials.base_color, np.float32)
-        metal = np.asarray(materials.metallic, np.float32)[:, None]
-        spec = np.asarray(materials.specular, np.float32)[:, None]
-        f0 = spec * (1 - metal) + base * metal
-        self.kd = base * (1 - metal) * (1 - spec)  # (M, 3), at normal incidence
-        self.base, self.metal = base, metal
-        self.ks = f0.astype(np.float32)  # (M, 3) reflectance at normal incidence
-        self.metal_f0 = (base * metal).astype(np.float32)  # (M, 3) Schlick part
-        self.dielectric = (1 - metal[:, 0]).astype(np.float32)  # (M,) weight of the dielectric part
-        self.eta = eta_from_f0(spec[:, 0]).astype(np.float32)  # (M,)
-        self.alpha = ggx_alpha(materials.roughness)  # (M,)
-        self.glossy = np.any(self.ks > 0, axis=1)  # (M,)
-        self.emission = np.asarray(materials.emission, np.float32)
+        f = np.float32
+        base = np.maximum(np.asarray(materials.base_color, f), 0)
+        m = np.clip(np.asarray(materials.metallic, f), 0, 1)
+        f0 = np.clip(np.asarray(materials.specular, f), 0, 1)  # dielectric F0 after the level
+        tint = np.maximum(np.asarray(getattr(materials, "specular_tint", np.ones_like(base)), f), 0)
+        self.multi = np.asarray(getattr(materials, "multiscatter", np.ones(len(m), bool)), bool)
+        self.base, self.metal = base, m
+        self.roughness = np.clip(np.asarray(materials.roughness, f), 0, 1)
+        self.alpha = ggx_alpha(self.roughness)
+        lobe = self.alpha * self.alpha > ALPHA2_MIRROR
+        self.eta = eta_from_f0(f0).astype(f)
+        self.f0_real = f0_from_eta(self.eta).astype(f)
+        self.has_dielectric = (m < 1) & (f0 > 0)  # IOR 1 (or Specular IOR Level 0): no layer
+        self.f0t = np.clip(f0[:, None] * tint, 0, 1).astype(f)  # the remapped Fresnel's start
+        self.z = np.sqrt((self.eta - 1) / (self.eta + 1)).astype(f)  # the s table's IOR axis
+        s_ss = np.clip((fresnel_dielectric_fss(self.eta) - self.f0_real) / np.maximum(1 - self.f0_real, 1e-6), 0, 1)
+        self.fss_d = (self.f0t + (1 - self.f0t) * s_ss[:, None]).astype(f)
+        self.metal_f0 = np.minimum(base, 1).astype(f)
+        # F82-tint: b from Specular Tint so that F(cos 82°) is Schlick's value times the tint
+        k = 6 / 7
+        k5 = k ** 5
+        schlick82 = self.metal_f0 * (1 - k5) + k5
+        self.metal_b = (schlick82 * (7 / (k5 * k)) * (1 - np.minimum(tint, 1))).astype(f)
+        self.fss_m = (self.metal_f0 + (1 - self.metal_f0) / 21 - self.metal_b / 126).astype(f)
+        self.glossy = lobe & ((m > 0) | self.has_dielectric)
+        self.E_avg = _lut(tables()[1], self.roughness).astype(f)
+        # Diffuse albedo of a light path's bounce (VPLs), for Cycles with reflective caustics off
+        # (the references' setting): after a diffuse bounce Cycles builds no specular closure,
+        # so nothing attenuates the diffuse layer — base colour × (1 − metallic).
+        self.kd = (base * (1 - m)[:, None]).astype(f)
+        self.emission = np.asarray(materials.emission, f)
 
-    def shading(self, mat_idx: np.ndarray, N: np.ndarray, wo: np.ndarray) -> "PointMaterial":
-        """Coefficients at K shading points with shading normals N and view directions wo."""
-        m = mat_idx
-        pm = PointMaterial(self.kd[m], self.ks[m], self.metal_f0[m], self.dielectric[m], self.eta[m],
-                           self.alpha[m], self.glossy[m], np.ones(len(m), np.float32))
-        if pm.any_glossy:
-            mu = np.sum(N * wo, axis=1)
-            E = single_scatter_albedo(mu, pm.alpha)
-            f_avg = np.mean(pm.ks, axis=1)
-            pm.compensation = (1 + f_avg * (1 - E) / np.maximum(E, 1e-3)).astype(np.float32)
-            # Diffuse sits under the dielectric coat: it gets what the coat does not reflect.
-            coat = pm.dielectric * fresnel_dielectric(np.clip(mu, 0, 1), pm.eta)
-            pm.kd = (self.base[m] * (1 - self.metal[m]) * (1 - coat)[:, None]).astype(np.float32)
-        return pm
+    def _scale(self, fss, E, E_avg):
+        """Multiscatter scale 1 + F_ms (1 − E)/E (K, 3), and that over 1 + (1 − E)/E."""
+        missing = ((1 - E) / np.maximum(E, 1e-4))[:, None]
+        fms = fss * E_avg[:, None] / (1 - fss * (1 - E_avg[:, None]))
+        scale = 1 + fms * missing
+        return scale, scale / (1 + missing)
+
+    def shading(self, mat_idx: np.ndarray, N: np.ndarray, wo: np.ndarray, Ng: np.ndarray | None = None
+                ) -> "PointMaterial":
+        """The model at K shading points: shading normals N, view directions wo and geometric
+        normals Ng (facing the viewer; None: N is the geometric normal)."""
+        i = mat_idx
+        K = len(i)
+        f = np.float32
+        Nr = np.asarray(N, f) if Ng is None else valid_specular_normal(Ng, wo, N)
+        cos_o = np.sum(Nr * wo, 1).astype(f)
+        m = self.metal[i]
+        base = self.base[i]
+        glossy = self.glossy[i] & (cos_o > 0)
+        w_m = np.zeros((K, 3), f)
+        w_d = np.zeros((K, 3), f)
+        below = (1 - m).astype(np.float64)  # what the dielectric layer passes to the diffuse one
+        if np.any(self.has_dielectric[i] | (m > 0)):  # a mirror's layer attenuates the diffuse too
+            rough = self.roughness[i]
+            mu = np.clip(cos_o, 0, 1)
+            E = _lut(tables()[0], rough, mu)
+            multi = self.multi[i][:, None]
+            E_avg = self.E_avg[i]
+            sm, _ = self._scale(self.fss_m[i], E, E_avg)
+            w_m = np.where(multi, sm, 1) * m[:, None]
+            sd, dark = self._scale(self.fss_d[i], E, E_avg)
+            s = _lut(tables()[2], rough, mu, self.z[i])
+            albedo = np.where(multi, dark, 1) * (self.f0t[i] + (1 - self.f0t[i]) * s[:, None])
+            diel = self.has_dielectric[i]
+            below = np.where(diel, below * np.clip(1 - albedo.max(1), 0, 1), below)
+            w_d = np.where(multi, sd, 1) * np.where(diel, 1 - m, 0)[:, None]
+        kd = (base * below[:, None]).astype(f)
+        spec_k = np.where(glossy, (w_m.max(1) + w_d.max(1)) / (4 * np.maximum(cos_o, 1e-4)), 0)
+        return PointMaterial(kd, self.alpha[i], glossy, Nr, cos_o, w_m.astype(f), w_d.astype(f),
+                             self.metal_f0[i], self.metal_b[i], self.f0t[i], self.eta[i], self.f0_real[i],
+                             spec_k.astype(f))
 
 
 class PointMaterial:
-    """BRDF coefficients of K shading points."""
+    """The model's coefficients at K shading points (see `MaterialTable.shading`)."""
 
-    FIELDS = ("kd", "ks", "metal_f0", "dielectric", "eta", "alpha", "glossy", "compensation")
+    FIELDS = ("kd", "alpha", "glossy", "n_spec", "cos_o", "w_metal", "w_dielectric", "metal_f0", "metal_b",
+              "f0t", "eta", "f0_real", "spec_k")
 
-    def __init__(self, kd, ks, metal_f0, dielectric, eta, alpha, glossy, compensation):
-        self.kd, self.ks, self.metal_f0, self.dielectric, self.eta = kd, ks, metal_f0, dielectric, eta
-        self.alpha, self.glossy, self.compensation = alpha, glossy, compensation
+    def __init__(self, kd, alpha, glossy, n_spec, cos_o, w_metal, w_dielectric, metal_f0, metal_b, f0t, eta,
+                 f0_real, spec_k):
+        self.kd, self.alpha, self.glossy, self.n_spec, self.cos_o = kd, alpha, glossy, n_spec, cos_o
+        self.w_metal, self.w_dielectric, self.metal_f0, self.metal_b = w_metal, w_dielectric, metal_f0, metal_b
+        self.f0t, self.eta, self.f0_real, self.spec_k = f0t, eta, f0_real, spec_k
         self.any_glossy = bool(np.any(glossy))
 
     def take(self, idx):
@@ -138,52 +303,47 @@ def reflect(wo: np.ndarray, n: np.ndarray) -> np.ndarray:
     return 2 * np.sum(wo * n, axis=-1, keepdims=True) * n - wo
 
 
-def ggx_d(cos_h, a2):
-    t = cos_h * cos_h * (a2 - 1) + 1
-    return a2 / (np.float32(np.pi) * t * t)
-
-
-def smith_lambda(cos_t, a2):
-    c2 = np.maximum(cos_t * cos_t, 1e-12)
-    return 0.5 * (np.sqrt(1 + a2 * (1 - c2) / c2) - 1)
-
-
 def cosine(N: np.ndarray, wi: np.ndarray) -> np.ndarray:
     """max(0, N·wi) (K, L) for shading normals N (K, 3) and directions wi (K, L, 3)."""
     c = np.einsum("kd,kld->kl", N, wi)
     return np.maximum(c, 0.0, out=c)
 
 
-def glossy_term(pm: PointMaterial, N: np.ndarray, wo: np.ndarray, wi: np.ndarray, cos_i: np.ndarray) -> np.ndarray:
-    """The GGX lobe's share of the material term, F · D · G2 · C / (4 N·wo), RGB (K, L, 3)."""
-    cos_o = np.sum(N * wo, axis=1)[:, None]  # (K, 1)
+def glossy_term(pm: PointMaterial, wo: np.ndarray, wi: np.ndarray) -> np.ndarray:
+    """The specular lobes' share of the material term, D · G2 · F_w / (4 Nr·wo), RGB (K, L, 3),
+    for unit directions wi (K, L, 3); Nr = pm.n_spec."""
+    Nr = pm.n_spec
+    cos_o = pm.cos_o[:, None]  # (K, 1)
+    cos_i = np.einsum("kd,kld->kl", Nr, wi)
     h = wi + wo[:, None, :]
     hl = np.maximum(np.sqrt(np.einsum("kld,kld->kl", h, h)), 1e-12)
-    cos_h = np.einsum("kd,kld->kl", N, h) / hl
-    cos_d = np.einsum("kd,kld->kl", wo, h) / hl  # wo·h = wi·h
+    cos_h = np.einsum("kd,kld->kl", Nr, h) / hl
+    cd = np.clip(np.einsum("kd,kld->kl", wo, h) / hl, 0, 1)  # wo·h = wi·h
     a2 = (pm.alpha * pm.alpha)[:, None]
     g2 = 1.0 / (1.0 + smith_lambda(cos_i, a2) + smith_lambda(cos_o, a2))
-    spec = ggx_d(np.maximum(cos_h, 0), a2) * g2 * (pm.compensation[:, None] / (4 * np.maximum(cos_o, 1e-4)))
+    spec = ggx_d(np.maximum(cos_h, 0), a2) * g2 / (4 * np.maximum(cos_o, 1e-4))
     spec = np.where((cos_i > 0) & (cos_o > 0) & pm.glossy[:, None], spec, 0.0)
-    cd = np.clip(cos_d, 0, 1)
-    schlick = (1 - cd) ** 5
-    m0 = pm.metal_f0[:, None, :]
-    f = (m0 + (1 - m0 - pm.dielectric[:, None, None]) * schlick[..., None]
-         + (pm.dielectric[:, None] * fresnel_dielectric(cd, pm.eta[:, None]))[..., None])
-    return (spec[..., None] * f).astype(np.float32)
+    one_c = 1 - cd
+    s5 = (one_c * one_c) ** 2 * one_c
+    f0m, b = pm.metal_f0[:, None, :], pm.metal_b[:, None, :]
+    f82 = np.clip(f0m + (1 - f0m) * s5[..., None] - b * (cd * s5 * one_c)[..., None], 0, 1)
+    f0r = pm.f0_real[:, None]
+    s = np.clip((fresnel_dielectric(cd, pm.eta[:, None]) - f0r) / np.maximum(1 - f0r, 1e-6), 0, 1)
+    f0t = pm.f0t[:, None, :]
+    fd = f0t + (1 - f0t) * s[..., None]
+    F = pm.w_metal[:, None, :] * f82 + pm.w_dielectric[:, None, :] * fd
+    return (spec[..., None] * F).astype(np.float32)
 
 
 def material_term(pm: PointMaterial, N: np.ndarray, wo: np.ndarray, wi: np.ndarray) -> np.ndarray:
-    """f(wi, wo) · max(0, N·wi), RGB, for unit directions wi (K, L, 3) or (K, 3).
-
-    N and wo are per shading point (K, 3), broadcast over the light axis. Returns float32.
-    """
+    """f(wi, wo) · cos, RGB, for unit directions wi (K, L, 3) or (K, 3): the diffuse lobe about the
+    shading normals N, the specular lobes about pm.n_spec. Returns float32."""
     two_d = wi.ndim == 2
     if two_d:
         wi = wi[:, None, :]
     cos_i = cosine(N, wi)
     out = cos_i[..., None] * (pm.kd[:, None, :] / np.float32(np.pi))
     if pm.any_glossy:
-        out = out + glossy_term(pm, N, wo, wi, cos_i)
+        out = out + glossy_term(pm, wo, wi)
     out = out.astype(np.float32, copy=False)
     return out[:, 0, :] if two_d else out

@@ -69,14 +69,14 @@ def sample_rows(ctx, r, gen):
 
 def row_matrix(ctx, pts):
     """Luminance of every light at the row points, with visibility: (r, m) float32, and rays."""
-    pm = ctx.materials.shading(pts.material, pts.N, pts.wo)
+    pm = ctx.materials.shading(pts.material, pts.N, pts.wo, pts.Ng)
     offsets = kind_offsets(ctx.lights)
     m = len(ctx.lights)
     R = np.zeros((len(pts), m), np.float32)
     kdl = (pm.kd / np.pi).astype(np.float64) * LUMA  # (K, 3)
     rays = 0
     for kind, sl in brute.light_slices(ctx.lights, brute.LIGHTS_PER_BLOCK):
-        W, spec, I, r = brute.block_terms(ctx, pts.P, pts.N, pts.Ng, pts.wo, pm, kind, sl)
+        W, spec, I, r = brute.block_terms(ctx, pts, pm, kind, sl)
         lum = W * (kdl @ I.T)
         if spec is not None:
             lum[pm.glossy] += np.einsum("kld,ld->kl", spec.astype(np.float64), I * LUMA)

@@ -159,7 +159,7 @@ def compensate(points, pixel_ids, ctx):
         L, _, _, rays = gather(sub, ctx)
         L += ctx.materials.emission[sub.material]
         owner = rep[sub.pixel]
-        kd = ctx.materials.shading(points.material, points.N, points.wo).kd.astype(np.float64)
+        kd = ctx.materials.shading(points.material, points.N, points.wo, points.Ng).kd.astype(np.float64)
         np.add.at(out, owner, kd[owner] * L * (share[sel] / S)[:, None])
     return out, rays + len(d)
 

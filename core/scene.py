@@ -21,10 +21,20 @@ class Materials:
     specular: np.ndarray  # (M,) reflectance at normal incidence of the dielectric layer (F0)
     emission: np.ndarray  # (M, 3) emitted radiance, W/(m² sr), both faces (as Cycles)
     names: list[str] = field(default_factory=list)
+    specular_tint: np.ndarray | None = None  # (M, 3) Principled Specular Tint (white: none)
+    multiscatter: np.ndarray | None = None  # (M,) bool: Multiscatter GGX (Blender's default)
+
+    def __post_init__(self):
+        n = len(self.base_color)
+        if self.specular_tint is None:
+            self.specular_tint = np.ones((n, 3), np.float32)
+        if self.multiscatter is None:
+            self.multiscatter = np.ones(n, bool)
 
     @staticmethod
     def make(rows: list[dict]) -> "Materials":
-        """Build from dicts with keys name, base_color, metallic, roughness, specular, emission."""
+        """Build from dicts with keys name, base_color, metallic, roughness, specular, emission,
+        specular_tint, multiscatter."""
         if not rows:
             rows = [default_material()]
         f = np.float32
@@ -35,6 +45,8 @@ class Materials:
             specular=np.array([r.get("specular", 0.0) for r in rows], f),
             emission=np.array([r.get("emission", (0.0, 0.0, 0.0)) for r in rows], f).reshape(-1, 3),
             names=[str(r.get("name", f"material{i}")) for i, r in enumerate(rows)],
+            specular_tint=np.array([r.get("specular_tint", (1.0, 1.0, 1.0)) for r in rows], f).reshape(-1, 3),
+            multiscatter=np.array([bool(r.get("multiscatter", True)) for r in rows], bool),
         )
 
     def __len__(self) -> int:
@@ -155,6 +167,9 @@ def equirect_directions(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     return np.stack([c * np.cos(phi), c * np.sin(phi), np.sin(theta)], axis=1)
 
 
+DEFAULT_TERMINATOR = 0.1  # Blender's Object → Shading → Shadow Terminator → Geometry Offset
+
+
 @dataclass
 class Scene:
     vertices: np.ndarray  # (T, 3, 3) float32 world-space triangle corners
@@ -172,6 +187,8 @@ class Scene:
     border: tuple[int, int, int, int] | None = None
     frame: int = 1
     warnings: list[str] = field(default_factory=list)
+    # (T,) per triangle: its object's Shadow Terminator Geometry Offset (terminator.py)
+    terminator: np.ndarray | None = None
 
     def __post_init__(self):
         self.vertices = np.ascontiguousarray(self.vertices, np.float32).reshape(-1, 3, 3)
@@ -179,6 +196,16 @@ class Scene:
             self.normals = np.repeat(face_normals(self.vertices)[:, None, :], 3, axis=1)
         self.normals = np.ascontiguousarray(self.normals, np.float32).reshape(-1, 3, 3)
         self.material = np.ascontiguousarray(self.material, np.int32).reshape(-1)
+        if self.terminator is not None:
+            self.terminator = np.ascontiguousarray(self.terminator, np.float32).reshape(-1)
+
+    def terminator_offsets(self) -> np.ndarray:
+        """(T,) per-triangle geometry offsets; Blender's default, 0.1, where none were given
+        for the current triangles."""
+        t = self.terminator
+        if t is None or len(t) != len(self.vertices):
+            return np.full(len(self.vertices), DEFAULT_TERMINATOR, np.float32)
+        return t
 
     @property
     def triangle_count(self) -> int:
@@ -215,10 +242,11 @@ def face_normals(vertices: np.ndarray) -> np.ndarray:
     return np.divide(n, ln, out=np.zeros_like(n), where=ln > 0).astype(np.float32)
 
 
-def clean_geometry(vertices, normals, material):
+def clean_geometry(vertices, normals, material, *extra):
     """Drop triangles that cannot be hit or shaded: non-finite corners and zero area.
 
-    Returns the kept arrays and how many were dropped. Shading normals that are zero or not
+    Returns the kept arrays (vertices, normals, material, then each per-triangle array of
+    `extra`) and how many were dropped. Shading normals that are zero or not
     finite are replaced by the face normal, so interpolation never yields NaN.
     """
     v = np.asarray(vertices, np.float32).reshape(-1, 3, 3)
@@ -239,4 +267,5 @@ def clean_geometry(vertices, normals, material):
         n[bad] = np.repeat(fn[:, None, :], 3, axis=1)[bad]
         nlen = np.linalg.norm(n, axis=2)
     n = n / nlen[..., None]
-    return v, n.astype(np.float32), m, int(np.count_nonzero(~keep))
+    kept = tuple(np.asarray(e).reshape(-1)[keep] for e in extra)
+    return (v, n.astype(np.float32), m, *kept, int(np.count_nonzero(~keep)))

@@ -18,6 +18,9 @@ MATERIALS = {
     "plastic": {"base_color": (0.3, 0.3, 0.6), "specular": 0.04, "roughness": 0.35},
     "metal_rough": {"base_color": (0.9, 0.7, 0.4), "metallic": 1.0, "roughness": 0.6},
     "metal_shiny": {"base_color": (0.95, 0.95, 0.95), "metallic": 1.0, "roughness": 0.12},
+    "metal_tinted": {"base_color": (0.9, 0.5, 0.2), "metallic": 1.0, "roughness": 0.3, "specular_tint": (0.4, 0.8, 1)},
+    "half_metal_ggx": {"base_color": (0.6, 0.6, 0.6), "metallic": 0.5, "specular": 0.08, "roughness": 0.8,
+                       "multiscatter": False, "specular_tint": (1, 0.5, 0.5)},
 }
 
 
@@ -29,9 +32,13 @@ def random_case(kind, rng, clamp=False):
     """PAIRS receivers, each with a random cluster of PER_CLUSTER lights."""
     n = PAIRS
     x = rng.normal(size=(n, 3)) * 2
-    N = unit(rng.normal(size=(n, 3)))
-    wo = unit(N * rng.random((n, 1)) + rng.normal(size=(n, 3)) * 0.7)
-    wo = np.where(np.sum(wo * N, 1, keepdims=True) < 0, -wo, wo)
+    # a geometric normal facing the viewer and a shading normal bent from it (smooth and custom
+    # normals), sometimes away from the viewer or past the face: the specular lobes then use
+    # the raised normal (materials.valid_specular_normal), the diffuse lobe N itself
+    Ng = unit(rng.normal(size=(n, 3)))
+    wo = unit(Ng * rng.random((n, 1)) + rng.normal(size=(n, 3)) * 0.7)
+    wo = np.where(np.sum(wo * Ng, 1, keepdims=True) < 0, -wo, wo)
+    N = unit(Ng + rng.normal(size=(n, 3)) * rng.choice([0.0, 0.3, 1.2], size=(n, 1)))
     centre = x + unit(rng.normal(size=(n, 3))) * rng.uniform(0.05, 3, (n, 1))
     spread = rng.uniform(0.001, 1.0, (n, 1, 1))
     pos = centre[:, None, :] + rng.normal(size=(n, PER_CLUSTER, 3)) * spread
@@ -40,7 +47,7 @@ def random_case(kind, rng, clamp=False):
     if kind == "directional":
         pos = nrm  # directions
     I = rng.random((n, PER_CLUSTER, 3)) + 0.01
-    return x, N, wo, pos, nrm, I
+    return x, N, Ng, wo, pos, nrm, I
 
 
 def node_fields(kind, pos, nrm, soft2, clampv):
@@ -62,23 +69,24 @@ def test_bound_covers_every_light_in_the_cluster(kind, mat, indirect, seed):
     if indirect and kind != "oriented":
         pytest.skip("only oriented lights are VPLs")
     rng = np.random.default_rng(zlib.crc32(f"{kind}/{mat}/{indirect}/{seed}".encode()))
-    x, N, wo, pos, nrm, I = random_case(kind, rng)
+    x, N, Ng, wo, pos, nrm, I = random_case(kind, rng)
     n, L = pos.shape[:2]
     soft2 = rng.choice([0.0, 0.01], size=(n, L)) if kind == "omni" else np.zeros((n, L))
     clampv = rng.choice([np.inf, 2.0], size=(n, L)) if kind == "oriented" else np.full((n, L), np.inf)
     lo, hi, ax, cosc, s2, cl = node_fields(kind, pos, nrm, soft2, clampv)
     table = MaterialTable(ml.Materials.make([MATERIALS[mat]]))
-    pm = table.shading(np.zeros(n, np.int32), N.astype(np.float32), wo.astype(np.float32))
-    R = 2 * np.sum(wo * N, 1, keepdims=True) * N - wo
-    cos_o = np.sum(N * wo, 1)
-    spec_k = np.where(pm.glossy & (cos_o > 0), pm.compensation / (4 * np.maximum(cos_o, 1e-4)), 0.0)
-    spec = (pm.alpha, spec_k) if pm.any_glossy else None
-    # in float32, as lightcuts evaluates them (bounds.MARGIN covers the rounding)
+    pm = table.shading(np.zeros(n, np.int32), N.astype(np.float32), wo.astype(np.float32), Ng.astype(np.float32))
+    Nr = pm.n_spec.astype(np.float64)
+    R = 2 * np.sum(wo * Nr, 1, keepdims=True) * Nr - wo
+    spec = (pm.alpha, pm.spec_k) if pm.any_glossy else None
+    # in float32, as lightcuts evaluates them (bounds.MARGIN covers the rounding); the cone's
+    # cosine in float64, as the trees keep it (node_rows takes its arccos before rounding: the
+    # arccos of a float32 cosine of a narrow cone is off by up to ulp/sin β, ~1e-4 rad)
     f32 = lambda a: np.asarray(a, np.float32)  # noqa: E731
     spec = None if spec is None else (f32(spec[0]), f32(spec[1]))
     bound = cluster_bound(kind, f32(x), f32(N), f32(wo), f32(R), f32(pm.kd.max(1) / np.pi), spec, f32(lo), f32(hi),
-                          f32(ax), f32(cosc), f32(np.ones(n)), f32(s2), f32(cl),
-                          np.full(n, indirect))
+                          f32(ax), cosc, f32(np.ones(n)), f32(s2), f32(cl),
+                          np.full(n, indirect), f32(pm.n_spec))
     # exact contribution of each light, unshadowed, max over RGB of M·G (per unit intensity)
     f = np.float32
     flat = dict(omni_pos=pos.reshape(-1, 3).astype(f), omni_I=I.reshape(-1, 3).astype(f),

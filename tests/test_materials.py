@@ -1,10 +1,10 @@
-"""The BRDF model: energy of the Lambert and GGX lobes, Fresnel, roughness mapping."""
+"""The BRDF model: energy of the Lambert and GGX lobes, Fresnel, layering, roughness mapping."""
 import numpy as np
 import pytest
 
 import manylights as ml
 from manylights.materials import (MaterialTable, fresnel_dielectric, eta_from_f0, ggx_alpha, material_term,
-                                  single_scatter_albedo)
+                                  single_scatter_albedo, tables, valid_specular_normal)
 
 
 def hemisphere_integral(mat_row, mu_o, n_dirs=600_000, seed=0):
@@ -37,9 +37,70 @@ def test_white_metal_reflects_about_everything(roughness, mu):
 
 
 def test_single_scatter_albedo_falls_with_roughness_and_never_exceeds_one():
-    a = np.linspace(0, 1, 11)
-    e = single_scatter_albedo(np.full(11, 0.5), a)
+    r = np.linspace(0, 1, 11)
+    e = single_scatter_albedo(np.full(11, 0.5), r)
     assert np.all(e <= 1) and np.all(np.diff(e) <= 1e-6) and e[0] > 0.98 and e[-1] < 0.9
+
+
+def test_layering_tables_are_cycles_definitions():
+    """The tables on Cycles' nodes: a mirror's s is the remapped Fresnel of its view angle, a
+    mirror loses no energy, and s stays in [0, 1] and grows towards grazing views."""
+    E, E_avg, S = tables()
+    assert E.shape == (32, 32) and E_avg.shape == (32,) and S.shape == (16, 16, 16)
+    assert np.allclose(E[:, 0], 1, atol=2e-3) and np.isclose(E_avg[0], 1, atol=2e-3)
+    mu = np.clip(np.arange(16) / 15, 1e-4, 1)
+    for k in (3, 8, 12):  # the IOR node k: F0 = (k/15)⁴
+        f0 = (k / 15) ** 4
+        s_mirror = np.clip((fresnel_dielectric(mu, eta_from_f0(f0)) - f0) / (1 - f0), 0, 1)
+        assert np.allclose(S[k, :, 0], s_mirror, atol=2e-3)
+    assert np.all((S >= 0) & (S <= 1)) and np.all(np.diff(S[:, 1:, :], axis=1) <= 1e-3)
+
+
+def test_rough_dielectric_keeps_its_diffuse_at_grazing_views():
+    """The layer below a rough specular coat is attenuated by what the rough lobe reflects, not
+    by the smooth Fresnel of the view angle (which tends to 1 and left grazing floors dark)."""
+    t = MaterialTable(ml.Materials.make([{"base_color": (0.8, 0.8, 0.8), "specular": 0.04, "roughness": 0.7}]))
+    mu = np.array([1.0, 0.5, 0.1, 0.02])
+    N = np.tile([0, 0, 1.0], (4, 1)).astype(np.float32)
+    wo = np.stack([np.sqrt(1 - mu * mu), 0 * mu, mu], 1).astype(np.float32)
+    kd = t.shading(np.zeros(4, np.int32), N, wo, N).kd[:, 0]
+    assert np.all(kd > 0.8 * 0.8) and np.all(np.diff(kd) < 0), kd
+    assert fresnel_dielectric(0.02, 1.5) > 0.8  # what the smooth coat would have reflected
+
+
+def test_principled_furnace_neither_gains_nor_loses_much():
+    """White base colour under uniform light, ∫ f cos dω over the hemisphere: measured 0.990–1.001
+    (dielectric, IOR 1.5) and 0.987–1.005 (white metal) for roughness 0.3–1 and views down to
+    μo = 0.05 (2M directions) — the layering's albedo estimate and the lobes' own energy agree to
+    about 1%, as in Cycles. Asserted at [0.975, 1.015]: the uniform-direction quadrature's noise
+    on the sharper lobes (roughness below 0.3 is left to the Cycles furnace render, whose
+    sampling follows the lobe)."""
+    for rough in (0.3, 0.5, 0.7, 1.0):
+        for mu in (0.05, 0.3, 1.0):
+            diel = hemisphere_integral({"base_color": (1, 1, 1), "specular": 0.04, "roughness": rough}, mu,
+                                       n_dirs=1_000_000)
+            metal = hemisphere_integral({"base_color": (1, 1, 1), "metallic": 1.0, "roughness": rough}, mu,
+                                        n_dirs=1_000_000)
+            assert np.all((diel <= 1.015) & (diel >= 0.975)), (rough, mu, diel)
+            assert np.all((metal <= 1.015) & (metal >= 0.975)), (rough, mu, metal)
+
+
+def test_specular_normal_keeps_the_mirror_direction_above_the_surface():
+    rng = np.random.default_rng(0)
+    n = 2000
+    Ng = np.tile([0, 0, 1.0], (n, 1))
+    wo = rng.normal(size=(n, 3))
+    wo[:, 2] = np.abs(wo[:, 2])
+    wo /= np.linalg.norm(wo, axis=1, keepdims=True)
+    N = Ng + rng.normal(size=(n, 3)) * 0.8
+    N /= np.linalg.norm(N, axis=1, keepdims=True)
+    Nr = valid_specular_normal(Ng, wo, N).astype(np.float64)
+    R = 2 * np.sum(Nr * wo, 1, keepdims=True) * Nr - wo
+    thr = np.minimum(0.9 * wo[:, 2], 0.01)
+    assert np.all(R[:, 2] >= thr - 1e-4) and np.allclose(np.linalg.norm(Nr, axis=1), 1, atol=1e-5)
+    Rn = 2 * np.sum(N * wo, 1, keepdims=True) * N - wo
+    ok = Rn[:, 2] >= thr
+    assert np.allclose(Nr[ok], N[ok], atol=1e-6)  # untouched where the mirror direction was fine
 
 
 def test_dielectric_fresnel():
@@ -57,7 +118,7 @@ def test_plastic_conserves_energy():
 
 def test_metal_has_no_diffuse():
     t = MaterialTable(ml.Materials.make([{"base_color": (0.9, 0.6, 0.3), "metallic": 1.0, "specular": 0.04}]))
-    assert np.allclose(t.kd, 0) and np.allclose(t.ks, [[0.9, 0.6, 0.3]])
+    assert np.allclose(t.kd, 0) and np.allclose(t.metal_f0, [[0.9, 0.6, 0.3]])
 
 
 def test_alpha_is_roughness_squared():

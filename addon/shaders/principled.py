@@ -1,14 +1,17 @@
-"""Principled BSDF → Lambert diffuse (base colour, metallic) + one glossy lobe, and emission.
+"""Principled BSDF → the core's layered model (metal, dielectric specular, Lambert diffuse) and
+emission, as Cycles builds it (see manylights.materials).
 
 The dielectric layer's reflectance at normal incidence is F0 = ((IOR − 1)/(IOR + 1))² scaled by
-2 × Specular IOR Level (0.5 leaves it unchanged, as in Blender); a metal reflects its base colour.
-See manylights.materials for the lobe and its roughness mapping.
+2 × Specular IOR Level (0.5 leaves it unchanged, as in Cycles; the core derives the layer's IOR
+back from F0, as Cycles does); Specular Tint colours the dielectric's F0 and the metal's F82 edge;
+the node's distribution chooses Multiscatter GGX (energy compensation) or GGX.
 """
 from . import converter, input_value
 
 # Inputs whose effect is not modelled, with the value at which they do nothing.
 _UNMODELLED = {"Subsurface Weight": 0.0, "Transmission Weight": 0.0, "Coat Weight": 0.0,
-               "Sheen Weight": 0.0, "Alpha": 1.0, "Anisotropic": 0.0, "Thin Film Thickness": 0.0}
+               "Sheen Weight": 0.0, "Alpha": 1.0, "Anisotropic": 0.0, "Thin Film Thickness": 0.0,
+               "Diffuse Roughness": 0.0}
 
 
 @converter("ShaderNodeBsdfPrincipled")
@@ -18,6 +21,9 @@ def convert(node, warn):
     roughness = input_value(node, "Roughness", warn, 0.5)
     ior = input_value(node, "IOR", warn, 1.5)
     level = input_value(node, "Specular IOR Level", warn, 0.5)
+    tint = input_value(node, "Specular Tint", warn, (1.0, 1.0, 1.0, 1.0))
+    if isinstance(tint, float):  # Blender 3.x: a factor towards the base colour; not modelled
+        tint = (1.0, 1.0, 1.0)
     e_color = input_value(node, "Emission Color", warn, (1.0, 1.0, 1.0, 1.0))
     e_strength = input_value(node, "Emission Strength", warn, 0.0)
     for name, neutral in _UNMODELLED.items():
@@ -26,7 +32,17 @@ def convert(node, warn):
             warn(f"'{node.name}': '{name}' is not modelled")
     if node.inputs.get("Normal") is not None and node.inputs["Normal"].is_linked:
         warn(f"'{node.name}': the Normal input (bump or normal map) is not modelled")
-    f0 = ((ior - 1) / (ior + 1)) ** 2 * 2 * level if ior > 0 else 0.0
-    return {"base_color": tuple(base[:3]), "metallic": float(min(max(metallic, 0), 1)),
+    distribution = getattr(node, "distribution", "MULTI_GGX")
+    if distribution not in {"GGX", "MULTI_GGX"}:
+        warn(f"'{node.name}': distribution '{distribution}' is not modelled; using Multiscatter GGX")
+    ior = max(float(ior), 1e-5)
+    if ior < 1:
+        warn(f"'{node.name}': an IOR below 1 is not modelled; using {1 / ior:.3g}")
+        ior = 1 / ior
+    f0 = ((ior - 1) / (ior + 1)) ** 2 * 2 * max(float(level), 0.0)
+    return {"base_color": tuple(max(float(c), 0.0) for c in base[:3]),
+            "metallic": float(min(max(metallic, 0), 1)),
             "roughness": float(min(max(roughness, 0), 1)), "specular": float(min(max(f0, 0), 1)),
+            "specular_tint": tuple(max(float(c), 0.0) for c in tint[:3]),
+            "multiscatter": distribution != "GGX",
             "emission": tuple(float(c) * e_strength for c in e_color[:3])}

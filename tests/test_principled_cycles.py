@@ -1,0 +1,147 @@
+"""The Principled BSDF and shading normals against Cycles, at every angle (brute force, direct light).
+
+The sweep: roughness 0, 0.1, 0.3, 0.5, 0.7, 1 × metallic 0 and 1 (base colour 0.8), on a plane
+whose image rows run from 85° to 35° between the view ray and the normal, and on smooth-shaded
+spheres (every view angle, their silhouettes and terminators), each under a sun and under an
+area light. (Roughness 0 under the area light is left out: a mirror shows the light's shape,
+which Cycles finds by following the mirror direction — the glossy-paths issue, not this model's:
+point lights cannot be seen in a mirror.) Checked per image row (a plane's row is one view angle; a sphere's row crosses it
+from lit side to terminator to silhouette): the ratio of the row means within 2% of 1, net of
+the reference's noise — the row's mean difference between two Cycles renders of different
+seeds, σ ≈ |A − B|/2, is allowed on top (three of it), and a row must hold enough light to be
+measured (below 2% of the image's brightest row the ratio is noise). The sun is a delta light
+(Cycles' estimate has no noise there); the area light is 32 768 of our point lights.
+"""
+import math
+
+import numpy as np
+import pytest
+
+import blender_scenes as bs
+import cycles_reference  # noqa: F401  (bs.cycles_reference)
+
+pytestmark = pytest.mark.blender
+
+ROUGHNESS = [0.0, 0.1, 0.3, 0.5, 0.7, 1.0]
+METALLIC = [0.0, 1.0]
+MATERIALS = [(r, m) for m in METALLIC for r in ROUGHNESS]
+BASE = (0.8, 0.8, 0.8, 1.0)
+# Point lights the area light becomes: at 8 192 the highlight of roughness 0.1 on metal is a
+# visible grid of 8 192 tiny highlights (a row of the sphere 2.2% off, measured); 32 768 make it
+# 0.8%, like the rest.
+LIGHTS = 32768
+
+
+def principled(r, m):
+    return bs.shader_material(f"P{r}_{m}", "ShaderNodeBsdfPrincipled",
+                              **{"Base Color": BASE, "Roughness": r, "Metallic": m})
+
+
+def add_light(kind, sun=(60, 0, 150)):
+    if kind == "sun":  # plane: 30° above the horizon, in front of the camera and 30° to its right
+        bs.light("SUN", rotation_deg=sun, energy=3.0, angle=0.0)
+    else:
+        bs.light("AREA", location=(2.5, 9.0, 3.0), rotation_deg=(-55, 0, -15), energy=2500.0, size=2.0)
+
+
+def plane_scene(kind, r, m):
+    """A 200 m plane; the camera 1.6 m above it looks 30° down with a 50° vertical field of view:
+    its 100 rows see the plane from 85° (the top row) to 35° from the normal."""
+    scene = bpy_scene(16, 100)
+    bs.mesh("Plane", [(-100, -100, 0), (100, -100, 0), (100, 100, 0), (-100, 100, 0)], [(0, 1, 2, 3)],
+            principled(r, m))
+    cam = bs.camera((0, 0, 1.6), (60, 0, 0), lens=20.0, sensor_fit="VERTICAL")
+    cam.data.sensor_height = 2 * 20.0 * math.tan(math.radians(25))
+    add_light(kind)
+    return scene
+
+
+def sphere_scene(kind):
+    """Twelve smooth-shaded UV spheres (64 × 32), one per material, seen by an orthographic camera."""
+    scene = bpy_scene(180, 64)
+    scene.render.film_transparent = True  # alpha tells which pixels the spheres cover
+    for i, (r, m) in enumerate(MATERIALS):
+        bs.kit.sphere(f"S{i}", ((i % 6) - 2.5, 0, 0.5 - (i // 6)), 0.45, principled(r, m), segments=64, rings=32)
+    bs.camera((0, -6, 0), (90, 0, 0), type="ORTHO", ortho_scale=6.0)
+    add_light(kind, sun=(45, 0, -30))  # from the camera's side, upper left: a terminator on the right
+    if kind == "area":
+        area = [o for o in scene.objects if o.type == "LIGHT"][0]
+        area.location, area.rotation_euler = (-2.0, -3.0, 3.0), tuple(math.radians(a) for a in (50, 0, -35))
+        area.data.energy = 800.0
+    return scene
+
+
+def bpy_scene(w, h):
+    import bpy
+    scene = bpy.context.scene
+    bs.black_world()
+    scene.render.resolution_x, scene.render.resolution_y = w, h
+    scene.render.resolution_percentage = 100
+    return scene
+
+
+def renders(scene, kind, alpha=False):
+    """(ours, Cycles A, Cycles B): luminance (H, W); with alpha, also the pixels every render
+    covers fully (Cycles' pixel filter, 0.01 px wide, still straddles a silhouette)."""
+    lum = lambda im: im[..., :3].astype(np.float64).mean(-1)  # noqa: E731
+    spp = 16 if kind == "sun" else 1024
+    a, _ = bs.cycles_reference.render_cycles(scene, spp, 0, 0)
+    b, _ = bs.cycles_reference.render_cycles(scene, spp, 1, 0)
+    ours = bs.render_manylights(scene, lights=LIGHTS)["Combined"]
+    assert np.all(np.isfinite(ours))
+    out = lum(ours), lum(a), lum(b)
+    return out + ((a[..., 3] == 1) & (b[..., 3] == 1) & (ours[..., 3] == 1),) if alpha else out
+
+
+def row_check(x, a, b, cols=slice(None), label=""):
+    """Rows whose ratio of means is off by more than 2% + 3σ of the reference (see the module
+    docstring); returns (worst |ratio − 1| over measured rows, failures)."""
+    x, a, b = x[:, cols], a[:, cols], b[:, cols]
+    ref = (a + b) / 2
+    rm, xm = ref.mean(1), x.mean(1)
+    sigma = np.abs(a.mean(1) - b.mean(1)) / 2
+    measured = rm > 0.02 * rm.max()
+    ratio = xm / np.maximum(rm, 1e-30)
+    tol = 0.02 + 3 * sigma / np.maximum(rm, 1e-30)
+    bad = measured & (np.abs(ratio - 1) > tol)
+    worst = float(np.max(np.abs(ratio[measured] - 1))) if np.any(measured) else 0.0
+    fails = [f"{label} row {i}: {ratio[i]:.4f} (tol {tol[i]:.4f})" for i in np.nonzero(bad)[0]]
+    return worst, fails
+
+
+@pytest.mark.parametrize("kind", ["sun", "area"])
+def test_principled_plane_at_every_view_angle(bpy, kind):
+    fails, worst = [], {}
+    for r, m in MATERIALS:
+        if kind == "area" and r == 0:
+            continue  # a mirror image of the light (module docstring)
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+        scene = plane_scene(kind, r, m)
+        x, a, b = renders(scene, kind)
+        w, f = row_check(x, a, b, label=f"r={r} m={m}")
+        worst[(r, m)] = round(w, 4)
+        fails += f
+    print(kind, "plane: worst |row ratio − 1|", worst)
+    assert not fails, fails[:20]
+
+
+@pytest.mark.parametrize("kind", ["sun", "area"])
+def test_principled_spheres_at_every_view_angle(bpy, kind):
+    scene = sphere_scene(kind)
+    x, a, b, covered = renders(scene, kind, alpha=True)
+    fails, worst = [], {}
+    keep = np.ones_like(covered)
+    for i, (r, m) in enumerate(MATERIALS):
+        cols = slice((i % 6) * 30, (i % 6) * 30 + 30)
+        rows = slice((i // 6) * 32, (i // 6) * 32 + 32)
+        if kind == "area" and r == 0:
+            keep[rows, cols] = False  # a mirror image of the light (module docstring)
+            continue
+        w, f = row_check(x[rows], a[rows], b[rows], cols, label=f"r={r} m={m}")
+        worst[(r, m)] = round(w, 4)
+        fails += f
+    lit = covered & keep & ((a + b) / 2 > 0.01 * np.percentile((a + b) / 2, 99))
+    dark = lit & (x < 0.05 * (a + b) / 2)
+    print(kind, "spheres: worst |row ratio − 1|", worst, "dark where Cycles is lit:", int(dark.sum()))
+    assert not fails, fails[:20]
+    assert dark.sum() == 0
