@@ -24,21 +24,22 @@ class Cancelled(Exception):
 
 def shadow_origins(ctx, pts, k, w):
     """Origins (n, 3) of shadow rays from points k of `pts` in unit directions w (n, 3): off the
-    surface along ±Ng by the ray epsilon, on the light's side, and lifted off smooth-shaded
-    triangles as Cycles does near the terminator (terminator.py)."""
+    surface by the ray epsilon along ±Ng, to the side the shading normal sees the light from
+    (Cycles' rule; with Ng's own side a ray leaving a convex edge of a smooth mesh below the
+    face's plane would start inside the mesh), and lifted off smooth-shaded triangles as Cycles
+    does near the terminator (terminator.py)."""
     eps = ctx.tracer.epsilon
     Ng = np.take(pts.Ng, k, axis=0)
-    ngl = np.einsum("kd,kd->k", Ng, w)
-    org = np.take(pts.P, k, axis=0) + Ng * np.where(ngl < 0, -eps, eps).astype(np.float32)[:, None]
+    nl = np.einsum("kd,kd->k", np.take(pts.N, k, axis=0), w)
+    org = np.take(pts.P, k, axis=0) + Ng * np.where(nl < 0, -eps, eps).astype(np.float32)[:, None]
     if pts.cutoff is None:
         return org
     cut = np.take(pts.cutoff, k)
     s = np.nonzero(cut > 0)[0]
     if len(s):
-        ks, ws = k[s], w[s]
-        nl = np.einsum("kd,kd->k", np.take(pts.N, ks, axis=0), ws)
-        back = nl < 0  # Cycles: light behind the shading normal leaves from the back side
-        amt = terminator.amount(np.abs(nl), np.where(back, -ngl[s], ngl[s]), cut[s])
+        ks, back = k[s], nl[s] < 0  # Cycles: light behind the shading normal leaves from the back
+        ngl = np.einsum("kd,kd->k", Ng[s], w[s])
+        amt = terminator.amount(np.abs(nl[s]), np.where(back, -ngl, ngl), cut[s])
         lift = np.where(back[:, None], np.take(pts.lift_back, ks, axis=0), np.take(pts.lift, ks, axis=0))
         org[s] += lift * amt[:, None]
     return org
