@@ -11,6 +11,10 @@ the reference's noise — the row's mean difference between two Cycles renders o
 seeds, σ ≈ |A − B|/2, is allowed on top (three of it), and a row must hold enough light to be
 measured (below 2% of the image's brightest row the ratio is noise). The sun is a delta light
 (Cycles' estimate has no noise there); the area light is 32 768 of our point lights.
+
+Measured (bpy 5.0.1): the worst row of any material, view angle and light is 0.78% off (metal
+at roughness 0.3, where the highlight is sharpest among the lobes the sweep keeps); the model
+before this one was 0.39× Cycles at 86° on a rough dielectric plane (0.18× at 88°).
 """
 import math
 
@@ -47,7 +51,7 @@ def add_light(kind, sun=(60, 0, 150)):
 def plane_scene(kind, r, m):
     """A 200 m plane; the camera 1.6 m above it looks 30° down with a 50° vertical field of view:
     its 100 rows see the plane from 85° (the top row) to 35° from the normal."""
-    scene = bpy_scene(16, 100)
+    scene = bpy_scene(8, 100)
     bs.mesh("Plane", [(-100, -100, 0), (100, -100, 0), (100, 100, 0), (-100, 100, 0)], [(0, 1, 2, 3)],
             principled(r, m))
     cam = bs.camera((0, 0, 1.6), (60, 0, 0), lens=20.0, sensor_fit="VERTICAL")
@@ -80,14 +84,14 @@ def bpy_scene(w, h):
     return scene
 
 
-def renders(scene, kind, alpha=False):
+def renders(scene, kind, alpha=False, spp=1024, lights=LIGHTS):
     """(ours, Cycles A, Cycles B): luminance (H, W); with alpha, also the pixels every render
     covers fully (Cycles' pixel filter, 0.01 px wide, still straddles a silhouette)."""
     lum = lambda im: im[..., :3].astype(np.float64).mean(-1)  # noqa: E731
-    spp = 16 if kind == "sun" else 1024
+    spp = 16 if kind == "sun" else spp
     a, _ = bs.cycles_reference.render_cycles(scene, spp, 0, 0)
     b, _ = bs.cycles_reference.render_cycles(scene, spp, 1, 0)
-    ours = bs.render_manylights(scene, lights=LIGHTS)["Combined"]
+    ours = bs.render_manylights(scene, lights=lights)["Combined"]
     assert np.all(np.isfinite(ours))
     out = lum(ours), lum(a), lum(b)
     return out + ((a[..., 3] == 1) & (b[..., 3] == 1) & (ours[..., 3] == 1),) if alpha else out
@@ -117,7 +121,7 @@ def test_principled_plane_at_every_view_angle(bpy, kind):
             continue  # a mirror image of the light (module docstring)
         bpy.ops.wm.read_factory_settings(use_empty=True)
         scene = plane_scene(kind, r, m)
-        x, a, b = renders(scene, kind)
+        x, a, b = renders(scene, kind, spp=512, lights=8192)  # no sharp highlight in view
         w, f = row_check(x, a, b, label=f"r={r} m={m}")
         worst[(r, m)] = round(w, 4)
         fails += f
@@ -145,3 +149,39 @@ def test_principled_spheres_at_every_view_angle(bpy, kind):
     print(kind, "spheres: worst |row ratio − 1|", worst, "dark where Cycles is lit:", int(dark.sum()))
     assert not fails, fails[:20]
     assert dark.sum() == 0
+
+
+def test_principled_white_furnace_against_cycles(bpy):
+    """White Principled spheres (base colour 1) in a uniform white world, direct light only: every
+    pixel is the BSDF's albedo at its view angle, in Cycles as in ours — no energy gained, and lost
+    only where Cycles loses it. Roughness 0.3 and up (below, the lobe sees the world as a mirror
+    does, by following the mirror direction: the glossy-paths issue); per row as above."""
+    scene = bpy_scene(180, 64)
+    scene.render.film_transparent = True
+    for i, (r, m) in enumerate(MATERIALS):
+        mat = bs.shader_material(f"W{r}_{m}", "ShaderNodeBsdfPrincipled",
+                                 **{"Base Color": (1, 1, 1, 1), "Roughness": r, "Metallic": m})
+        bs.kit.sphere(f"S{i}", ((i % 6) - 2.5, 0, 0.5 - (i // 6)), 0.45, mat, segments=64, rings=32)
+    bs.camera((0, -6, 0), (90, 0, 0), type="ORTHO", ortho_scale=6.0)
+    bs.black_world((1.0, 1.0, 1.0), 1.0)
+    lum = lambda im: im[..., :3].astype(np.float64).mean(-1)  # noqa: E731
+    a, _ = bs.cycles_reference.render_cycles(scene, 512, 0, 0)
+    b, _ = bs.cycles_reference.render_cycles(scene, 512, 1, 0)
+    ours = bs.render_manylights(scene, lights=16384)["Combined"]  # 8 192: roughness 0.3 metal 2.0% off
+    x, a3, b3 = lum(ours), lum(a), lum(b)
+    covered = (a[..., 3] == 1) & (b[..., 3] == 1) & (ours[..., 3] == 1)
+    fails, worst = [], {}
+    for i, (r, m) in enumerate(MATERIALS):
+        if r < 0.3:
+            continue
+        cols = slice((i % 6) * 30, (i % 6) * 30 + 30)
+        rows = slice((i // 6) * 32, (i // 6) * 32 + 32)
+        mask = covered[rows, cols]
+        w, f = row_check(np.where(mask, x[rows, cols], 0), np.where(mask, a3[rows, cols], 0),
+                         np.where(mask, b3[rows, cols], 0), label=f"r={r} m={m}")
+        worst[(r, m)] = round(w, 4)
+        fails += f
+        assert x[rows, cols][mask].max() <= 1.02, (r, m)  # no energy gained
+    print("furnace: worst |row ratio − 1|", worst, "Cycles' albedo range",
+          round(float(((a3 + b3) / 2)[covered].min()), 3), round(float(((a3 + b3) / 2)[covered].max()), 3))
+    assert not fails, fails[:20]
