@@ -232,12 +232,21 @@ class MaterialTable:
         self.metal_b = (schlick82 * (7 / (k5 * k)) * (1 - np.minimum(tint, 1))).astype(f)
         self.fss_m = (self.metal_f0 + (1 - self.metal_f0) / 21 - self.metal_b / 126).astype(f)
         self.glossy = lobe & ((m > 0) | self.has_dielectric)
-        self.E_avg = _lut(tables()[1], self.roughness).astype(f)
+        self.layered = (m > 0) | self.has_dielectric  # materials that need the tables
+        self._E_avg = None
         # Diffuse albedo of a light path's bounce (VPLs), for Cycles with reflective caustics off
         # (the references' setting): after a diffuse bounce Cycles builds no specular closure,
         # so nothing attenuates the diffuse layer — base colour × (1 − metallic).
         self.kd = (base * (1 - m)[:, None]).astype(f)
         self.emission = np.asarray(materials.emission, f)
+
+    @property
+    def E_avg(self):
+        """(M,) cosine-weighted single-scattering albedo; computed on first use (the tables
+        take about a second, and a diffuse-only scene never needs them)."""
+        if self._E_avg is None:
+            self._E_avg = _lut(tables()[1], self.roughness).astype(np.float32)
+        return self._E_avg
 
     def _scale(self, fss, E, E_avg):
         """Multiscatter scale 1 + F_ms (1 − E)/E (K, 3), and that over 1 + (1 − E)/E."""
@@ -261,7 +270,7 @@ class MaterialTable:
         w_m = np.zeros((K, 3), f)
         w_d = np.zeros((K, 3), f)
         below = (1 - m).astype(np.float64)  # what the dielectric layer passes to the diffuse one
-        if np.any(self.has_dielectric[i] | (m > 0)):  # a mirror's layer attenuates the diffuse too
+        if np.any(self.layered[i]):  # a mirror's layer attenuates the diffuse too
             rough = self.roughness[i]
             mu = np.clip(cos_o, 0, 1)
             E = _lut(tables()[0], rough, mu)

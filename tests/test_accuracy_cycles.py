@@ -64,8 +64,10 @@ GLOSSY = [(0.3, 0.0), (0.5, 0.0), (0.3, 1.0), (0.5, 1.0), (0.7, 1.0)]
 @pytest.mark.parametrize("roughness,metallic", GLOSSY)
 def test_principled_glossy_agrees_with_cycles(bpy, roughness, metallic):
     """A Principled floor (plastic or metal) with the highlight of an area light in view.
-    Measured (1024 spp pairs, 8192 lights): mean within 1.1%, relative RMSE 1.2–4.5%; the
-    residue is the coat's albedo, which the model approximates (see manylights.materials)."""
+    Measured (1024 spp pairs, 8192 lights), with Cycles' layering (manylights.materials): mean
+    within 0.4%, relative RMSE 1.3–3.7% (plastic 3.5/3.7% at roughness 0.3/0.5, metal
+    2.1/1.3/1.7% at 0.3/0.5/0.7; the model before: mean within 1.1%, 1.2–4.5%); what remains is
+    the area light as 8 192 points in the highlight (tests/test_principled_cycles.py)."""
     scene = bs.stage()
     color = (0.3, 0.3, 0.3, 1) if metallic == 0 else (0.9, 0.7, 0.5, 1)
     mat = bs.shader_material("Gloss", "ShaderNodeBsdfPrincipled",
