@@ -47,7 +47,7 @@ from .bounds import NODE_ROWS, bound_rows, node_rows, point_rows, whole_rows
 from .brute import Cancelled, visible_pairs
 from .lights import incident_at, incident_pairs, positions
 from .lighttree import LUMA, build_all
-from .materials import cosine, glossy_term
+from .materials import cosine, glossy_term, reflect
 
 KIND_CODE = {"omni": 0, "oriented": 1, "directional": 2}
 POINTS_PER_JOB = 1024
@@ -192,8 +192,7 @@ def cut_points(ctx, pts, forest, strict=False):
     s = ctx.settings
     K = len(pts)
     pm = ctx.materials.shading(pts.material, pts.N, pts.wo, pts.Ng)
-    Nr = pm.n_spec.astype(np.float64)
-    R = 2 * np.sum(pts.wo * Nr, axis=1, keepdims=True) * Nr - pts.wo
+    R = reflect(pts.wo.astype(np.float64), pm.n_spec.astype(np.float64))
     point_table = point_rows(pts.P, pts.N, R, pm.kd.max(axis=1) / np.pi, pm.alpha, pm.spec_k, pm.n_spec)
     roots = np.array(forest.roots, np.int64)
     pt = np.repeat(np.arange(K), len(roots))

@@ -105,7 +105,7 @@ def _visible_normals(mu, alpha, n=_QUAD):
     p2 = (1 - h) * np.sqrt(np.maximum(1 - p1 * p1, 0)) + h * p2
     pz = np.sqrt(np.maximum(1 - p1 * p1 - p2 * p2, 0))
     nx = p2 * t2x + pz * s[..., 0]
-    ny = p1 + 0 * nx
+    ny = np.broadcast_to(p1, nx.shape)
     nz = p2 * t2z + pz * s[..., 2]
     m = np.stack([al * nx, al * ny, np.maximum(nz, 0)], -1)
     m /= np.maximum(np.linalg.norm(m, axis=-1, keepdims=True), 1e-30)
@@ -211,8 +211,8 @@ class MaterialTable:
         base = np.maximum(np.asarray(materials.base_color, f), 0)
         m = np.clip(np.asarray(materials.metallic, f), 0, 1)
         f0 = np.clip(np.asarray(materials.specular, f), 0, 1)  # dielectric F0 after the level
-        tint = np.maximum(np.asarray(getattr(materials, "specular_tint", np.ones_like(base)), f), 0)
-        self.multi = np.asarray(getattr(materials, "multiscatter", np.ones(len(m), bool)), bool)
+        tint = np.maximum(np.asarray(materials.specular_tint, f), 0)
+        self.multi = np.asarray(materials.multiscatter, bool)
         self.base, self.metal = base, m
         self.roughness = np.clip(np.asarray(materials.roughness, f), 0, 1)
         self.alpha = ggx_alpha(self.roughness)

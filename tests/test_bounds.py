@@ -9,7 +9,7 @@ import manylights as ml
 from manylights.bounds import cluster_bound
 from manylights.lights import LightSet, incident_at, incident_pairs
 from manylights.lighttree import LUMA, build
-from manylights.materials import MaterialTable, material_term
+from manylights.materials import MaterialTable, material_term, reflect
 
 PAIRS = 4000
 PER_CLUSTER = 16
@@ -76,8 +76,7 @@ def test_bound_covers_every_light_in_the_cluster(kind, mat, indirect, seed):
     lo, hi, ax, cosc, s2, cl = node_fields(kind, pos, nrm, soft2, clampv)
     table = MaterialTable(ml.Materials.make([MATERIALS[mat]]))
     pm = table.shading(np.zeros(n, np.int32), N.astype(np.float32), wo.astype(np.float32), Ng.astype(np.float32))
-    Nr = pm.n_spec.astype(np.float64)
-    R = 2 * np.sum(wo * Nr, 1, keepdims=True) * Nr - wo
+    R = reflect(wo, pm.n_spec.astype(np.float64))
     spec = (pm.alpha, pm.spec_k) if pm.any_glossy else None
     # in float32, as lightcuts evaluates them (bounds.MARGIN covers the rounding); the cone's
     # cosine in float64, as the trees keep it (node_rows takes its arccos before rounding: the
