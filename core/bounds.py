@@ -5,7 +5,9 @@ directions) the bound is  M̄ · Ḡ · Y(I_C),  with Y the luminance of the clu
 intensity, M̄ the largest material term (max over RGB channels) over every direction towards B,
 and Ḡ the largest geometric term:
 
-- omni:        Ḡ = 1 / (d_min² + soft²_min)          (the spot mask is bounded by 1);
+- omni:        Ḡ = 1 / (d_min² + soft²_min), times the spot mask's bound: 1, or 0 where every
+               direction from the box to x lies beyond the widest spot half-angle (`reach`)
+               off the cone of spot axes;
 - oriented:    Ḡ = min(cos̄ / d_min², clamp_max), cos̄ bounding the emitter cosine over the cone;
 - directional: Ḡ = 1.
 
@@ -45,9 +47,10 @@ MARGIN = np.float32(1 + 1e-4)
 P, N, R, KD, ALPHA, SPEC_K, NR = slice(0, 3), slice(3, 6), slice(6, 9), 9, 10, 11, slice(12, 15)
 POINT_ROWS = 15
 # rows of a node: box centre, half-extent, bounding-sphere radius, cone axis and half-angle,
-# luminance, least softening, largest clamp, 1 if every light is a VPL
+# luminance, least softening, largest clamp, 1 if every light is a VPL, widest spot half-angle
 C, H, RAD, AXIS, BETA, LUM, SOFT2, CLAMP, INDIRECT = slice(0, 3), slice(3, 6), 6, slice(7, 10), 10, 11, 12, 13, 14
-NODE_ROWS = 15
+REACH = 15
+NODE_ROWS = 16
 
 
 def point_rows(x, n, r, kd_max, alpha, spec_k, n_spec=None) -> np.ndarray:
@@ -70,9 +73,9 @@ def _at(x, idx):
     return x if idx is None else x[idx]
 
 
-def node_rows(lo, hi, axis, cos_cone, lum, soft2, clamp, all_indirect, idx=None) -> np.ndarray:
+def node_rows(lo, hi, axis, cos_cone, lum, soft2, clamp, all_indirect, idx=None, reach=None) -> np.ndarray:
     """(NODE_ROWS, k) float32 rows of nodes idx (default: all m), from their boxes (float64 or
-    float32) and cones."""
+    float32) and cones; `reach` the omni nodes' widest spot half-angle (default π: no cone)."""
     m = len(lo) if idx is None else len(idx)
     out = np.empty((NODE_ROWS, m), np.float32)
     # Centre and half-extent in float64, rounded once to float32, one axis at a time: (m,) rows
@@ -98,6 +101,9 @@ def node_rows(lo, hi, axis, cos_cone, lum, soft2, clamp, all_indirect, idx=None)
     out[AXIS] = ax.T if ax.ndim == 2 else ax[:, None]
     out[BETA] = np.arccos(np.clip(_at(cos_cone, idx), -1, 1))
     out[LUM], out[SOFT2], out[CLAMP], out[INDIRECT] = (_at(x, idx) for x in (lum, soft2, clamp, all_indirect))
+    # rounded up: the test `angle < reach` must not drop a spot's edge
+    out[REACH] = np.nextafter(np.float32(np.pi), np.float32(4)) if reach is None else \
+        np.nextafter(np.asarray(_at(reach, idx), np.float32), np.float32(4))
     return out
 
 
@@ -124,9 +130,10 @@ def _cos_capped(theta):
     return np.where(theta < HALF_PI, np.cos(theta), np.float32(0))
 
 
-def bound_rows(kind: str, X: np.ndarray, Cn: np.ndarray, glossy: bool) -> np.ndarray:
+def bound_rows(kind: str, X: np.ndarray, Cn: np.ndarray, glossy: bool, spots: bool = False) -> np.ndarray:
     """Upper bound (n,) float32 of the luminance each node sends to its receiver, pair by pair:
-    X (POINT_ROWS, n) receivers and Cn (NODE_ROWS, n) nodes, float32 rows."""
+    X (POINT_ROWS, n) receivers and Cn (NODE_ROWS, n) nodes, float32 rows. `spots`: omni nodes
+    may have spot cones (REACH < π), so the mask's bound is tested."""
     x, nrm, refl = X[P], X[N], X[R]
     axis, beta = Cn[AXIS], Cn[BETA]
     tiny = np.float32(1e-30)
@@ -153,6 +160,9 @@ def bound_rows(kind: str, X: np.ndarray, Cn: np.ndarray, glossy: bool) -> np.nda
         with np.errstate(divide="ignore", invalid="ignore"):
             if kind == "omni":
                 G = np.float32(1) / (d2 + Cn[SOFT2])
+                if spots:  # no spot of the cluster shines towards x: the mask is 0
+                    off = _acos_of(axis, -v, D) - spread - beta
+                    G = np.where((off < Cn[REACH]) | (D <= r), G, np.float32(0))
             else:
                 # emitter side: the directions from the box to x against the normal cone, bounded
                 # by the bounding sphere's angle and by the box's support function; each cosine
@@ -198,12 +208,12 @@ def whole_rows(kind: str, X: np.ndarray, Cn: np.ndarray) -> np.ndarray:
 
 
 def cluster_bound(kind: str, x, N, wo, R, kd_max, spec, lo, hi, axis, cos_cone, lum, soft2, clamp,
-                  all_indirect, n_spec=None):
+                  all_indirect, n_spec=None, reach=None):
     """`bound_rows` for (n, 3) inputs: x, N, wo, R receiver position, shading normal, view and
     mirror directions; kd_max (n,) max-channel diffuse albedo / π; spec None, or (alpha (n,),
     spec_k (n,)); the rest are the nodes' fields (box lo/hi, cone, luminance, …); n_spec the
-    specular lobes' normal (default N)."""
+    specular lobes' normal (default N); reach the omni nodes' widest spot half-angle."""
     alpha, k = spec if spec is not None else (None, None)
     X = point_rows(x, N, R, kd_max, alpha, k, n_spec)
-    Cn = node_rows(lo, hi, axis, cos_cone, lum, soft2, clamp, all_indirect)
-    return bound_rows(kind, X, Cn, spec is not None)
+    Cn = node_rows(lo, hi, axis, cos_cone, lum, soft2, clamp, all_indirect, reach=reach)
+    return bound_rows(kind, X, Cn, spec is not None, spots=reach is not None)

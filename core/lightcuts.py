@@ -85,7 +85,7 @@ class Forest:
             # leaves are exact (bound 0) and get no row
             inner = np.nonzero(t.left >= 0)[0]
             rows.append(node_rows(t.lo, t.hi, t.axis, t.cos_cone, t.luminance, t.soft2, t.clamp, t.all_indirect,
-                                  idx=inner))
+                                  idx=inner, reach=t.reach))
             row = np.full(t.size, -1, np.int32)
             row[inner] = np.arange(n_rows, n_rows + len(inner), dtype=np.int32)
             parts["row"].append(row)
@@ -111,6 +111,8 @@ class Forest:
         self.size = offset
         self.kinds = [(k, KIND_CODE[k]) for k in self.trees]  # the kinds present
         self.depth = max((t.depth for t in self.trees.values()), default=0)
+        omni = self.trees.get("omni")
+        self.spots = omni is not None and bool(np.any(omni.reach < np.pi))
 
 
 def _estimate_at(lights, forest, kind, light, nd, whole):
@@ -182,7 +184,7 @@ def _bounds(point_table, glossy, forest, pt, node):
             continue
         X = np.take(point_table, pt[sel], axis=1)  # rows: structure of arrays (bounds.py)
         Cn = np.take(forest.bound_table, forest.row[node[sel]], axis=1)
-        out[sel] = bound_rows(kind, X, Cn, glossy)
+        out[sel] = bound_rows(kind, X, Cn, glossy, spots=kind == "omni" and forest.spots)
         whole[sel] = whole_rows(kind, X, Cn) if forest.centroid else False
     return out, whole
 

@@ -48,6 +48,7 @@ class LightTree:
     soft2: np.ndarray  # (m,) least softening term of the omni lights (0 = a hard point)
     clamp: np.ndarray  # (m,) largest VPL clamp (inf: unclamped lights inside)
     all_indirect: np.ndarray  # (m,) bool: every light is a VPL (no glossy response)
+    reach: np.ndarray  # (m,) omni: the widest spot half-angle about the axis cone (π: no cone)
     depth: int
 
     @property
@@ -164,9 +165,12 @@ def _split_levels(key, pool=None):
 
 def build(kind: str, points: np.ndarray, intensity: np.ndarray, normals: np.ndarray | None = None,
           soft2: np.ndarray | None = None, clamp: np.ndarray | None = None, indirect: np.ndarray | None = None,
-          gen: np.random.Generator | None = None, pool=None) -> LightTree | None:
+          gen: np.random.Generator | None = None, pool=None, spot_axis: np.ndarray | None = None,
+          spot_cos: np.ndarray | None = None) -> LightTree | None:
     """Build the tree of n lights of one kind. `points` are positions (or unit directions for
-    directional lights); `normals` the oriented lights' normals."""
+    directional lights); `normals` the oriented lights' normals. Omni lights with spot cones
+    (`spot_axis`, `spot_cos` = cos of the half-angle, NO_CONE for none) get a cone of spot axes
+    and the widest half-angle (`reach`), so a cluster's bound is 0 where no spot of it shines."""
     n = len(points)
     if n == 0:
         return None
@@ -202,7 +206,17 @@ def build(kind: str, points: np.ndarray, intensity: np.ndarray, normals: np.ndar
     lights_at = order[all_s[li]]  # each leaf's light
     P = pts[lights_at]  # the leaves' positions, intensities (and normals below)
     I = np.asarray(intensity)[lights_at].astype(np.float64)
-    if nrm_in is None:
+    spots = spot_axis is not None and spot_cos is not None and np.any(np.asarray(spot_cos) > -1)
+    reach = np.broadcast_to(np.pi, (m,))
+    if spots:  # spot axes take the normals' part in the cone (not in the split key)
+        sa = np.asarray(spot_axis, np.float64)
+        Nrm = sa[lights_at]
+        one_normal = not np.any(np.ptp(sa, axis=0) > 0)
+        if one_normal:
+            Nrm = sa[:1]
+        reach = np.zeros(m)
+        reach[li] = np.arccos(np.clip(np.asarray(spot_cos, np.float64)[lights_at], -1, 1))
+    elif nrm_in is None:
         Nrm = P if kind == "directional" else None
         one_normal = kind == "directional" and not np.any(np.ptp(P, axis=0) > 0)
     else:
@@ -265,6 +279,8 @@ def build(kind: str, points: np.ndarray, intensity: np.ndarray, normals: np.ndar
             clampn[nodes] = np.maximum(clampn[a], clampn[b])
         if indirect is not None:
             allind[nodes] = allind[a] & allind[b]
+        if spots:
+            reach[nodes] = np.maximum(reach[a], reach[b])
         if cone:
             if nmean is not None:
                 nmean[nodes] = nmean[a] * ta + nmean[b] * (1 - ta)
@@ -279,7 +295,7 @@ def build(kind: str, points: np.ndarray, intensity: np.ndarray, normals: np.ndar
     cos_cone = np.cos(half) if cone else np.broadcast_to(1.0, (m,))
     return LightTree(kind=kind, lights=order, start=all_s, end=all_e, left=left, right=right, lo=lo, hi=hi,
                      axis=axis, cos_cone=cos_cone, intensity=inten, luminance=lum, rep=rep, centre=cen, mean_normal=nmean, soft2=soft,
-                     clamp=clampn, all_indirect=allind, depth=len(level_nodes))
+                     clamp=clampn, all_indirect=allind, reach=reach, depth=len(level_nodes))
 
 
 def build_all(lights, seed: int = 0, pool=None) -> dict[str, LightTree]:
@@ -288,7 +304,8 @@ def build_all(lights, seed: int = 0, pool=None) -> dict[str, LightTree]:
     out = {}
     if lights.count("omni"):
         out["omni"] = build("omni", lights.omni_pos, lights.omni_I, soft2=lights.omni_soft2,
-                            gen=rng(seed, 0, "tree/omni"), pool=pool)
+                            gen=rng(seed, 0, "tree/omni"), pool=pool, spot_axis=lights.omni_axis,
+                            spot_cos=lights.omni_cos)
     if lights.count("oriented"):
         out["oriented"] = build("oriented", lights.ori_pos, lights.ori_I, normals=lights.ori_normal,
                                 clamp=lights.ori_clamp, indirect=lights.ori_indirect, gen=rng(seed, 0, "tree/oriented"),

@@ -61,7 +61,20 @@ def node_fields(kind, pos, nrm, soft2, clampv):
     return lo, hi, ax, cosc, soft2.min(1), clampv.max(1)
 
 
-@pytest.mark.parametrize("kind", ["omni", "oriented", "directional"])
+def spot_fields(rng, n, L):
+    """Spot cones for omni lights: axes spread about a cluster's axis, half-angles 5-85°, some
+    lights without a cone; the node's axis cone and widest half-angle (its `reach`)."""
+    axes = unit(unit(rng.normal(size=(n, 1, 3))) + rng.normal(size=(n, L, 3)) * rng.uniform(0, 0.5, (n, 1, 1)))
+    half = rng.uniform(np.radians(5), np.radians(85), (n, L))
+    cos_half = np.where(rng.random((n, L)) < 0.05, -2.0, np.cos(half))
+    smooth = 1 / ((1 - np.cos(half)) * rng.uniform(0.05, 1, (n, L)))
+    ax = unit(axes.mean(1))
+    cosc = np.min(np.einsum("nd,nld->nl", ax, axes), axis=1) - 1e-9
+    reach = np.arccos(np.clip(cos_half, -1, 1)).max(1)
+    return axes, cos_half, smooth, ax, cosc, reach
+
+
+@pytest.mark.parametrize("kind", ["omni", "omni_spot", "oriented", "directional"])
 @pytest.mark.parametrize("mat", list(MATERIALS))
 @pytest.mark.parametrize("indirect", [False, True])
 @pytest.mark.parametrize("seed", range(3))
@@ -69,11 +82,16 @@ def test_bound_covers_every_light_in_the_cluster(kind, mat, indirect, seed):
     if indirect and kind != "oriented":
         pytest.skip("only oriented lights are VPLs")
     rng = np.random.default_rng(zlib.crc32(f"{kind}/{mat}/{indirect}/{seed}".encode()))
+    spots = kind == "omni_spot"
+    kind = "omni" if spots else kind
     x, N, Ng, wo, pos, nrm, I = random_case(kind, rng)
     n, L = pos.shape[:2]
     soft2 = rng.choice([0.0, 0.01], size=(n, L)) if kind == "omni" else np.zeros((n, L))
     clampv = rng.choice([np.inf, 2.0], size=(n, L)) if kind == "oriented" else np.full((n, L), np.inf)
     lo, hi, ax, cosc, s2, cl = node_fields(kind, pos, nrm, soft2, clampv)
+    reach = None
+    if spots:
+        axes, cos_half, smooth, ax, cosc, reach = spot_fields(rng, n, L)
     table = MaterialTable(ml.Materials.make([MATERIALS[mat]]))
     pm = table.shading(np.zeros(n, np.int32), N.astype(np.float32), wo.astype(np.float32), Ng.astype(np.float32))
     R = reflect(wo, pm.n_spec.astype(np.float64))
@@ -85,12 +103,15 @@ def test_bound_covers_every_light_in_the_cluster(kind, mat, indirect, seed):
     spec = None if spec is None else (f32(spec[0]), f32(spec[1]))
     bound = cluster_bound(kind, f32(x), f32(N), f32(wo), f32(R), f32(pm.kd.max(1) / np.pi), spec, f32(lo), f32(hi),
                           f32(ax), cosc, f32(np.ones(n)), f32(s2), f32(cl),
-                          np.full(n, indirect), f32(pm.n_spec))
+                          np.full(n, indirect), f32(pm.n_spec), reach=reach)
     # exact contribution of each light, unshadowed, max over RGB of M·G (per unit intensity)
     f = np.float32
     flat = dict(omni_pos=pos.reshape(-1, 3).astype(f), omni_I=I.reshape(-1, 3).astype(f),
                 omni_axis=np.zeros((n * L, 3), f), omni_cos=np.full(n * L, -2.0, f), omni_smooth=np.zeros(n * L, f),
                 omni_soft2=soft2.reshape(-1).astype(f))
+    if spots:
+        flat.update(omni_axis=axes.reshape(-1, 3).astype(f), omni_cos=cos_half.reshape(-1).astype(f),
+                    omni_smooth=smooth.reshape(-1).astype(f))
     if kind == "oriented":
         flat = dict(ori_pos=pos.reshape(-1, 3).astype(f), ori_normal=nrm.reshape(-1, 3).astype(f),
                     ori_I=I.reshape(-1, 3).astype(f), ori_clamp=clampv.reshape(-1).astype(f))
