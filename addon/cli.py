@@ -52,6 +52,39 @@ def _non_negative_int(text):
     return v
 
 
+def _auto_or(parse):
+    """'auto', or a value `parse` accepts."""
+    def parse_auto(text):
+        return "auto" if text.strip().lower() == "auto" else parse(text)
+    return parse_auto
+
+
+def _non_negative_float(text):
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number or auto, got {text!r}") from None
+    if not v >= 0:
+        raise argparse.ArgumentTypeError(f"must be 0 or more, got {text}")
+    return v
+
+
+def _share(text):
+    v = _non_negative_float(text)
+    if not v < 1:
+        raise argparse.ArgumentTypeError(f"must be in [0, 1), got {text}")
+    return v
+
+
+# flag → (the scene.manylights property, its automatic switch or None)
+SCENE_FLAGS = {"threshold": ("threshold", None), "max_cut": ("max_cut", None),
+               "lights": ("light_budget", "use_auto_lights"), "bounces": ("bounces", None),
+               "indirect_share": ("indirect_fraction", "use_auto_indirect_fraction"),
+               "clamp": ("clamp", "use_auto_clamp"), "compensation": ("compensation", "use_auto_compensation"),
+               "rows": ("rows", None), "columns": ("columns", None), "samples": ("samples", None),
+               "seed": ("seed", None)}
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # one line, exit code 2
         sys.stderr.write(f"manylights: error: {message}\n")
@@ -59,16 +92,23 @@ class _Parser(argparse.ArgumentParser):
 
 
 def parser() -> argparse.ArgumentParser:
+    from manylights import METHODS  # the core only (no Blender): which methods exist
+    methods = ", ".join(["auto", *METHODS])
     p = _Parser(prog="manylights", description="Render .blend files with Many Lights.")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     r = sub.add_parser("render", help="render a .blend file to a multilayer EXR")
     r.add_argument("scene", help="the .blend file")
     r.add_argument("-o", "--output", help="output EXR (default: SCENE.exr beside the .blend)")
-    r.add_argument("--method", help="brute, lightcuts, mdlc or mrcs (those the core provides)")
+    r.add_argument("--method", help=f"one of: {methods} (auto: the scene's best, today lightcuts)")
     r.add_argument("--threshold", type=_positive(float), help="lightcuts error threshold (default 0.02)")
     r.add_argument("--max-cut", type=_positive(int), help="lightcuts maximum cut size (default 1000)")
-    r.add_argument("--lights", type=_positive(int), help="total point-light budget")
+    r.add_argument("--lights", type=_auto_or(_positive(int)), help="total point-light budget, or auto")
     r.add_argument("--bounces", type=_non_negative_int, help="indirect diffuse bounces (0 = direct only)")
+    r.add_argument("--indirect-share", type=_auto_or(_share), help="share of the budget for VPLs, or auto")
+    r.add_argument("--clamp", type=_auto_or(_non_negative_float),
+                   help="largest cos/d² (1/m²) of one VPL (0 = off), or auto")
+    r.add_argument("--compensation", type=_auto_or(_non_negative_int),
+                   help="bias compensation rays per pixel (0 = off), or auto")
     r.add_argument("--rows", type=_positive(int), help="MRCS rows")
     r.add_argument("--columns", type=_positive(int), help="MRCS columns")
     r.add_argument("--samples", type=_positive(int), help="gather samples per pixel")
@@ -100,14 +140,12 @@ def _progress_bar():
 def _apply(scene, args, core):
     s = scene.manylights
     if args.method is not None:
-        if args.method not in core.METHODS:
-            raise UserError(f"method {args.method!r} is not available (available: {', '.join(core.METHODS)})")
         s.method = args.method
-    for flag, prop in (("threshold", "threshold"), ("max_cut", "max_cut"), ("lights", "light_budget"),
-                       ("bounces", "bounces"), ("rows", "rows"), ("columns", "columns"),
-                       ("samples", "samples"), ("seed", "seed")):
+    for flag, (prop, auto) in SCENE_FLAGS.items():
         value = getattr(args, flag)
-        if value is not None:
+        if auto is not None and value is not None:
+            setattr(s, auto, value == "auto")
+        if value is not None and value != "auto":
             try:
                 setattr(s, prop, value)
             except (TypeError, ValueError, OverflowError) as exc:
@@ -148,9 +186,13 @@ def run(args) -> int:
     out = os.path.abspath(args.output or os.path.splitext(path)[0] + ".exr")
     if not os.path.isdir(os.path.dirname(out)):
         raise UserError(f"the output folder {os.path.dirname(out)} does not exist")
+    for target in (out, args.stats, args.preview):  # checked now, not after the render
+        if target and not os.access(os.path.dirname(os.path.abspath(target)) or ".", os.W_OK):
+            raise UserError(f"cannot write {target}: its folder is not writable")
     import manylights
-    if args.method is not None and args.method not in manylights.METHODS:
-        raise UserError(f"method {args.method!r} is not available (available: {', '.join(manylights.METHODS)})")
+    if args.method is not None and args.method not in ("auto", *manylights.METHODS):
+        known = ", ".join(["auto", *manylights.METHODS])
+        raise UserError(f"method {args.method!r} is not available (available: {known})")
 
     with _quiet_stdout():  # newer Blenders log their colour management set-up on import
         import bpy  # noqa: F401  (slow: load Blender only for valid input)
@@ -207,9 +249,11 @@ def run(args) -> int:
     if args.stats:
         with open(args.stats, "w") as f:
             json.dump(st, f, indent=2)
+    chosen = st.get("automatic") or {}
+    auto = ("; automatic: " + ", ".join(f"{k} {v}" for k, v in chosen.items())) if chosen else ""
     print(f"manylights: {os.path.basename(path)} {st['width']}x{st['height']} {st['method']}: "
           f"{st['lights']} lights, {st['shadow_rays'] / 1e6:.2f}M shadow rays, mean cut {st['mean_cut_size']:.0f}, "
-          f"{st['seconds']:.2f} s -> {out}")
+          f"{st['seconds']:.2f} s{auto} -> {out}")
     return 0
 
 

@@ -9,7 +9,7 @@ import numpy as np
 import manylights
 
 from . import export
-from .properties import core_settings
+from .properties import core_settings, last_choice
 
 ENGINE = "MANYLIGHTS"
 AOVS = (("CutSize", 1, "X"), ("Error", 1, "X"))
@@ -71,7 +71,8 @@ class ManyLightsRenderEngine(bpy.types.RenderEngine):
         Hooks.last_warnings = list(frame.stats["warnings"])
         Hooks.last_frame = frame
         st = frame.stats
-        self.update_stats("", f"Many Lights | {st['method']} | {st['lights']} lights | {st['seconds']:.2f} s")
+        last_choice[scene.name] = dict(st.get("automatic", {}))
+        self.update_stats("", f"Many Lights | {st['method']} | {st['lights']:,} lights | {st['seconds']:.2f} s")
 
     def _cancelled(self) -> bool:
         return Hooks.cancel or self.test_break()

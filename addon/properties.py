@@ -1,10 +1,13 @@
-"""Scene settings, stored in `scene.manylights`."""
+"""Scene settings, stored in `scene.manylights`. Method, light budget, indirect share, clamp
+and bias compensation are automatic unless the user sets them (`manylights.auto`): each has a
+`use_auto_*` switch, on by default, and the values last chosen are shown in the panel."""
 import bpy
-from bpy.props import EnumProperty, FloatProperty, IntProperty
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty
 
 import manylights
 
 _LABELS = {
+    "auto": ("Automatic", "The method that serves this scene best (today: Lightcuts)"),
     "brute": ("Brute Force", "Every light at every pixel, one shadow ray each: the exact reference"),
     "lightcuts": ("Lightcuts", "Per-pixel cuts through a light tree, with an error bound"),
     "mdlc": ("Multidimensional Lightcuts", "Lightcuts over gather points and lights together"),
@@ -12,28 +15,60 @@ _LABELS = {
 }
 
 
+# Blender stores an enum by its number: fixed numbers keep the files saved before a method (or
+# Automatic) was added meaning what they meant.
+_NUMBERS = {"brute": 0, "lightcuts": 1, "mrcs": 2, "mdlc": 3, "auto": 9}
+
+
+def _manual(switch):
+    """Setting a value (in the panel or from Python) turns its Automatic switch off."""
+    def update(self, context):
+        if getattr(self, switch):
+            setattr(self, switch, False)
+    return update
+
+
+def is_auto(s, switch: str, value: str) -> bool:
+    """Whether a setting is automatic: its switch, where it was ever set; in a file saved before
+    the switch existed, automatic unless the value itself was set."""
+    return getattr(s, switch) if s.is_property_set(switch) else not s.is_property_set(value)
+
+
 def method_items():
-    """Only the methods the core provides."""
-    return [(m, *_LABELS.get(m, (m, m)), i) for i, m in enumerate(manylights.METHODS)]
+    """Automatic, then only the methods the core provides."""
+    return [(m, *_LABELS.get(m, (m, m)), _NUMBERS.get(m, 10 + i)) for i, m in enumerate(["auto", *manylights.METHODS])]
 
 
 class ManyLightsSettings(bpy.types.PropertyGroup):
-    method: EnumProperty(name="Method", items=method_items(), default=0)
+    method: EnumProperty(name="Method", items=method_items(), default="auto")
     threshold: FloatProperty(name="Error Threshold", default=0.02, min=1e-4, max=1.0, precision=3,
                              description="Lightcuts: refine a cluster while its error bound exceeds this "
                                          "fraction of the pixel's estimate")
     max_cut: IntProperty(name="Max Cut Size", default=1000, min=1, max=100000,
                          description="Lightcuts: the most clusters evaluated per pixel")
-    light_budget: IntProperty(name="Light Budget", default=10000, min=1, max=10_000_000,
-                              description="Total number of point lights the scene's lights are turned into")
+    use_auto_lights: BoolProperty(name="Automatic Light Budget", default=True,
+                                  description="Choose the light budget from the scene and the method")
+    light_budget: IntProperty(name="Light Budget", default=300_000, min=1, max=100_000_000,
+                              description="Total number of point lights the scene's lights are turned into",
+                              update=_manual("use_auto_lights"))
     bounces: IntProperty(name="Indirect Bounces", default=-1, min=-1, max=64,
                          description="Diffuse bounces of indirect light; -1 uses the scene's Light Paths setting")
+    use_auto_indirect_fraction: BoolProperty(name="Automatic Indirect Share", default=True,
+                                             description="Choose the share of VPLs from the scene")
     indirect_fraction: FloatProperty(name="Indirect Share", default=0.8, min=0.0, max=0.95, subtype="FACTOR",
-                                     description="Share of the light budget spent on indirect-light VPLs")
+                                     description="Share of the light budget spent on indirect-light VPLs",
+                                     update=_manual("use_auto_indirect_fraction"))
+    use_auto_clamp: BoolProperty(name="Automatic Clamp", default=True,
+                                 description="Clamp each VPL relative to the light the VPLs carry (off for "
+                                             "brute force)")
     clamp: FloatProperty(name="Clamp", default=0.0, min=0.0,
-                         description="Largest cos/d² (1/m²) a VPL may contribute, against splotches (0 = off)")
+                         description="Largest cos/d² (1/m²) a VPL may contribute, against splotches (0 = off)",
+                         update=_manual("use_auto_clamp"))
+    use_auto_compensation: BoolProperty(name="Automatic Bias Compensation", default=True,
+                                        description="Compensate the clamp only where it removes a visible share")
     compensation: IntProperty(name="Bias Compensation", default=0, min=0, max=64,
-                              description="Rays per pixel that restore the energy clamping removes (0 = off)")
+                              description="Rays per pixel that restore the energy clamping removes (0 = off)",
+                              update=_manual("use_auto_compensation"))
     rows: IntProperty(name="Rows", default=300, min=1, description="MRCS: sampled pixels (rows)")
     columns: IntProperty(name="Columns", default=900, min=1, description="MRCS: rendered light clusters (columns)")
     samples: IntProperty(name="Gather Samples", default=1, min=1, max=4096, description="Eye samples per pixel")
@@ -54,10 +89,17 @@ def core_settings(scene) -> manylights.Settings:
     r = scene.render
     threads = r.threads if r.threads_mode == "FIXED" else 0
     return manylights.Settings(
-        method=s.method, threshold=s.threshold, max_cut=s.max_cut, lights=s.light_budget,
-        bounces=s.bounces if s.bounces >= 0 else scene_bounces(scene), indirect_fraction=s.indirect_fraction,
-        clamp=s.clamp, compensation=s.compensation, rows=s.rows,
+        method=s.method, threshold=s.threshold, max_cut=s.max_cut,
+        lights=None if is_auto(s, "use_auto_lights", "light_budget") else s.light_budget,
+        bounces=s.bounces if s.bounces >= 0 else scene_bounces(scene),
+        indirect_fraction=None if is_auto(s, "use_auto_indirect_fraction", "indirect_fraction") else s.indirect_fraction,
+        clamp=None if is_auto(s, "use_auto_clamp", "clamp") else s.clamp,
+        compensation=None if is_auto(s, "use_auto_compensation", "compensation") else s.compensation, rows=s.rows,
         columns=s.columns, samples=s.samples, seed=s.seed, threads=threads)
+
+
+# What the automatic mode chose in the last render of each scene (by name), for the panel.
+last_choice: dict[str, dict] = {}
 
 
 classes = (ManyLightsSettings,)

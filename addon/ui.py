@@ -1,6 +1,8 @@
 """Render-properties panels, shown only when Many Lights is the render engine."""
 import bpy
 
+from .properties import last_choice
+
 ENGINE = "MANYLIGHTS"
 # Blender's own panels that make sense for this engine (output, dimensions, colour management,
 # light and camera data, material and world surfaces); we add our engine to them and take it away.
@@ -29,12 +31,43 @@ class RENDER_PT_manylights(_Panel, bpy.types.Panel):
         layout = self.layout
         layout.use_property_split = True
         layout.prop(s, "method")
-        layout.prop(s, "light_budget")
+        _auto_row(layout, s, "use_auto_lights", "light_budget")
         layout.prop(s, "bounces")
-        layout.prop(s, "indirect_fraction")
-        layout.prop(s, "clamp")
-        layout.prop(s, "compensation")
+        _auto_row(layout, s, "use_auto_indirect_fraction", "indirect_fraction")
+        _auto_row(layout, s, "use_auto_clamp", "clamp")
+        _auto_row(layout, s, "use_auto_compensation", "compensation")
         layout.prop(s, "seed")
+        chosen = last_choice.get(context.scene.name)
+        if chosen:
+            box = layout.box()
+            box.label(text="Chosen in the last render:")
+            for text in chosen_lines(chosen):
+                box.label(text=text)
+
+
+_NAMES = {"method": "Method", "lights": "Light Budget", "indirect_fraction": "Indirect Share",
+          "clamp": "Clamp", "compensation": "Bias Compensation"}
+
+
+def chosen_lines(chosen: dict) -> list[str]:
+    """'Light Budget: 300,000' and the like, for what the automatic mode chose."""
+    out = []
+    for key, value in chosen.items():
+        if isinstance(value, float):
+            value = f"{value:.3g}"
+        elif isinstance(value, int):
+            value = f"{value:,}"
+        out.append(f"{_NAMES.get(key, key)}: {value}")
+    return out
+
+
+def _auto_row(layout, s, auto_prop, prop):
+    """The value, greyed out while its Automatic switch is on."""
+    row = layout.row(align=True)
+    sub = row.row(align=True)
+    sub.active = not getattr(s, auto_prop)
+    sub.prop(s, prop)
+    row.prop(s, auto_prop, text="", icon="AUTO")
 
 
 class RENDER_PT_manylights_lightcuts(_Panel, bpy.types.Panel):
@@ -43,7 +76,7 @@ class RENDER_PT_manylights_lightcuts(_Panel, bpy.types.Panel):
 
     @classmethod
     def poll(cls, context):
-        return super().poll(context) and context.scene.manylights.method in {"lightcuts", "mdlc"}
+        return super().poll(context) and context.scene.manylights.method in {"auto", "lightcuts", "mdlc"}
 
     def draw(self, context):
         s = context.scene.manylights

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field, asdict
 
 import numpy as np
 
-from . import brute, lightcuts, mrcs, sampling, vpl
+from . import auto, brute, lightcuts, memory, mrcs, sampling, vpl, workers
 from .camera import eye_rays, shade_hits
 from .frame import Frame
 from .lights import build_light_set, light_key, LightSet
@@ -22,6 +22,10 @@ from .scene import Scene
 from .tracer import Tracer, default_threads
 
 METHODS = {"brute": brute.integrate, "lightcuts": lightcuts.integrate, "mrcs": mrcs.integrate}
+# per-render data an integrator builds on first use (Context.cache), by name: worker processes
+# build it before their first tile
+CACHES = {"forest": lambda ctx: (lambda: lightcuts.Forest(ctx.lights, ctx.settings.seed, ctx.pool,
+                                                           lightcuts.CENTROID))}
 
 
 class RenderError(Exception):
@@ -33,26 +37,30 @@ Cancelled = brute.Cancelled
 
 @dataclass
 class Settings:
-    method: str = "brute"
+    """What a render is asked to do. None (and method "auto") = chosen by `auto.resolve` from
+    the scene; the stats say what was chosen."""
+
+    method: str = "auto"
     threshold: float = 0.02  # lightcuts' relative error threshold ε
     max_cut: int = 1000
-    lights: int = 10000  # the total point-light budget
+    lights: int | None = None  # the total point-light budget
     bounces: int = 0  # indirect diffuse bounces (0 = direct light only)
-    indirect_fraction: float = 0.8  # share of the light budget spent on indirect VPLs
-    clamp: float = 0.0  # VPL clamp: the most cos φ/d² (1/m²) a VPL may give, 0 = off
-    compensation: int = 0  # bias compensation samples per pixel for clamped VPLs (0 = off)
+    indirect_fraction: float | None = None  # share of the light budget spent on indirect VPLs
+    clamp: float | None = None  # VPL clamp: the most cos φ/d² (1/m²) a VPL may give, 0 = off
+    compensation: int | None = None  # bias compensation samples per pixel for clamped VPLs (0 = off)
     rows: int = 300  # MRCS
     columns: int = 900  # MRCS
     samples: int = 1  # gather samples per pixel
     seed: int = 0
     threads: int = 0  # 0 = every core
+    processes: bool | None = None  # tiles in worker processes (None: when the render is large enough)
     tile_size: int = 64
 
     def validate(self) -> "Settings":
-        if self.method not in METHODS:
-            known = ", ".join(sorted(METHODS))
+        if self.method not in METHODS and self.method != "auto":
+            known = ", ".join(["auto"] + sorted(METHODS))
             raise RenderError(f"method {self.method!r} is not available (available: {known})")
-        if not self.lights >= 1:
+        if self.lights is not None and not self.lights >= 1:
             raise RenderError(f"the light budget must be at least 1, got {self.lights}")
         if not (self.threshold > 0):
             raise RenderError(f"the error threshold must be positive, got {self.threshold}")
@@ -62,9 +70,9 @@ class Settings:
             raise RenderError(f"the maximum cut size must be at least 1, got {self.max_cut}")
         if self.bounces < 0:
             raise RenderError(f"bounces must be 0 or more, got {self.bounces}")
-        if not 0 <= self.indirect_fraction < 1:
+        if self.indirect_fraction is not None and not 0 <= self.indirect_fraction < 1:
             raise RenderError(f"the indirect fraction must be in [0, 1), got {self.indirect_fraction}")
-        if self.clamp < 0 or self.compensation < 0:
+        if (self.clamp or 0) < 0 or (self.compensation or 0) < 0:
             raise RenderError("clamp and compensation samples must be 0 or more")
         if self.tile_size < 1:
             raise RenderError(f"the tile size must be at least 1, got {self.tile_size}")
@@ -86,6 +94,7 @@ class Context:
     threads: int = 1
     stats: dict = field(default_factory=dict)
     _cache: dict = field(default_factory=dict)
+    n_vpl: int = 0  # how many of the lights are VPLs (compensation applies to them)
     tile_pixels: np.ndarray | None = None  # full-frame pixel index of each pixel of the current tile
     sample: int = 0  # which of the pixel's gather samples is being rendered
 
@@ -111,18 +120,26 @@ class Context:
         return list(self.pool.map(fn, items))
 
 
-def make_lights(scene, settings, tracer, table):
+def make_lights(scene, settings, tracer, table, chosen=None):
     """Direct point lights, plus indirect VPLs when bounces > 0: the budget split between them
-    by `indirect_fraction`. Seeded by (seed, the scene's content), never by frame or tile."""
+    by `indirect_fraction` (when that is automatic, the VPLs also take what exact direct lights
+    leave of their share), then the clamp (`auto.resolve_clamp`). Seeded by (seed, the scene's
+    content), never by frame or tile. Returns (lights, VPL count, the settings resolved)."""
+    chosen = {} if chosen is None else chosen
     budget = settings.lights
     n_ind = int(round(budget * settings.indirect_fraction)) if settings.bounces > 0 else 0
     direct = build_light_set(scene, max(1, budget - n_ind), settings.seed)
-    if n_ind == 0:
-        return direct, 0
-    vpls = vpl.build(scene, tracer, table, n_ind, settings.bounces, settings.seed, light_key(scene))
+    if n_ind and "indirect_fraction" in chosen and len(direct) < budget - n_ind:
+        n_ind = budget - len(direct)
+    vpls = LightSet()
+    if n_ind:
+        vpls = vpl.build(scene, tracer, table, n_ind, settings.bounces, settings.seed, light_key(scene))
+    settings = auto.resolve_clamp(scene, settings, len(vpls), chosen)
+    if len(vpls) == 0:
+        return direct, 0, settings
     if settings.clamp > 0:
         vpls.ori_clamp = np.full(len(vpls.ori_I), settings.clamp, np.float32)
-    return LightSet.concat([direct, vpls]), len(vpls)
+    return LightSet.concat([direct, vpls]), len(vpls), settings
 
 
 def compensate(points, pixel_ids, ctx):
@@ -196,6 +213,53 @@ def _tiles(x0, y0, x1, y1, size):
             yield tx, ty, min(tx + size, x1), min(ty + size, y1)
 
 
+def render_tile(ctx, tile):
+    """One tile (x0, y0, x1, y1) of full-frame pixels: rgb (h, w, 3) float32, alpha, cut size and
+    error (h, w), the shadow rays cast and the count of pixels that were not finite (set to 0).
+    Runs in the render's process or in a worker process (`workers.py`): it depends on nothing
+    but the context and the tile, so the image does not depend on which runs it."""
+    scene, settings, tracer = ctx.scene, ctx.settings, ctx.tracer
+    tx0, ty0, tx1, ty1 = tile
+    ys, xs = np.mgrid[ty0:ty1, tx0:tx1]
+    xs, ys = xs.ravel(), ys.ravel()
+    ctx.tile_pixels = ys * scene.width + xs
+    rgb = np.zeros((len(xs), 3), np.float64)
+    cut = np.zeros(len(xs), np.float64)
+    err = np.zeros(len(xs), np.float64)
+    coverage = np.zeros(len(xs), np.float64)
+    rays = 0
+    for sample, (jitter, lens) in enumerate(_eye_samples(scene, settings, ctx.tile_pixels)):
+        ctx.sample = sample
+        o, d, far = eye_rays(scene.camera, scene.width, scene.height, xs, ys, jitter, lens)
+        prim, dist, u, v = tracer.intersect(o, d, far)
+        hit, pts = shade_hits(scene, prim, u, v, o, d, dist)
+        part = np.zeros((len(xs), 3), np.float64)
+        # What the camera sees directly: emitting surfaces, and the world where rays miss.
+        part[pts.pixel] += ctx.materials.emission[pts.material]
+        if not scene.world.transparent and not scene.world.is_black:
+            part[~hit] += scene.world.radiance(d[~hit])
+        if len(pts):
+            c, cs, e, r = METHODS[settings.method](pts, ctx)
+            if settings.compensation and settings.clamp > 0 and ctx.n_vpl:
+                comp, r2 = compensate(pts, ctx.tile_pixels, ctx)
+                c = c + comp
+                r += r2
+            np.add.at(part, pts.pixel, c * pts.weight[:, None])
+            np.add.at(cut, pts.pixel, cs)
+            np.add.at(err, pts.pixel, e)
+            rays += r
+        rgb += part
+        coverage += hit | (not scene.world.transparent)
+    n = settings.samples
+    rgb, cut, err = rgb / n, cut / n, err / n
+    bad = ~np.all(np.isfinite(rgb), axis=1)
+    if np.any(bad):
+        rgb[bad] = 0.0
+    h, w = ty1 - ty0, tx1 - tx0
+    return (rgb.reshape(h, w, 3).astype(np.float32), (coverage / n).reshape(h, w).astype(np.float32),
+            cut.reshape(h, w).astype(np.float32), err.reshape(h, w).astype(np.float32), int(rays), int(bad.sum()))
+
+
 def render(scene: Scene, settings: Settings | None = None, progress=None, cancelled=None) -> Frame:
     """Render the scene (or its border region).
 
@@ -209,74 +273,97 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
         raise RenderError("the scene has no camera: add one and make it the scene's active camera")
     if scene.width < 1 or scene.height < 1:
         raise RenderError(f"the resolution {scene.width}×{scene.height} has no pixels")
+    settings, chosen = auto.resolve(scene, settings)
+    need, have = memory.estimate(scene, settings, settings.threads or default_threads()), memory.available()
+    if have and need > memory.SHARE * have:
+        raise RenderError(f"{settings.method} with {settings.lights:,} lights at {scene.width}×{scene.height} "
+                          f"would need about {need / 2**30:.1f} GiB of memory, and {have / 2**30:.1f} GiB "
+                          "are free: lower the light budget (or the resolution, or MRCS's rows)")
     t_start = time.perf_counter()
     warnings = list(scene.warnings)
     threads = settings.threads or default_threads()
-    tracer = Tracer(scene.vertices, scene.size, threads)
-    t_lights = time.perf_counter()
-    table = MaterialTable(scene.materials)
-    lights, n_vpl = make_lights(scene, settings, tracer, table)
-    t_lights = time.perf_counter() - t_lights
-    pool = ThreadPoolExecutor(threads) if threads > 1 else None
-    ctx = Context(scene, settings, tracer, lights, table, far=4 * scene.size, cancelled=cancelled, pool=pool,
-                  threads=threads)
     x0, y0, x1, y1 = scene.border or (0, 0, scene.width, scene.height)
     x0, y0 = max(0, x0), max(0, y0)
     x1, y1 = min(scene.width, x1), min(scene.height, y1)
     if x1 <= x0 or y1 <= y0:
         raise RenderError("the render border is empty")
-    frame = Frame.empty(x1 - x0, y1 - y0, (x0, y0))
-    integrate = METHODS[settings.method]
     tiles = list(_tiles(x0, y0, x1, y1, settings.tile_size))
-    rays = 0
+    procs = None
+    if workers.wanted(settings, threads, len(tiles), (x1 - x0) * (y1 - y0)):
+        try:  # started now: the interpreters load while the lights are made
+            procs = workers.Pool(min(threads, len(tiles)))
+        except OSError as exc:
+            warnings.append(f"worker processes could not start ({exc}): rendering on threads")
+    tracer = Tracer(scene.vertices, scene.size, threads)
+    pool = ThreadPoolExecutor(threads) if threads > 1 else None
     try:
-        for i, (tx0, ty0, tx1, ty1) in enumerate(tiles):
-            if cancelled():
-                raise Cancelled()
-            ys, xs = np.mgrid[ty0:ty1, tx0:tx1]
-            xs, ys = xs.ravel(), ys.ravel()
-            ctx.tile_pixels = ys * scene.width + xs
-            rgb = np.zeros((len(xs), 3), np.float64)
-            cut = np.zeros(len(xs), np.float64)
-            err = np.zeros(len(xs), np.float64)
-            coverage = np.zeros(len(xs), np.float64)
-            for sample, (jitter, lens) in enumerate(_eye_samples(scene, settings, ctx.tile_pixels)):
-                ctx.sample = sample
-                o, d, far = eye_rays(scene.camera, scene.width, scene.height, xs, ys, jitter, lens)
-                prim, dist, u, v = tracer.intersect(o, d, far)
-                hit, pts = shade_hits(scene, prim, u, v, o, d, dist)
-                part = np.zeros((len(xs), 3), np.float64)
-                # What the camera sees directly: emitting surfaces, and the world where rays miss.
-                part[pts.pixel] += ctx.materials.emission[pts.material]
-                if not scene.world.transparent and not scene.world.is_black:
-                    part[~hit] += scene.world.radiance(d[~hit])
-                if len(pts):
-                    c, cs, e, r = integrate(pts, ctx)
-                    if settings.compensation and settings.clamp > 0 and n_vpl:
-                        comp, r2 = compensate(pts, ctx.tile_pixels, ctx)
-                        c = c + comp
-                        r += r2
-                    np.add.at(part, pts.pixel, c * pts.weight[:, None])
-                    np.add.at(cut, pts.pixel, cs)
-                    np.add.at(err, pts.pixel, e)
-                    rays += r
-                rgb += part
-                coverage += hit | (not scene.world.transparent)
-            n_samples = settings.samples
-            rgb, cut, err = rgb / n_samples, cut / n_samples, err / n_samples
-            alpha = coverage / n_samples
-            sy, sx = slice(ty0 - y0, ty1 - y0), slice(tx0 - x0, tx1 - x0)
-            h, w = ty1 - ty0, tx1 - tx0
-            frame.rgb[sy, sx] = np.nan_to_num(rgb, nan=0.0, posinf=0.0, neginf=0.0).reshape(h, w, 3)
-            frame.alpha[sy, sx] = alpha.reshape(h, w)
-            frame.cut_size[sy, sx] = cut.reshape(h, w)
-            frame.error[sy, sx] = err.reshape(h, w)
-            if progress is not None:
-                progress((i + 1) / len(tiles), (tx0, ty0, tx1, ty1), frame)
-    finally:
+        t_lights = time.perf_counter()
+        table = MaterialTable(scene.materials)
+        lights, n_vpl, settings = make_lights(scene, settings, tracer, table, chosen)
+        t_lights = time.perf_counter() - t_lights
+        ctx = Context(scene, settings, tracer, lights, table, far=4 * scene.size, cancelled=cancelled, pool=pool,
+                      threads=threads, n_vpl=n_vpl)
+        rays = 0
+        if procs is not None:
+            if settings.method == "mrcs" and len(lights):  # its clusters, once, on every core here
+                rays += ctx.cache("mrcs", lambda: mrcs.prepare(ctx)).pop("row_rays", 0)
+            scalable = settings.method == "lightcuts" or (settings.method == "mrcs" and settings.compensation)
+            try:
+                procs.init({"scene": scene, "settings": settings, "lights": lights, "n_vpl": n_vpl,
+                            "cache": dict(ctx._cache), "build": ["forest"] if scalable and len(lights) else []})
+            except workers.WorkerError as exc:
+                warnings.append(f"worker processes did not start, rendering on threads: {exc}")
+                procs.close()
+                procs = None
+    except BaseException:
+        if procs is not None:
+            procs.close()
         if pool is not None:
             pool.shutdown(wait=True)
         tracer.close()
+        raise
+    frame = Frame.empty(x1 - x0, y1 - y0, (x0, y0))
+    done = 0
+
+    def land(tile, result):
+        nonlocal rays, done
+        tx0, ty0, tx1, ty1 = tile
+        rgb, alpha, cut, err, r, nonfinite = result
+        sy, sx = slice(ty0 - y0, ty1 - y0), slice(tx0 - x0, tx1 - x0)
+        frame.rgb[sy, sx], frame.alpha[sy, sx], frame.cut_size[sy, sx], frame.error[sy, sx] = rgb, alpha, cut, err
+        rays += r
+        nonfinite_pixels[0] += nonfinite
+        done += 1
+        if progress is not None:
+            progress(done / len(tiles), tile, frame)
+
+    nonfinite_pixels = [0]
+    try:
+        todo = tiles
+        if procs is not None:
+            try:
+                procs.run(tiles, land, cancelled)
+                ctx.stats.update(procs.stats)
+                todo = []
+            except workers.WorkerError as exc:
+                if not (exc.startup and done == 0):
+                    raise RenderError(str(exc)) from None
+                warnings.append(f"worker processes did not start, rendering on threads: {str(exc)[:300]}")
+                procs.close()
+                procs = None
+        for tile in todo:
+            if cancelled():
+                raise Cancelled()
+            land(tile, render_tile(ctx, tile))
+    finally:
+        if procs is not None:
+            procs.close()
+        if pool is not None:
+            pool.shutdown(wait=True)
+        tracer.close()
+    if nonfinite_pixels[0]:
+        warnings.append(f"{nonfinite_pixels[0]} pixels came out NaN or infinite and were set to black: "
+                        "please report the scene")
     seconds = time.perf_counter() - t_start
     npx = frame.width * frame.height
     frame.stats = {
@@ -286,7 +373,8 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
         "shadow_rays": int(rays), "shadow_rays_per_pixel": rays / max(npx, 1),
         "mean_cut_size": float(frame.cut_size.mean()) if npx else 0.0,
         "max_cut_size": float(frame.cut_size.max()) if npx else 0.0,
-        "triangles": scene.triangle_count, "threads": threads, "settings": asdict(settings), **ctx.stats,
+        "triangles": scene.triangle_count, "threads": threads, "processes": len(procs.procs) if procs else 0,
+        "settings": asdict(settings), "automatic": chosen, **ctx.stats,
         "warnings": warnings,
     }
     return frame

@@ -13,6 +13,7 @@ RHO = 0.5
 
 def render(scene, progress=None, cancelled=None, **kw):
     kw.setdefault("lights", 4096)
+    kw.setdefault("method", "brute")
     return ml.render(scene, ml.Settings(**kw), progress=progress, cancelled=cancelled)
 
 
@@ -155,10 +156,10 @@ def test_gather_samples_average_over_the_pixel():
     cam[2, 3] = 3.0
     camera = ml.Camera(matrix=cam, type="ORTHO", ortho_scale=2.0, clip_start=0.01, clip_end=100)
     s = ml.Scene(v, None, np.array([0, 0, 1, 1]), mats, camera, 16, 4)
-    one = ml.render(s, ml.Settings(lights=1)).rgb[..., 0]
-    many = ml.render(s, ml.Settings(lights=1, samples=64)).rgb[..., 0]
+    one = ml.render(s, ml.Settings(method="brute", lights=1)).rgb[..., 0]
+    many = ml.render(s, ml.Settings(method="brute", lights=1, samples=64)).rgb[..., 0]
     assert np.all(np.isin(one, [0.0, 1.0]))
     assert np.allclose(many[:, :7], 1) and np.allclose(many[:, 8:], 0)
     assert np.all(np.abs(many[:, 7] - 0.5) < 0.05), many[:, 7]
-    again = ml.render(s, ml.Settings(lights=1, samples=64, tile_size=3)).rgb[..., 0]
+    again = ml.render(s, ml.Settings(method="brute", lights=1, samples=64, tile_size=3)).rgb[..., 0]
     assert np.array_equal(many, again)

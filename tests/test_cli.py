@@ -26,7 +26,9 @@ def test_render_writes_exr_stats_and_one_summary_line(tmp_path, cornell_blend):
     r = run("render", cornell_blend, "-o", str(out), "--resolution", "40x30", "--lights", "100", "--bounces", "0",
             "--stats", str(stats), "--preview", str(png), "--seed", "3")
     assert r.returncode == 0, r.stderr
-    assert len(r.stdout.strip().splitlines()) == 1 and "cornell_box.blend 40x30 brute" in r.stdout
+    # the method is automatic (the file never set one), and the summary line says so
+    assert len(r.stdout.strip().splitlines()) == 1 and "cornell_box.blend 40x30 lightcuts" in r.stdout
+    assert "automatic: method lightcuts" in r.stdout and "lights 100" not in r.stdout.split("automatic")[1]
     assert "Traceback" not in r.stderr
     st = json.loads(stats.read_text())
     for key in ("method", "width", "height", "seconds", "lights", "shadow_rays", "mean_cut_size", "max_cut_size"):

@@ -234,6 +234,7 @@ def test_blender_command_line_equivalent_writes_the_exr(bpy, tmp_path, cornell_b
     scene.render.engine = "MANYLIGHTS"
     scene.render.resolution_x = scene.render.resolution_y = 32
     scene.manylights.light_budget, scene.manylights.bounces = 64, 0
+    scene.manylights.method = "brute"  # CutSize is then the light count
     if hasattr(scene.render.image_settings, "media_type"):
         scene.render.image_settings.media_type = "MULTI_LAYER_IMAGE"
     scene.render.image_settings.file_format = "OPEN_EXR_MULTILAYER"

@@ -52,7 +52,7 @@ def test_rotation_turns_the_lookup():
 def test_environment_over_an_open_plane_is_its_upper_hemisphere_irradiance():
     img = sky()
     s = plane_scene(world=ml.World(image=img))
-    f = ml.render(s, ml.Settings(lights=20000))
+    f = ml.render(s, ml.Settings(method="brute", lights=20000))
     # E = ∫_{upper hemisphere} L cos θ dω, integrated here on the map's own pixels
     h, w = img.shape[:2]
     elev = (0.5 - (np.arange(h) + 0.5) / h) * np.pi

@@ -37,6 +37,7 @@ def many_points_scene(n_lights=3000, width=48, height=48, seed=1, pillars=True):
 
 
 def compare(scene, **kw):
+    kw.setdefault("clamp", 0.0)  # the same lights for both (brute force is never clamped automatically)
     brute = ml.render(scene, ml.Settings(method="brute", **kw))
     lc = ml.render(scene, ml.Settings(method="lightcuts", **kw))
     assert brute.stats["lights"] == lc.stats["lights"]
@@ -141,8 +142,8 @@ def test_known_failure_cuts_grow_in_shadow():
     against a small estimate and the cut grows (the paper's known weak spot). Measured (32²,
     4000 lights, direct): median cut 83 where lit, 256 in the table's penumbra."""
     s = cornell_scene(32, 32)
-    y = ml.render(s, ml.Settings(method="brute", lights=4000)).rgb.astype(np.float64) @ LUMA
-    lc = ml.render(s, ml.Settings(method="lightcuts", lights=4000))
+    y = ml.render(s, ml.Settings(method="brute", lights=4000, clamp=0.0)).rgb.astype(np.float64) @ LUMA
+    lc = ml.render(s, ml.Settings(method="lightcuts", lights=4000, clamp=0.0))
     lit = y > 0.2 * np.median(y[y > 0])
     penumbra = (y > 0) & ~lit
     assert penumbra.sum() >= 8

@@ -13,7 +13,7 @@ from test_lightcuts import many_points_scene
 
 # VPLs clamped at 4 /m² (the GI configuration of test_accuracy_gi): unclamped VPL splotches are
 # the high-rank case MRCS is known to need many more columns for (measured: 6.5% RMSE at 900).
-GI = dict(lights=10000, bounces=1, clamp=4.0)
+GI = dict(lights=10000, bounces=1, clamp=4.0, compensation=0)
 
 
 def lum(frame):
@@ -63,7 +63,7 @@ def test_error_falls_as_columns_grow(cornell_brute):
 
 def test_unbiased_over_20_seeds_and_error_band():
     s = cornell_scene(32, 32)
-    kw = dict(lights=10000, bounces=1, clamp=4.0)
+    kw = dict(lights=10000, bounces=1, clamp=4.0, compensation=0)
     ref = lum(ml.render(s, ml.Settings(method="brute", **kw)))
     imgs, errs = [], []
     for f in range(20):
@@ -121,7 +121,7 @@ def test_known_failure_unclamped_vpls_is_reported_by_the_error_aov():
     3× target is not met on frame 1 (a calibration miss of the held-out-row estimate, not of
     the "it fails, and says so" assertion, which holds with room)."""
     s = cornell_scene(48, 48)
-    kw = dict(lights=10000, bounces=1, clamp=0.0)
+    kw = dict(lights=10000, bounces=1, clamp=0.0, compensation=0)
     ref = lum(ml.render(s, ml.Settings(method="brute", **kw)))
     for f in range(3):
         s.frame = f + 1

@@ -25,7 +25,7 @@ def furnace(albedo=0.5, emission=1.0, width=24, height=24):
 def test_furnace_converges_to_the_geometric_series():
     s = furnace()
     B = 4
-    f = ml.render(s, ml.Settings(lights=20000, bounces=B, indirect_fraction=0.75))
+    f = ml.render(s, ml.Settings(method="brute", lights=20000, bounces=B, indirect_fraction=0.75))
     # Seen: emission (1) + direct reflection (ρ) + B bounces of VPL light: Σ_{k=0}^{B+1} ρ^k.
     want = sum(0.5 ** k for k in range(B + 2))
     got = f.rgb.mean()
@@ -34,12 +34,12 @@ def test_furnace_converges_to_the_geometric_series():
 
 
 def test_no_bounces_no_vpls():
-    f = ml.render(cornell_scene(8, 8), ml.Settings(lights=500, bounces=0))
+    f = ml.render(cornell_scene(8, 8), ml.Settings(method="brute", lights=500, bounces=0))
     assert f.stats["vpls"] == 0 and f.stats["lights"] == 500
 
 
 def test_vpl_count_follows_the_budget_split():
-    f = ml.render(cornell_scene(8, 8), ml.Settings(lights=4000, bounces=3, indirect_fraction=0.5))
+    f = ml.render(cornell_scene(8, 8), ml.Settings(method="brute", lights=4000, bounces=3, indirect_fraction=0.5))
     assert abs(f.stats["vpls"] - 2000) < 200
     assert f.stats["lights_by_kind"]["oriented"] == f.stats["lights"]
 
@@ -57,11 +57,11 @@ def test_vpls_carry_flux_times_albedo_over_pi():
 
 def test_same_vpls_whatever_tiles_threads_or_frame():
     s = cornell_scene(40, 30)
-    a = ml.render(s, ml.Settings(lights=800, bounces=2, tile_size=64, threads=2))
-    b = ml.render(s, ml.Settings(lights=800, bounces=2, tile_size=9, threads=1))
+    a = ml.render(s, ml.Settings(method="brute", lights=800, bounces=2, tile_size=64, threads=2))
+    b = ml.render(s, ml.Settings(method="brute", lights=800, bounces=2, tile_size=9, threads=1))
     assert np.array_equal(a.rgb, b.rgb)
     s.frame = 7  # a still scene on another frame (a camera move) keeps its lights
-    c = ml.render(s, ml.Settings(lights=800, bounces=2))
+    c = ml.render(s, ml.Settings(method="brute", lights=800, bounces=2))
     assert np.array_equal(a.rgb, c.rgb)
     key = light_key(s)
     s.areas[0].power = s.areas[0].power * 2  # the scene changed: new lights
@@ -71,9 +71,9 @@ def test_same_vpls_whatever_tiles_threads_or_frame():
 def test_clamping_removes_energy_and_compensation_restores_it():
     s = cornell_scene(32, 32)
     base = dict(lights=3000, bounces=2)
-    plain = ml.render(s, ml.Settings(**base)).rgb.mean()
-    clamped = ml.render(s, ml.Settings(clamp=1.0, **base)).rgb.mean()
-    restored = ml.render(s, ml.Settings(clamp=1.0, compensation=8, **base)).rgb.mean()
+    plain = ml.render(s, ml.Settings(method="brute", **base)).rgb.mean()
+    clamped = ml.render(s, ml.Settings(method="brute", clamp=1.0, compensation=0, **base)).rgb.mean()
+    restored = ml.render(s, ml.Settings(method="brute", clamp=1.0, compensation=8, **base)).rgb.mean()
     assert clamped < plain * 0.98
     assert abs(restored - plain) < abs(clamped - plain) / 2
 
@@ -81,4 +81,4 @@ def test_clamping_removes_energy_and_compensation_restores_it():
 @pytest.mark.parametrize("bad", [{"indirect_fraction": 1.0}, {"clamp": -1}, {"compensation": -2}])
 def test_indirect_settings_are_validated(bad):
     with pytest.raises(ml.RenderError):
-        ml.render(cornell_scene(4, 4), ml.Settings(**bad))
+        ml.render(cornell_scene(4, 4), ml.Settings(method="brute", **bad))

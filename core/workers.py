@@ -1,0 +1,169 @@
+"""Worker processes: tiles rendered on every core.
+
+NumPy holds the GIL through most of a lightcut's bookkeeping (bincount, ufunc.at, fancy indexing),
+so threads gave lightcuts almost nothing. A render therefore runs its tiles in worker processes,
+one per thread it may use, each single-threaded: a fresh interpreter started with this Python
+(`sys.executable`, Blender's own inside Blender) and the parent's `sys.path`, so it imports the
+same `manylights`. Nothing of the caller's `__main__` is imported again (as multiprocessing's
+spawn would: a Blender script would run twice), and no process is forked from one whose Embree
+and TBB threads are running.
+
+The parent makes the lights (and, for MRCS, its clusters) once and sends them, with the scene
+and the settings, to every worker; each builds its own Embree scene and light trees (the same
+arrays from the same seeds), then renders the tiles it is given, one at a time, and sends back
+the pixels. A tile depends only on the context and its rectangle (`render.render_tile`), so the
+image does not depend on which worker renders what. Messages are pickles over the workers' stdin
+and stdout; one thread per worker waits on its pipe, so the parent's thread stays free for
+progress, tiles as they land, and cancellation (the workers are killed: a cancel is immediate).
+"""
+from __future__ import annotations
+
+import os
+import pickle
+import queue
+import subprocess
+import sys
+import threading
+
+MIN_PIXELS = 128 * 128  # below this, starting interpreters costs more than it gains
+START = "import manylights.workers as w; w.serve()"
+
+
+def wanted(settings, threads: int, tiles: int, pixels: int) -> bool:
+    if settings.processes is not None:
+        return bool(settings.processes) and threads > 1 and tiles > 1
+    return threads > 1 and tiles > 1 and pixels >= MIN_PIXELS
+
+
+class WorkerError(RuntimeError):
+    """A worker failed; `startup`: before any worker was ready (the render can go on in-process)."""
+
+    def __init__(self, message, startup=False):
+        super().__init__(message)
+        self.startup = startup
+
+
+class Pool:
+    """`n` worker processes; `start` them early (interpreters load while the parent makes the
+    lights), `init` them with the render's context, `run` the tiles."""
+
+    def __init__(self, n: int):
+        env = dict(os.environ)
+        env["PYTHONPATH"] = os.pathsep.join(p for p in sys.path if p)
+        env["OMP_NUM_THREADS"] = "1"  # one core each: the pool is the parallelism
+        self.procs = [subprocess.Popen([sys.executable, "-c", START], stdin=subprocess.PIPE,
+                                       stdout=subprocess.PIPE, env=env) for _ in range(n)]
+        self.inbox = queue.Queue()
+        self.readers = []
+        self.stats = {}
+        self.started = False  # a worker said it was ready
+
+    def _send(self, k, msg):
+        try:
+            self.procs[k].stdin.write(msg if isinstance(msg, bytes) else pickle.dumps(msg, protocol=5))
+            self.procs[k].stdin.flush()
+        except (BrokenPipeError, OSError) as exc:
+            raise WorkerError(f"a render worker stopped unexpectedly ({exc})", startup=not self.started) from None
+
+    def _read(self, k):
+        out = self.procs[k].stdout
+        try:
+            while True:
+                self.inbox.put((k, pickle.load(out)))
+        except (EOFError, OSError, pickle.UnpicklingError):
+            self.inbox.put((k, ("gone",)))
+
+    def init(self, payload: dict):
+        blob = pickle.dumps(("init", payload), protocol=5)
+        for k in range(len(self.procs)):
+            self._send(k, blob)
+            t = threading.Thread(target=self._read, args=(k,), daemon=True)
+            t.start()
+            self.readers.append(t)
+
+    def _next(self, cancelled):
+        while True:
+            if cancelled():
+                from .brute import Cancelled
+                raise Cancelled()
+            try:
+                return self.inbox.get(timeout=0.05)
+            except queue.Empty:
+                continue
+
+    def run(self, tiles, land, cancelled):
+        """Render `tiles`, calling land(tile, result) in this thread as each arrives; each worker
+        gets its first tile when it is ready, and its next when it returns one."""
+        todo = list(range(len(tiles)))[::-1]
+        busy = {}
+        while todo or busy:
+            k, msg = self._next(cancelled)
+            if msg[0] == "ready":
+                self.started = True
+                if not self.stats:
+                    self.stats = msg[1]
+            elif msg[0] == "done" and k in busy:
+                land(tiles[busy.pop(k)], msg[1])
+            else:
+                self._fail(msg)
+            if todo:
+                busy[k] = todo.pop()
+                self._send(k, ("tile", tiles[busy[k]]))
+
+    def _fail(self, msg):
+        if msg[0] == "error":
+            if msg[1] == "RenderError":
+                from .render import RenderError
+                raise RenderError(msg[2])
+            raise WorkerError(f"a render worker failed: {msg[2]}", startup=not self.started)
+        raise WorkerError("a render worker stopped unexpectedly (out of memory?)", startup=not self.started)
+
+    def close(self):
+        for p in self.procs:
+            if p.poll() is None:
+                p.kill()
+        for p in self.procs:
+            try:
+                p.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                pass
+            for f in (p.stdin, p.stdout):
+                try:
+                    f.close()
+                except OSError:
+                    pass
+
+
+def serve():
+    """A worker's life: build the context from the parent's message, then render tiles until
+    the pipe closes."""
+    inp, out = sys.stdin.buffer, sys.stdout.buffer
+    sys.stdout = sys.stderr  # anything printed must not mix with the replies
+
+    def reply(msg):
+        out.write(pickle.dumps(msg, protocol=5))
+        out.flush()
+    try:
+        import importlib
+        R = importlib.import_module(__package__ + ".render")  # the module (the package exports its function)
+        from .materials import MaterialTable
+        from .tracer import Tracer
+        kind, p = pickle.load(inp)
+        scene, settings, lights = p["scene"], p["settings"], p["lights"]
+        tracer = Tracer(scene.vertices, scene.size, 1)
+        ctx = R.Context(scene, settings, tracer, lights, MaterialTable(scene.materials), far=4 * scene.size,
+                        cancelled=lambda: False, pool=None, threads=1, n_vpl=p["n_vpl"])
+        ctx._cache.update(p["cache"])
+        for name in p["build"]:  # what the integrators would build on first use, built now
+            ctx.cache(name, R.CACHES[name](ctx))
+        reply(("ready", dict(ctx.stats)))
+        while True:
+            try:
+                kind, tile = pickle.load(inp)
+            except EOFError:
+                return
+            reply(("done", R.render_tile(ctx, tile)))
+    except Exception as exc:  # noqa: BLE001 - said to the parent, which reports it
+        import traceback
+        name = type(exc).__name__
+        reply(("error", name, str(exc) if name == "RenderError" else traceback.format_exc(limit=6)))
