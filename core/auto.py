@@ -5,22 +5,29 @@ a field the user set is kept as it is. `resolve` returns the settings the render
 choices it made (name → value), which the render reports in its stats, the command line's
 summary line and the Render Properties panel.
 
-- **method**: lightcuts. Its cost grows with the logarithm of the light count and its Error AOV
-  is a certificate; MRCS is faster where the image is a low-rank matrix, but nothing tells that
-  before rendering, and where it is not (many lights, each with its own shadows) its estimate
-  is noisy without saying so in a bound. Brute force is the reference, never chosen.
+- **method**: lightcuts, unless a pilot shows it degenerating: its cut is measured at
+  PILOT_PIXELS pixels (a jittered grid, with the render's own lights and trees, kept when
+  lightcuts is kept) and where the mean reaches PILOT_FULL of the maximum cut — light the bounds
+  cannot rule out but that is occluded, as the sun and sky outside a room lit through a window —
+  MRCS renders instead (with its own budget), as it pays for visibility per sampled row, not per
+  cluster. Lightcuts' cost grows with the logarithm of the light count and its Error AOV is a
+  certificate; brute force is the reference, never chosen.
 - **lights** (the total point-light budget): for lightcuts 300K with indirect light, 100K
   without (soft shadows of area lights, environment light); MRCS renders every light at each of
   its rows, so 100K and 30K; brute force 10K. Measured on the Cornell box (issue 15): lightcuts at
   300K lights unclamped reached 4.9% in less time than 10K lights clamped with compensation (6.7%).
 - **indirect share**: 0.8 of the budget for VPLs; when the scene's direct lights are exact (points
   without radius, suns without angle) they need fewer than their share, and VPLs take the rest.
-- **clamp**: a bound on one VPL's contribution relative to the light the VPLs carry — the
-  irradiance one VPL may give is at most CLAMP_RATIO times the mean irradiance of the whole VPL
-  set spread over the scene's surfaces, E_j ≤ CLAMP_RATIO · N Φ_j / A. As a bound on
-  cos φ cos θ / d² that is CLAMP_RATIO · π · N / A: it rises with the VPL count, so the clamped
-  region (d below √(A / (CLAMP_RATIO π N))) and the bias shrink as the budget grows, where a
-  fixed cos/d² clamp would keep its bias whatever the budget.
+- **clamp**: a bound on one VPL's contribution relative to the light the VPLs around it carry —
+  the irradiance one VPL j may give is at most CLAMP_RATIO times the flux density of the VPLs
+  near it, E_j ≤ CLAMP_RATIO · Φ_j n_j, with n_j the VPLs per m² there (`local_clamp`: groups
+  of GROUP VPLs consecutive in Morton order, their box's two largest extents as the area). As a
+  bound on cos φ / d² that is CLAMP_RATIO · π · n_j: it rises with the VPL count, so the clamped
+  region (d below 1 / √(CLAMP_RATIO π n_j), a fixed share of the VPLs' spacing) and the bias
+  shrink as the budget grows — a fixed cos/d² clamp keeps its bias whatever the budget — and
+  it follows the light where it is: a room lit through a window has dense VPLs on the sunlit
+  floor and sparse ones in its corners, and a scene-wide mean would clamp neither well. The
+  settings report the median of the VPLs' clamps.
 - **compensation**: rays that give back what the clamp removed, only where the clamped region is
   wider than COMPENSATE_ABOVE of the scene's size (at the automatic budgets it is a few mm in a
   room, below a pixel: the bias is not worth rays).
@@ -39,25 +46,32 @@ BUDGET = {  # (with indirect light, direct light only)
 }
 INDIRECT_SHARE = 0.8
 CLAMP_RATIO = 1.0
+GROUP = 16
 COMPENSATE_ABOVE = 0.01
 COMPENSATION_RAYS = 8
 DEFAULT_METHOD = "lightcuts"
+PILOT_PIXELS = 256
+PILOT_FULL = 0.5
 
 
-def surface_area(scene) -> float:
-    """One-sided area of the scene's triangles (m²)."""
-    if scene.triangle_count == 0:
-        return 0.0
-    v = np.asarray(scene.vertices, np.float64)
-    return float(0.5 * np.linalg.norm(np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]), axis=1).sum())
-
-
-def clamp_for(scene, n_vpl: int) -> float:
-    """The relative clamp as a cos/d² bound (1/m²) for n_vpl VPLs (0 when there are none)."""
-    area = surface_area(scene)
-    if n_vpl < 1 or area <= 0:
-        return 0.0
-    return CLAMP_RATIO * math.pi * n_vpl / area
+def local_clamp(pos: np.ndarray, ratio: float = None) -> np.ndarray:
+    """Per-VPL clamps (cos φ / d², 1/m²) from the local VPL density (see the module's note)."""
+    from .lighttree import morton_code
+    ratio = CLAMP_RATIO if ratio is None else ratio
+    n = len(pos)
+    if n == 0:
+        return np.zeros(0, np.float32)
+    p = np.asarray(pos, np.float64)
+    order = np.argsort(morton_code(p), kind="stable")
+    starts = np.arange(0, n, GROUP)
+    q = p[order]
+    ext = np.sort(np.maximum.reduceat(q, starts) - np.minimum.reduceat(q, starts), axis=1)
+    count = np.diff(np.append(starts, n))
+    floor = (1e-4 * max(float(np.ptp(p, axis=0).max()), 1e-6)) ** 2
+    density = count / np.maximum(ext[:, 2] * ext[:, 1], floor)
+    out = np.empty(n, np.float32)
+    out[order] = np.repeat(ratio * np.pi * density, count)
+    return out
 
 
 def clamp_radius(scene, clamp: float) -> float:
@@ -82,15 +96,46 @@ def resolve(scene, settings):
     return s, chosen
 
 
-def resolve_clamp(scene, settings, n_vpl: int, chosen: dict):
-    """Clamp and compensation, once the VPL count is known (render.make_lights). Brute force
-    is the exact sum over the lights: never clamped unless the user asks."""
+def resolve_clamp(scene, settings, vpl_pos, chosen: dict):
+    """Clamp and compensation, once the VPLs are known (render.make_lights): (settings, per-VPL
+    clamps or None for the settings' one). Brute force is the exact sum over the lights: never
+    clamped unless the user asks."""
     s = settings
+    per_vpl = None
     if s.clamp is None:
-        s = dataclasses.replace(s, clamp=0.0 if s.method == "brute" else round(clamp_for(scene, n_vpl), 6))
+        clamp = 0.0
+        if s.method != "brute" and len(vpl_pos):
+            per_vpl = local_clamp(vpl_pos)
+            clamp = round(float(np.median(per_vpl)), 3)
+        s = dataclasses.replace(s, clamp=clamp)
         chosen["clamp"] = s.clamp
     if s.compensation is None:
         wide = s.clamp > 0 and clamp_radius(scene, s.clamp) > COMPENSATE_ABOVE * scene.size
         s = dataclasses.replace(s, compensation=COMPENSATION_RAYS if wide else 0)
         chosen["compensation"] = s.compensation
+    return s, per_vpl
+
+
+def pilot_cut(ctx) -> float:
+    """Lightcuts' mean cut at PILOT_PIXELS pixels of the render (its forest stays cached)."""
+    from . import lightcuts, sampling
+    from .mrcs import _row_points
+    pts = _row_points(ctx, PILOT_PIXELS, sampling.rng(ctx.settings.seed, ctx.scene.frame, "auto/pilot"))
+    if len(pts) == 0:
+        return 0.0
+    forest = ctx.cache("forest", lambda: lightcuts.Forest(ctx.lights, ctx.settings.seed, ctx.pool,
+                                                          lightcuts.CENTROID))
+    _, size, _, _ = lightcuts.cut_points(ctx, pts, forest)
+    return float(size.mean())
+
+
+def fallback(settings, original, chosen: dict, method: str):
+    """The settings re-resolved for `method`: what was chosen for the first method is chosen
+    again (the user's own values stay)."""
+    s = dataclasses.replace(settings, method=method)
+    for name in ("lights", "indirect_fraction", "clamp", "compensation"):
+        if name in chosen:
+            setattr(s, name, getattr(original, name))
+            chosen.pop(name)
+    chosen["method"] = method
     return s

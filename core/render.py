@@ -134,10 +134,12 @@ def make_lights(scene, settings, tracer, table, chosen=None):
     vpls = LightSet()
     if n_ind:
         vpls = vpl.build(scene, tracer, table, n_ind, settings.bounces, settings.seed, light_key(scene))
-    settings = auto.resolve_clamp(scene, settings, len(vpls), chosen)
+    settings, per_vpl = auto.resolve_clamp(scene, settings, vpls.ori_pos, chosen)
     if len(vpls) == 0:
         return direct, 0, settings
-    if settings.clamp > 0:
+    if per_vpl is not None:
+        vpls.ori_clamp = per_vpl
+    elif settings.clamp > 0:
         vpls.ori_clamp = np.full(len(vpls.ori_I), settings.clamp, np.float32)
     return LightSet.concat([direct, vpls]), len(vpls), settings
 
@@ -273,6 +275,7 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
         raise RenderError("the scene has no camera: add one and make it the scene's active camera")
     if scene.width < 1 or scene.height < 1:
         raise RenderError(f"the resolution {scene.width}×{scene.height} has no pixels")
+    asked = settings
     settings, chosen = auto.resolve(scene, settings)
     need, have = memory.estimate(scene, settings, settings.threads or default_threads()), memory.available()
     if have and need > memory.SHARE * have:
@@ -300,9 +303,20 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
         t_lights = time.perf_counter()
         table = MaterialTable(scene.materials)
         lights, n_vpl, settings = make_lights(scene, settings, tracer, table, chosen)
-        t_lights = time.perf_counter() - t_lights
         ctx = Context(scene, settings, tracer, lights, table, far=4 * scene.size, cancelled=cancelled, pool=pool,
                       threads=threads, n_vpl=n_vpl)
+        if chosen.get("method") == "lightcuts" and len(lights):
+            cut = auto.pilot_cut(ctx)
+            if cut >= auto.PILOT_FULL * settings.max_cut:
+                settings = auto.fallback(settings, asked, chosen, "mrcs")
+                settings, more = auto.resolve(scene, settings)
+                chosen.update(more)
+                chosen["method_reason"] = (f"lightcuts' cut at {auto.PILOT_PIXELS} pilot pixels: {cut:.0f} "
+                                           f"of at most {settings.max_cut}")
+                lights, n_vpl, settings = make_lights(scene, settings, tracer, table, chosen)
+                ctx = Context(scene, settings, tracer, lights, table, far=4 * scene.size, cancelled=cancelled,
+                              pool=pool, threads=threads, n_vpl=n_vpl)
+        t_lights = time.perf_counter() - t_lights
         rays = 0
         if procs is not None:
             if settings.method == "mrcs" and len(lights):  # its clusters, once, on every core here
@@ -310,7 +324,8 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
             scalable = settings.method == "lightcuts" or (settings.method == "mrcs" and settings.compensation)
             try:
                 procs.init({"scene": scene, "settings": settings, "lights": lights, "n_vpl": n_vpl,
-                            "cache": dict(ctx._cache), "build": ["forest"] if scalable and len(lights) else []})
+                            "cache": {k: v for k, v in ctx._cache.items() if k != "forest"},  # rebuilt there
+                            "build": ["forest"] if scalable and len(lights) else []})
             except workers.WorkerError as exc:
                 warnings.append(f"worker processes did not start, rendering on threads: {exc}")
                 procs.close()

@@ -1,7 +1,8 @@
 """The automatic settings (core/auto.py): deterministic, reported, overridden by any explicit
 setting; the relative clamp; the memory guard."""
-import math
+import dataclasses
 
+import numpy as np
 import pytest
 
 import manylights as ml
@@ -37,24 +38,36 @@ def test_brute_force_is_never_clamped_automatically():
     assert st["automatic"]["clamp"] == 0.0 and st["automatic"]["compensation"] == 0
 
 
-def test_relative_clamp_rises_with_the_budget_so_its_region_shrinks():
-    """One VPL may give at most CLAMP_RATIO × the VPL set's mean irradiance: as a cos/d² bound
-    that grows ∝ N, and the clamped radius falls as 1/√N."""
-    scene = cornell_scene(8, 8)
-    area = auto.surface_area(scene)
-    assert area == pytest.approx(5 * 4 + 0.6 * 0.6)  # five walls of the box and the plate
-    c1, c4 = auto.clamp_for(scene, 10_000), auto.clamp_for(scene, 40_000)
-    assert c1 == pytest.approx(auto.CLAMP_RATIO * math.pi * 10_000 / area) and c4 == pytest.approx(4 * c1)
-    assert auto.clamp_radius(scene, c4) == pytest.approx(auto.clamp_radius(scene, c1) / 2)
-    assert auto.clamp_for(scene, 0) == 0.0
+def test_relative_clamp_follows_the_vpl_density_so_its_region_shrinks():
+    """One VPL may give at most CLAMP_RATIO × the flux density of the VPLs near it: as a cos/d²
+    bound that is ∝ the local VPL density, so it doubles when the VPLs do (the clamped radius
+    falls as 1/√N) and is higher where VPLs crowd (a sunlit patch) than where they are sparse."""
+    rng = np.random.default_rng(5)
+    plane = lambda n, side: np.column_stack([rng.random(n) * side, rng.random(n) * side, np.zeros(n)])  # noqa: E731
+    c1 = np.median(auto.local_clamp(plane(20_000, 2.0)))
+    c2 = np.median(auto.local_clamp(plane(40_000, 2.0)))
+    assert 1.7 < c2 / c1 < 2.3
+    # the density of 20 000 VPLs on 4 m² is 5 000 per m²: the bound is π·β·density up to the
+    # groups' boxes (a run of 16 in Morton order spans more than its share: measured 0.64×)
+    assert 0.4 <= c1 / (auto.CLAMP_RATIO * np.pi * 5000) < 1.5
+    mixed = np.concatenate([plane(10_000, 0.5), plane(10_000, 4.0) + [5, 0, 0]])
+    c = auto.local_clamp(mixed)
+    assert np.median(c[:10_000]) > 20 * np.median(c[10_000:])  # 64× denser there
+    assert auto.local_clamp(np.zeros((0, 3))).shape == (0,)
+    assert np.all(np.isfinite(auto.local_clamp(np.zeros((50, 3)))))  # coincident VPLs
 
 
 def test_compensation_only_where_the_clamped_region_is_wide():
     scene = cornell_scene(8, 8)
     s = ml.Settings(method="lightcuts", lights=1000, bounces=1, clamp=None, compensation=None)
-    few = auto.resolve_clamp(scene, s, 20, {})  # 20 VPLs: a clamp radius of a large share of the box
-    many = auto.resolve_clamp(scene, s, 300_000, {})
+    rng = np.random.default_rng(1)
+    wall = lambda n: np.column_stack([rng.random(n) * 2 - 1, np.ones(n), rng.random(n) * 2])  # noqa: E731
+    few, _ = auto.resolve_clamp(scene, s, wall(40), {})  # a clamp radius of a large share of the box
+    many, per_vpl = auto.resolve_clamp(scene, s, wall(300_000), {})
     assert few.compensation == auto.COMPENSATION_RAYS and many.compensation == 0
+    assert many.clamp == pytest.approx(np.median(per_vpl), rel=1e-3)
+    brute, none = auto.resolve_clamp(scene, dataclasses.replace(s, method="brute"), wall(100), {})
+    assert brute.clamp == 0 and none is None
 
 
 def test_memory_guard_refuses_an_absurd_budget_before_allocating():
