@@ -175,6 +175,20 @@ def _quiet_stdout():
         os.close(saved)
 
 
+def _check_writable(target):
+    """A file can be made in the target's folder (a probe, removed at once): so a finished render
+    is never lost to a path that cannot be written."""
+    import tempfile
+    folder = os.path.dirname(os.path.abspath(target))
+    if not os.path.isdir(folder):
+        raise UserError(f"the folder of {target} does not exist")
+    try:
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as exc:
+        raise UserError(f"cannot write {target}: its folder is not writable ({exc.strerror})") from None
+
+
 def run(args) -> int:
     path = os.path.abspath(args.scene)
     if not os.path.isfile(path):
@@ -187,8 +201,8 @@ def run(args) -> int:
     if not os.path.isdir(os.path.dirname(out)):
         raise UserError(f"the output folder {os.path.dirname(out)} does not exist")
     for target in (out, args.stats, args.preview):  # checked now, not after the render
-        if target and not os.access(os.path.dirname(os.path.abspath(target)) or ".", os.W_OK):
-            raise UserError(f"cannot write {target}: its folder is not writable")
+        if target:
+            _check_writable(target)
     import manylights
     if args.method is not None and args.method not in ("auto", *manylights.METHODS):
         known = ", ".join(["auto", *manylights.METHODS])
@@ -222,8 +236,11 @@ def run(args) -> int:
     try:
         with _quiet_stdout():
             bpy.ops.render.render()
-    except RuntimeError as exc:
-        raise UserError(str(exc).strip().splitlines()[-1]) from None
+    except RuntimeError as exc:  # the engine's report of a RenderError: bad input for this scene
+        line = str(exc).strip().splitlines()[-1]
+        for prefix in ("Error: ", "Many Lights: "):
+            line = line[len(prefix):] if line.startswith(prefix) else line
+        raise UserError(line) from None
     finally:
         signal.signal(signal.SIGINT, previous)
         engine.Hooks.progress = None

@@ -46,7 +46,7 @@ class RENDER_PT_manylights(_Panel, bpy.types.Panel):
 
 
 _NAMES = {"method": "Method", "lights": "Light Budget", "indirect_fraction": "Indirect Share",
-          "clamp": "Clamp", "compensation": "Bias Compensation"}
+          "clamp": "Clamp (median)", "compensation": "Bias Compensation", "method_reason": "Because"}
 
 
 def chosen_lines(chosen: dict) -> list[str]:

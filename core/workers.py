@@ -137,6 +137,8 @@ class Pool:
 def serve():
     """A worker's life: build the context from the parent's message, then render tiles until
     the pipe closes."""
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle: it stops us
     inp, out = sys.stdin.buffer, sys.stdout.buffer
     sys.stdout = sys.stderr  # anything printed must not mix with the replies
 

@@ -48,12 +48,48 @@ def test_render_writes_exr_stats_and_one_summary_line(tmp_path, cornell_blend):
     (["render", CORNELL, "--bounces", "-1"], "must be 0 or more"),
     (["render", CORNELL, "-o", "/no/such/dir/x.exr"], "does not exist"),
     (["render", __file__], "not a .blend file"),
+    (["render", CORNELL, "--clamp", "-1"], "must be 0 or more"),
+    (["render", CORNELL, "--indirect-share", "1.5"], "must be in [0, 1)"),
+    (["render", CORNELL, "--compensation", "lots"], "expected a whole number"),
+    (["render", CORNELL, "-o", "/proc/x.exr"], "not writable"),
 ])
 def test_bad_input_is_one_line_and_exit_code_2(args, message):
     r = run(*args)
     assert r.returncode == 2
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and message in lines[0] and lines[0].startswith("manylights: error:"), r.stderr
+
+
+def test_help_names_only_methods_that_exist():
+    import manylights
+    r = run("render", "--help")
+    assert r.returncode == 0 and "one of: auto, " + ", ".join(manylights.METHODS) in " ".join(r.stdout.split())
+    assert "mdlc" not in r.stdout or "mdlc" in manylights.METHODS
+
+
+def test_explicit_flags_win_over_the_automatic_mode(tmp_path, cornell_blend):
+    stats = tmp_path / "st.json"
+    r = run("render", cornell_blend, "-o", str(tmp_path / "x.exr"), "--resolution", "24x24", "--method", "mrcs",
+            "--lights", "2000", "--clamp", "4", "--compensation", "0", "--indirect-share", "0.5",
+            "--bounces", "1", "--stats", str(stats))
+    assert r.returncode == 0, r.stderr
+    st = json.loads(stats.read_text())
+    assert st["automatic"] == {} and st["method"] == "mrcs" and "automatic" not in r.stdout
+    assert (st["settings"]["clamp"], st["settings"]["compensation"], st["settings"]["indirect_fraction"]) == (4, 0, 0.5)
+    r = run("render", cornell_blend, "-o", str(tmp_path / "x.exr"), "--resolution", "24x24", "--lights", "auto",
+            "--clamp", "auto", "--bounces", "1", "--stats", str(stats))
+    st = json.loads(stats.read_text())
+    assert {"method", "lights", "clamp"} <= set(st["automatic"]), st["automatic"]
+    assert "automatic: method lightcuts" in r.stdout
+
+
+def test_a_budget_that_cannot_fit_is_refused_before_rendering(tmp_path, cornell_blend):
+    t0 = time.perf_counter()
+    r = run("render", cornell_blend, "-o", str(tmp_path / "x.exr"), "--resolution", "8x8", "--lights", "100000000")
+    assert r.returncode == 2 and "GiB of memory" in r.stderr and "Traceback" not in r.stderr, r.stderr
+    assert r.stderr.startswith("manylights: error: lightcuts with 100,000,000 lights")
+    assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "x.exr").exists()
+    assert time.perf_counter() - t0 < 60  # refused up front, not after allocating
 
 
 def test_scene_without_camera_is_refused(tmp_path, bpy):
@@ -66,7 +102,8 @@ def test_scene_without_camera_is_refused(tmp_path, bpy):
 
 def test_ctrl_c_cancels_cleanly(tmp_path, cornell_blend):
     p = subprocess.Popen(CLI + ["render", cornell_blend, "-o", str(tmp_path / "x.exr"), "--lights", "100000",
-                                "--bounces", "0"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                "--bounces", "0", "--method", "brute"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True,
                          cwd=ROOT)
     time.sleep(6)  # Blender loaded, render under way (it would take minutes)
     t0 = time.perf_counter()

@@ -1,0 +1,65 @@
+"""Worker processes (core/workers.py): the same image as one process, a clean fallback when they
+cannot start, a cancel that stops them, a worker's error said in one line."""
+import importlib
+import time
+
+import numpy as np
+import pytest
+
+import manylights as ml
+
+from scenes import cornell_scene
+
+workers = importlib.import_module("manylights.workers")
+
+
+@pytest.mark.parametrize("method", ["brute", "lightcuts", "mrcs"])
+def test_workers_render_the_same_image_as_one_process(method):
+    s = cornell_scene(48, 40)
+    kw = dict(method=method, lights=3000, bounces=1, tile_size=16, rows=40, columns=80)
+    one = ml.render(s, ml.Settings(threads=1, **kw))
+    many = ml.render(s, ml.Settings(threads=2, processes=True, **kw))
+    assert one.stats["processes"] == 0 and many.stats["processes"] == 2
+    for a, b in ((one.rgb, many.rgb), (one.cut_size, many.cut_size), (one.error, many.error)):
+        assert np.array_equal(a, b)
+    assert one.stats["shadow_rays"] == many.stats["shadow_rays"]
+
+
+def test_workers_that_cannot_start_leave_the_render_on_threads(monkeypatch):
+    monkeypatch.setattr(workers, "START", "import sys; sys.exit(3)")
+    s = cornell_scene(32, 32)
+    f = ml.render(s, ml.Settings(method="lightcuts", lights=500, threads=2, processes=True, tile_size=16))
+    ref = ml.render(s, ml.Settings(method="lightcuts", lights=500, threads=1, tile_size=16))
+    assert f.stats["processes"] == 0 and any("worker processes did not start" in w for w in f.stats["warnings"])
+    assert np.array_equal(f.rgb, ref.rgb)
+
+
+def test_cancel_stops_the_workers_at_once():
+    s = cornell_scene(96, 96)
+    t0 = time.perf_counter()
+    with pytest.raises(ml.Cancelled):
+        ml.render(s, ml.Settings(method="brute", lights=200_000, threads=2, processes=True, tile_size=16),
+                  cancelled=lambda: time.perf_counter() - t0 > 1.5)
+    assert time.perf_counter() - t0 < 6  # a full render here takes minutes
+
+
+DIES_ON_SECOND_TILE = """
+import importlib, os
+R = importlib.import_module("manylights.render")
+first, calls = R.render_tile, []
+def tile(ctx, t):
+    calls.append(t)
+    if len(calls) > 1:
+        os._exit(7)
+    return first(ctx, t)
+R.render_tile = tile
+import manylights.workers as w
+w.serve()
+"""
+
+
+def test_a_worker_that_dies_mid_render_is_one_clear_error(monkeypatch):
+    monkeypatch.setattr(workers, "START", DIES_ON_SECOND_TILE)
+    s = cornell_scene(64, 64)
+    with pytest.raises(ml.RenderError, match="a render worker stopped unexpectedly"):
+        ml.render(s, ml.Settings(method="brute", lights=200, threads=2, processes=True, tile_size=16))
