@@ -42,14 +42,22 @@ def _positive(kind):
     return parse
 
 
-def _non_negative_int(text):
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"must be 0 or more, got {text}")
-    return v
+def _non_negative(kind):
+    what = "a whole number" if kind is int else "a number"
+
+    def parse(text):
+        try:
+            v = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {what} (or auto where allowed), got {text!r}") from None
+        if not v >= 0:
+            raise argparse.ArgumentTypeError(f"must be 0 or more, got {text}")
+        return v
+    return parse
+
+
+_non_negative_int = _non_negative(int)
+_non_negative_float = _non_negative(float)
 
 
 def _auto_or(parse):
@@ -57,16 +65,6 @@ def _auto_or(parse):
     def parse_auto(text):
         return "auto" if text.strip().lower() == "auto" else parse(text)
     return parse_auto
-
-
-def _non_negative_float(text):
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number or auto, got {text!r}") from None
-    if not v >= 0:
-        raise argparse.ArgumentTypeError(f"must be 0 or more, got {text}")
-    return v
 
 
 def _share(text):

@@ -92,6 +92,20 @@ def save(build_fn, default_name, argv):
     print(f"wrote {out}")
 
 
+def room(x, y, h, walls, floor, skip=()):
+    """A closed room x in [-x, x], y in [-y, y], z in [0, h], its faces turned inwards; walls
+    named in `skip` (Left, Right, Back, Front) are left for the caller to build."""
+    mesh_object("Floor", [(-x, -y, 0), (x, -y, 0), (x, y, 0), (-x, y, 0)], [(0, 1, 2, 3)], floor)
+    mesh_object("Ceiling", [(-x, -y, h), (-x, y, h), (x, y, h), (x, -y, h)], [(0, 1, 2, 3)], walls)
+    quads = {"Back": [(-x, y, 0), (x, y, 0), (x, y, h), (-x, y, h)],
+             "Front": [(-x, -y, 0), (-x, -y, h), (x, -y, h), (x, -y, 0)],
+             "Left": [(-x, -y, 0), (-x, y, 0), (-x, y, h), (-x, -y, h)],
+             "Right": [(x, -y, 0), (x, -y, h), (x, y, h), (x, y, 0)]}
+    for name, verts in quads.items():
+        if name not in skip:
+            mesh_object(name, verts, [(0, 1, 2, 3)], walls)
+
+
 def box(name, lo, hi, mat):
     """An axis-aligned box from corner `lo` to corner `hi`."""
     (x0, y0, z0), (x1, y1, z1) = lo, hi

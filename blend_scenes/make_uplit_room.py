@@ -16,18 +16,9 @@ import sys
 import bpy
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from kit import box, camera, diffuse, light, mesh_object, render_settings, save, world  # noqa: E402
+from kit import box, camera, diffuse, light, render_settings, room, save, world  # noqa: E402
 
 X, Y, H = 2.5, 2.0, 2.6
-
-
-def room(walls, floor):
-    mesh_object("Floor", [(-X, -Y, 0), (X, -Y, 0), (X, Y, 0), (-X, Y, 0)], [(0, 1, 2, 3)], floor)
-    mesh_object("Ceiling", [(-X, -Y, H), (-X, Y, H), (X, Y, H), (X, -Y, H)], [(0, 1, 2, 3)], walls)
-    mesh_object("Back", [(-X, Y, 0), (X, Y, 0), (X, Y, H), (-X, Y, H)], [(0, 1, 2, 3)], walls)
-    mesh_object("Front", [(-X, -Y, 0), (-X, -Y, H), (X, -Y, H), (X, -Y, 0)], [(0, 1, 2, 3)], walls)
-    mesh_object("Left", [(-X, -Y, 0), (-X, Y, 0), (-X, Y, H), (-X, -Y, H)], [(0, 1, 2, 3)], walls)
-    mesh_object("Right", [(X, -Y, 0), (X, -Y, H), (X, Y, H), (X, Y, 0)], [(0, 1, 2, 3)], walls)
 
 
 def build():
@@ -37,7 +28,7 @@ def build():
     floor = diffuse("Floor", (0.45, 0.3, 0.18))
     fabric = diffuse("Fabric", (0.2, 0.3, 0.55))
     wood = diffuse("Wood", (0.55, 0.4, 0.25))
-    room(walls, floor)
+    room(X, Y, H, walls, floor)
     box("SofaSeat", (-2.3, 0.9, 0.0), (-0.3, 1.8, 0.45), fabric)
     box("SofaBack", (-2.3, 1.6, 0.45), (-0.3, 1.95, 0.95), fabric)
     box("TableTop", (-1.6, -0.2, 0.42), (-0.4, 0.5, 0.47), wood)

@@ -15,7 +15,7 @@ import sys
 import bpy
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from kit import box, camera, diffuse, light, mesh_object, render_settings, save, world  # noqa: E402
+from kit import box, camera, diffuse, light, mesh_object, render_settings, room, save, world  # noqa: E402
 
 X, Y, H = 3.0, 2.0, 2.7
 WY0, WY1, WZ0, WZ1 = -0.6, 1.0, 0.9, 2.1  # the window's opening in the left wall (x = -X)
@@ -28,11 +28,7 @@ def build():
     floor = diffuse("Oak", (0.5, 0.36, 0.22))
     cloth = diffuse("Cloth", (0.6, 0.2, 0.15))
     desk = diffuse("Desk", (0.3, 0.3, 0.32))
-    mesh_object("Floor", [(-X, -Y, 0), (X, -Y, 0), (X, Y, 0), (-X, Y, 0)], [(0, 1, 2, 3)], floor)
-    mesh_object("Ceiling", [(-X, -Y, H), (-X, Y, H), (X, Y, H), (X, -Y, H)], [(0, 1, 2, 3)], walls)
-    mesh_object("Back", [(-X, Y, 0), (X, Y, 0), (X, Y, H), (-X, Y, H)], [(0, 1, 2, 3)], walls)
-    mesh_object("Front", [(-X, -Y, 0), (-X, -Y, H), (X, -Y, H), (X, -Y, 0)], [(0, 1, 2, 3)], walls)
-    mesh_object("Right", [(X, -Y, 0), (X, -Y, H), (X, Y, H), (X, Y, 0)], [(0, 1, 2, 3)], walls)
+    room(X, Y, H, walls, floor, skip=("Left",))
     # the left wall around its window: four quads facing +x
     ys, zs = (-Y, WY0, WY1, Y), (0.0, WZ0, WZ1, H)
     verts = [(-X, y, z) for z in zs for y in ys]

@@ -26,8 +26,10 @@ summary line and the Render Properties panel.
   region (d below 1 / √(CLAMP_RATIO π n_j), a fixed share of the VPLs' spacing) and the bias
   shrink as the budget grows — a fixed cos/d² clamp keeps its bias whatever the budget — and
   it follows the light where it is: a room lit through a window has dense VPLs on the sunlit
-  floor and sparse ones in its corners, and a scene-wide mean would clamp neither well. The
-  settings report the median of the VPLs' clamps.
+  floor and sparse ones in its corners, and a scene-wide mean would clamp neither well. MRCS
+  renders the image from its columns' lights, each scaled to stand for its cluster, so its
+  VPLs are clamped as a set of `columns` would be (the density × columns / VPLs). The settings
+  report the median of the VPLs' clamps.
 - **compensation**: rays that give back what the clamp removed, only where the clamped region is
   wider than COMPENSATE_ABOVE of the scene's size (at the automatic budgets it is a few mm in a
   room, below a pixel: the bias is not worth rays).
@@ -105,7 +107,10 @@ def resolve_clamp(scene, settings, vpl_pos, chosen: dict):
     if s.clamp is None:
         clamp = 0.0
         if s.method != "brute" and len(vpl_pos):
-            per_vpl = local_clamp(vpl_pos)
+            # MRCS renders the image from `columns` lights, each standing for its cluster: its
+            # spikes are those of a set that sparse, so it is clamped as one
+            share = min(1.0, s.columns / len(vpl_pos)) if s.method == "mrcs" else 1.0
+            per_vpl = local_clamp(vpl_pos, CLAMP_RATIO * share)
             clamp = round(float(np.median(per_vpl)), 3)
         s = dataclasses.replace(s, clamp=clamp)
         chosen["clamp"] = s.clamp
