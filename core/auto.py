@@ -7,10 +7,14 @@ summary line and the Render Properties panel.
 
 - **method**: lightcuts, unless a pilot shows it degenerating: its cut is measured at
   PILOT_PIXELS pixels (a jittered grid, with the render's own lights and trees, kept when
-  lightcuts is kept) and where the mean reaches PILOT_FULL of the maximum cut — light the bounds
-  cannot rule out but that is occluded, as the sun and sky outside a room lit through a window —
-  MRCS renders instead (with its own budget), as it pays for visibility per sampled row, not per
-  cluster. Lightcuts' cost grows with the logarithm of the light count and its Error AOV is a
+  lightcuts is kept), and where the mean reaches PILOT_FULL of the maximum cut *and* at least
+  PILOT_DARK of the cut's clusters are dark (bound > 0, estimate 0: light the bounds cannot rule
+  out but that is occluded, as the sun and sky outside a room lit through a window), MRCS
+  renders instead (with its own budget): it pays for visibility per sampled row, not per
+  cluster. Measured on the bundled scenes (mean pilot cut, dark share): kitchen 637, 0.54 (MRCS
+  1.3× Cycles at equal RMSE, lightcuts 0.63×); hall 640, 0.43 (many lights, each with its own
+  shadows: lightcuts 1.05×, MRCS 0.31×); Cornell box 319, 0.31; tableau 393, 0.44; glossy 349,
+  0.32; uplit_room 308, 0.20. Lightcuts' cost grows with the logarithm of the light count and its Error AOV is a
   certificate; brute force is the reference, never chosen.
 - **lights** (the total point-light budget): for lightcuts 300K with indirect light, 100K
   without (soft shadows of area lights, environment light); MRCS renders every light at each of
@@ -32,7 +36,9 @@ summary line and the Render Properties panel.
   report the median of the VPLs' clamps.
 - **compensation**: rays that give back what the clamp removed, only where the clamped region is
   wider than COMPENSATE_ABOVE of the scene's size (at the automatic budgets it is a few mm in a
-  room, below a pixel: the bias is not worth rays).
+  room, below a pixel: the bias is not worth rays), and never for MRCS, whose compensation rays
+  gather by lightcuts: on the kitchen at the defaults MRCS with 8 rays gave 11.09% relative RMSE
+  in 45.5 s (0.83× Cycles at equal error), without them 11.17% in 26.0 s (1.45×).
 """
 from __future__ import annotations
 
@@ -54,6 +60,7 @@ COMPENSATION_RAYS = 8
 DEFAULT_METHOD = "lightcuts"
 PILOT_PIXELS = 256
 PILOT_FULL = 0.5
+PILOT_DARK = 0.5
 
 
 def local_clamp(pos: np.ndarray, ratio: float = None) -> np.ndarray:
@@ -115,14 +122,15 @@ def resolve_clamp(scene, settings, vpl_pos, chosen: dict):
         s = dataclasses.replace(s, clamp=clamp)
         chosen["clamp"] = s.clamp
     if s.compensation is None:
-        wide = s.clamp > 0 and clamp_radius(scene, s.clamp) > COMPENSATE_ABOVE * scene.size
+        wide = s.clamp > 0 and clamp_radius(scene, s.clamp) > COMPENSATE_ABOVE * scene.size and s.method != "mrcs"
         s = dataclasses.replace(s, compensation=COMPENSATION_RAYS if wide else 0)
         chosen["compensation"] = s.compensation
     return s, per_vpl
 
 
-def pilot_cut(ctx) -> float:
-    """Lightcuts' mean cut at PILOT_PIXELS pixels of the render (its forest stays cached)."""
+def pilot_cut(ctx, tally=None) -> float:
+    """Lightcuts' mean cut at PILOT_PIXELS pixels of the render (its forest stays cached);
+    `tally` collects the cut's dark share (lightcuts.cut_points)."""
     from . import lightcuts, sampling
     from .mrcs import _row_points
     pts = _row_points(ctx, PILOT_PIXELS, sampling.rng(ctx.settings.seed, ctx.scene.frame, "auto/pilot"))
@@ -130,7 +138,7 @@ def pilot_cut(ctx) -> float:
         return 0.0
     forest = ctx.cache("forest", lambda: lightcuts.Forest(ctx.lights, ctx.settings.seed, ctx.pool,
                                                           lightcuts.CENTROID))
-    _, size, _, _ = lightcuts.cut_points(ctx, pts, forest)
+    _, size, _, _ = lightcuts.cut_points(ctx, pts, forest, tally=tally)
     return float(size.mean())
 
 

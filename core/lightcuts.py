@@ -189,8 +189,11 @@ def _bounds(point_table, glossy, forest, pt, node):
     return out, whole
 
 
-def cut_points(ctx, pts, forest, strict=False):
-    """Lightcuts at K shading points: rgb (K, 3), cut size (K,), relative error bound (K,), rays."""
+def cut_points(ctx, pts, forest, strict=False, tally=None):
+    """Lightcuts at K shading points: rgb (K, 3), cut size (K,), relative error bound (K,), rays.
+    `tally` (a dict, optional) counts the final cut's inner nodes ("inner") and those whose
+    estimate is 0 though their bound is not ("dark": an occluded or back-facing representative),
+    the automatic mode's pilot (auto.py)."""
     s = ctx.settings
     K = len(pts)
     pm = ctx.materials.shading(pts.material, pts.N, pts.wo, pts.Ng)
@@ -213,6 +216,10 @@ def cut_points(ctx, pts, forest, strict=False):
     def retire(mask):
         """Move the entries of finished points out of the wavefront into the sums."""
         d = np.nonzero(mask)[0]
+        if tally is not None and len(d):
+            inner = bound[d] > 0
+            tally["inner"] = tally.get("inner", 0) + int(inner.sum())
+            tally["dark"] = tally.get("dark", 0) + int((inner & (lum[d] <= 0)).sum())
         if len(d):
             e = est[d].astype(np.float64)
             for c in range(3):

@@ -306,13 +306,15 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
         ctx = Context(scene, settings, tracer, lights, table, far=4 * scene.size, cancelled=cancelled, pool=pool,
                       threads=threads, n_vpl=n_vpl)
         if chosen.get("method") == "lightcuts" and len(lights):
-            cut = auto.pilot_cut(ctx)
-            if cut >= auto.PILOT_FULL * settings.max_cut:
+            tally = {}
+            cut = auto.pilot_cut(ctx, tally)
+            dark = tally.get("dark", 0) / max(tally.get("inner", 0), 1)
+            if cut >= auto.PILOT_FULL * settings.max_cut and dark >= auto.PILOT_DARK:
                 settings = auto.fallback(settings, asked, chosen, "mrcs")
                 settings, more = auto.resolve(scene, settings)
                 chosen.update(more)
                 chosen["method_reason"] = (f"lightcuts' cut at {auto.PILOT_PIXELS} pilot pixels: {cut:.0f} "
-                                           f"of at most {settings.max_cut}")
+                                           f"of at most {settings.max_cut}, {100 * dark:.0f}% of it occluded")
                 lights, n_vpl, settings = make_lights(scene, settings, tracer, table, chosen)
                 ctx = Context(scene, settings, tracer, lights, table, far=4 * scene.size, cancelled=cancelled,
                               pool=pool, threads=threads, n_vpl=n_vpl)

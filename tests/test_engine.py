@@ -259,6 +259,22 @@ def test_panels_show_only_for_this_engine(bpy):
     assert ui.RENDER_PT_manylights.poll(Ctx)
 
 
+def test_the_panel_shows_what_the_automatic_mode_chose(bpy):
+    from manylights_addon import properties, ui
+    scene = bs.stage(24, 18)
+    bs.light("AREA", location=(0, -0.5, 2), energy=100.0, size=0.5)
+    s = scene.manylights
+    s.bounces = 1
+    s.light_budget = 3000  # set: no longer automatic, and not reported as chosen
+    assert not s.use_auto_lights and s.use_auto_clamp
+    bs.render_passes(scene)
+    chosen = properties.last_choice[scene.name]
+    assert chosen["method"] == "lightcuts" and "lights" not in chosen and chosen["clamp"] > 0
+    lines = ui.chosen_lines(chosen)
+    assert "Method: lightcuts" in lines and any(line.startswith("Clamp (median): ") for line in lines)
+    assert hooks().last_frame.stats["lights"] == pytest.approx(3000, rel=0.1)
+
+
 @pytest.mark.parametrize("method", ["lightcuts", "mrcs"])
 def test_scalable_methods_render_through_the_engine_with_their_aovs(bpy, method):
     scene = bs.stage(48, 36)
