@@ -49,7 +49,8 @@ def _non_negative(kind):
         try:
             v = kind(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"expected {what} (or auto where allowed), got {text!r}") from None
+            raise argparse.ArgumentTypeError(f"expected {what} (or auto where allowed), got {text!r}") \
+                from None
         if not v >= 0:
             raise argparse.ArgumentTypeError(f"must be 0 or more, got {text}")
         return v
@@ -78,7 +79,8 @@ def _share(text):
 SCENE_FLAGS = {"threshold": ("threshold", None), "max_cut": ("max_cut", None),
                "lights": ("light_budget", "use_auto_lights"), "bounces": ("bounces", None),
                "indirect_share": ("indirect_fraction", "use_auto_indirect_fraction"),
-               "clamp": ("clamp", "use_auto_clamp"), "compensation": ("compensation", "use_auto_compensation"),
+               "clamp": ("clamp", "use_auto_clamp"),
+               "compensation": ("compensation", "use_auto_compensation"),
                "rows": ("rows", None), "columns": ("columns", None), "samples": ("samples", None),
                "seed": ("seed", None)}
 

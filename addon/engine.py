@@ -72,7 +72,8 @@ class ManyLightsRenderEngine(bpy.types.RenderEngine):
         Hooks.last_frame = frame
         st = frame.stats
         last_choice[scene.name] = dict(st.get("automatic", {}))
-        self.update_stats("", f"Many Lights | {st['method']} | {st['lights']:,} lights | {st['seconds']:.2f} s")
+        self.update_stats("", f"Many Lights | {st['method']} | {st['lights']:,} lights | "
+                              f"{st['seconds']:.2f} s")
 
     def _cancelled(self) -> bool:
         return Hooks.cancel or self.test_break()

@@ -36,7 +36,8 @@ def is_auto(s, switch: str, value: str) -> bool:
 
 def method_items():
     """Automatic, then only the methods the core provides."""
-    return [(m, *_LABELS.get(m, (m, m)), _NUMBERS.get(m, 10 + i)) for i, m in enumerate(["auto", *manylights.METHODS])]
+    names = ["auto", *manylights.METHODS]
+    return [(m, *_LABELS.get(m, (m, m)), _NUMBERS.get(m, 10 + i)) for i, m in enumerate(names)]
 
 
 class ManyLightsSettings(bpy.types.PropertyGroup):
@@ -62,10 +63,12 @@ class ManyLightsSettings(bpy.types.PropertyGroup):
                                  description="Clamp each VPL relative to the light the VPLs carry (off for "
                                              "brute force)")
     clamp: FloatProperty(name="Clamp", default=0.0, min=0.0,
-                         description="Largest cos/d² (1/m²) a VPL may contribute, against splotches (0 = off)",
+                         description="Largest cos/d² (1/m²) a VPL may contribute, against splotches "
+                                     "(0 = off)",
                          update=_manual("use_auto_clamp"))
     use_auto_compensation: BoolProperty(name="Automatic Bias Compensation", default=True,
-                                        description="Compensate the clamp only where it removes a visible share")
+                                        description="Compensate the clamp only where it removes a "
+                                                    "visible share")
     compensation: IntProperty(name="Bias Compensation", default=0, min=0, max=64,
                               description="Rays per pixel that restore the energy clamping removes (0 = off)",
                               update=_manual("use_auto_compensation"))
@@ -92,9 +95,11 @@ def core_settings(scene) -> manylights.Settings:
         method=s.method, threshold=s.threshold, max_cut=s.max_cut,
         lights=None if is_auto(s, "use_auto_lights", "light_budget") else s.light_budget,
         bounces=s.bounces if s.bounces >= 0 else scene_bounces(scene),
-        indirect_fraction=None if is_auto(s, "use_auto_indirect_fraction", "indirect_fraction") else s.indirect_fraction,
+        indirect_fraction=(None if is_auto(s, "use_auto_indirect_fraction", "indirect_fraction")
+                           else s.indirect_fraction),
         clamp=None if is_auto(s, "use_auto_clamp", "clamp") else s.clamp,
-        compensation=None if is_auto(s, "use_auto_compensation", "compensation") else s.compensation, rows=s.rows,
+        compensation=None if is_auto(s, "use_auto_compensation", "compensation") else s.compensation,
+        rows=s.rows,
         columns=s.columns, samples=s.samples, seed=s.seed, threads=threads)
 
 

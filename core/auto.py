@@ -12,10 +12,10 @@ summary line and the Render Properties panel.
   out but that is occluded, as the sun and sky outside a room lit through a window), MRCS
   renders instead (with its own budget): it pays for visibility per sampled row, not per
   cluster. Measured on the bundled scenes (mean pilot cut, dark share): kitchen 637, 0.54 (MRCS
-  1.3× Cycles at equal RMSE, lightcuts 0.63×); hall 640, 0.43 (many lights, each with its own
+  1.45× Cycles at equal RMSE, lightcuts 0.63×); hall 640, 0.43 (many lights, each with its own
   shadows: lightcuts 1.05×, MRCS 0.31×); Cornell box 319, 0.31; tableau 393, 0.44; glossy 349,
-  0.32; uplit_room 308, 0.20. Lightcuts' cost grows with the logarithm of the light count and its Error AOV is a
-  certificate; brute force is the reference, never chosen.
+  0.32; uplit_room 308, 0.20. Lightcuts' cost grows with the logarithm of the light count and
+  its Error AOV is a certificate; brute force is the reference, never chosen.
 - **lights** (the total point-light budget): for lightcuts 300K with indirect light, 100K
   without (soft shadows of area lights, environment light); MRCS renders every light at each of
   its rows, so 100K and 30K; brute force 10K. Measured on the Cornell box (issue 15): lightcuts at
@@ -122,7 +122,8 @@ def resolve_clamp(scene, settings, vpl_pos, chosen: dict):
         s = dataclasses.replace(s, clamp=clamp)
         chosen["clamp"] = s.clamp
     if s.compensation is None:
-        wide = s.clamp > 0 and clamp_radius(scene, s.clamp) > COMPENSATE_ABOVE * scene.size and s.method != "mrcs"
+        wide = s.clamp > 0 and clamp_radius(scene, s.clamp) > COMPENSATE_ABOVE * scene.size
+        wide = wide and s.method != "mrcs"
         s = dataclasses.replace(s, compensation=COMPENSATION_RAYS if wide else 0)
         chosen["compensation"] = s.compensation
     return s, per_vpl

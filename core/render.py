@@ -258,8 +258,9 @@ def render_tile(ctx, tile):
     if np.any(bad):
         rgb[bad] = 0.0
     h, w = ty1 - ty0, tx1 - tx0
-    return (rgb.reshape(h, w, 3).astype(np.float32), (coverage / n).reshape(h, w).astype(np.float32),
-            cut.reshape(h, w).astype(np.float32), err.reshape(h, w).astype(np.float32), int(rays), int(bad.sum()))
+    f = np.float32
+    return (rgb.reshape(h, w, 3).astype(f), (coverage / n).reshape(h, w).astype(f), cut.reshape(h, w).astype(f),
+            err.reshape(h, w).astype(f), int(rays), int(bad.sum()))
 
 
 def render(scene: Scene, settings: Settings | None = None, progress=None, cancelled=None) -> Frame:
@@ -279,7 +280,8 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
     settings, chosen = auto.resolve(scene, settings)
     need, have = memory.estimate(scene, settings, settings.threads or default_threads()), memory.available()
     if have and need > memory.SHARE * have:
-        raise RenderError(f"{settings.method} with {settings.lights:,} lights at {scene.width}×{scene.height} "
+        raise RenderError(f"{settings.method} with {settings.lights:,} lights at "
+                          f"{scene.width}×{scene.height} "
                           f"would need about {need / 2**30:.1f} GiB of memory, and {have / 2**30:.1f} GiB "
                           "are free: lower the light budget (or the resolution, or MRCS's rows)")
     t_start = time.perf_counter()
@@ -303,8 +305,8 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
         t_lights = time.perf_counter()
         table = MaterialTable(scene.materials)
         lights, n_vpl, settings = make_lights(scene, settings, tracer, table, chosen)
-        ctx = Context(scene, settings, tracer, lights, table, far=4 * scene.size, cancelled=cancelled, pool=pool,
-                      threads=threads, n_vpl=n_vpl)
+        ctx = Context(scene, settings, tracer, lights, table, far=4 * scene.size, cancelled=cancelled,
+                      pool=pool, threads=threads, n_vpl=n_vpl)
         if chosen.get("method") == "lightcuts" and len(lights):
             tally = {}
             cut = auto.pilot_cut(ctx, tally)
@@ -347,7 +349,8 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
         tx0, ty0, tx1, ty1 = tile
         rgb, alpha, cut, err, r, nonfinite = result
         sy, sx = slice(ty0 - y0, ty1 - y0), slice(tx0 - x0, tx1 - x0)
-        frame.rgb[sy, sx], frame.alpha[sy, sx], frame.cut_size[sy, sx], frame.error[sy, sx] = rgb, alpha, cut, err
+        frame.rgb[sy, sx], frame.alpha[sy, sx] = rgb, alpha
+        frame.cut_size[sy, sx], frame.error[sy, sx] = cut, err
         rays += r
         nonfinite_pixels[0] += nonfinite
         done += 1

@@ -63,7 +63,8 @@ class Pool:
             self.procs[k].stdin.write(msg if isinstance(msg, bytes) else pickle.dumps(msg, protocol=5))
             self.procs[k].stdin.flush()
         except (BrokenPipeError, OSError) as exc:
-            raise WorkerError(f"a render worker stopped unexpectedly ({exc})", startup=not self.started) from None
+            raise WorkerError(f"a render worker stopped unexpectedly ({exc})",
+                              startup=not self.started) from None
 
     def _read(self, k):
         out = self.procs[k].stdout
