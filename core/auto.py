@@ -134,7 +134,8 @@ def pilot_cut(ctx, tally=None) -> float:
     `tally` collects the cut's dark share (lightcuts.cut_points)."""
     from . import lightcuts, sampling
     from .mrcs import _row_points
-    pts = _row_points(ctx, PILOT_PIXELS, sampling.rng(ctx.settings.seed, ctx.scene.frame, "auto/pilot"))
+    # over the whole frame, so a render border gets the method of the full frame
+    pts = _row_points(ctx, PILOT_PIXELS, sampling.rng(ctx.settings.seed, ctx.scene.frame, "auto/pilot"), True)
     if len(pts) == 0:
         return 0.0
     forest = ctx.cache("forest", lambda: lightcuts.Forest(ctx.lights, ctx.settings.seed, ctx.pool,

@@ -52,10 +52,10 @@ def _positions(ls):
     return np.concatenate([ls.omni_pos, ls.ori_pos, ls.dir_dir]).astype(np.float64)
 
 
-def sample_rows(ctx, r, gen):
-    """Pixels of a jittered grid of about r cells over the region."""
+def sample_rows(ctx, r, gen, full_frame=False):
+    """Pixels of a jittered grid of about r cells over the region (or the whole frame)."""
     sc = ctx.scene
-    x0, y0, x1, y1 = sc.border or (0, 0, sc.width, sc.height)
+    x0, y0, x1, y1 = (0, 0, sc.width, sc.height) if full_frame or not sc.border else sc.border
     w, h = x1 - x0, y1 - y0
     gx = max(1, min(w, int(round(np.sqrt(r * w / h)))))
     gy = max(1, min(h, int(round(r / gx))))
@@ -157,9 +157,9 @@ def _pick(labels, weight, n_clusters, gen):
     return order[pos[keep]], total[keep]
 
 
-def _row_points(ctx, r, gen):
-    """The shading points of about r rows on a jittered grid over the region."""
-    px, py = sample_rows(ctx, r, gen)
+def _row_points(ctx, r, gen, full_frame=False):
+    """The shading points of about r rows on a jittered grid over the region (or the frame)."""
+    px, py = sample_rows(ctx, r, gen, full_frame)
     o, d, far = eye_rays(ctx.scene.camera, ctx.scene.width, ctx.scene.height, px, py)
     prim, dist, u, v = ctx.tracer.intersect(o, d, far)
     return shade_hits(ctx.scene, prim, u, v, o, d, dist)[1]

@@ -76,3 +76,14 @@ def test_memory_guard_refuses_an_absurd_budget_before_allocating():
         ml.render(scene, ml.Settings(method="lightcuts", lights=10**10))
     need = memory.estimate(scene, ml.Settings(method="mrcs", lights=10**6, rows=300))
     assert need > 10**6 * 300 * 4  # MRCS keeps a rows × lights matrix
+
+
+def test_a_border_gets_the_full_frames_choice_and_pixels():
+    """The pilot samples the whole frame, so a render border chooses as the full frame does and
+    its pixels are that region of the full frame."""
+    s = cornell_scene(40, 32)
+    full = ml.render(s, ml.Settings(lights=3000, bounces=1))
+    s.border = (8, 6, 30, 22)
+    part = ml.render(s, ml.Settings(lights=3000, bounces=1))
+    assert part.stats["automatic"] == full.stats["automatic"]
+    assert np.array_equal(part.rgb, full.rgb[6:22, 8:30])
