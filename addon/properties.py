@@ -1,6 +1,6 @@
 """Scene settings, stored in `scene.manylights`. Method, light budget, indirect share, clamp
 and bias compensation are automatic unless the user sets them (`manylights.auto`): each has a
-`use_auto_*` switch, on by default, and the values last chosen are shown in the panel."""
+`use_auto_*` switch (`is_auto`), and the values last chosen are shown in the panel."""
 import bpy
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty
 
@@ -20,17 +20,12 @@ _LABELS = {
 _NUMBERS = {"brute": 0, "lightcuts": 1, "mrcs": 2, "mdlc": 3, "auto": 9}
 
 
-def _manual(switch):
-    """Setting a value (in the panel or from Python) turns its Automatic switch off."""
-    def update(self, context):
-        if getattr(self, switch):
-            setattr(self, switch, False)
-    return update
-
-
 def is_auto(s, switch: str, value: str) -> bool:
-    """Whether a setting is automatic: its switch, where it was ever set; in a file saved before
-    the switch existed, automatic unless the value itself was set."""
+    """Whether a setting is automatic: its switch, where it was ever set (the panel's Auto button,
+    the command line, a script); else automatic unless the value itself was set — so a script's
+    `scene.manylights.clamp = 4`, or a file saved before the switches existed, keeps its value.
+    (Not an update callback on the values: with one, bpy 4.2 crashed on exit after the add-on
+    was disabled and uninstalled — tests/test_extension.py.)"""
     return getattr(s, switch) if s.is_property_set(switch) else not s.is_property_set(value)
 
 
@@ -50,28 +45,24 @@ class ManyLightsSettings(bpy.types.PropertyGroup):
     use_auto_lights: BoolProperty(name="Automatic Light Budget", default=True,
                                   description="Choose the light budget from the scene and the method")
     light_budget: IntProperty(name="Light Budget", default=300_000, min=1, max=100_000_000,
-                              description="Total number of point lights the scene's lights are turned into",
-                              update=_manual("use_auto_lights"))
+                              description="Total number of point lights the scene's lights are turned into")
     bounces: IntProperty(name="Indirect Bounces", default=-1, min=-1, max=64,
                          description="Diffuse bounces of indirect light; -1 uses the scene's Light Paths setting")
     use_auto_indirect_fraction: BoolProperty(name="Automatic Indirect Share", default=True,
                                              description="Choose the share of VPLs from the scene")
     indirect_fraction: FloatProperty(name="Indirect Share", default=0.8, min=0.0, max=0.95, subtype="FACTOR",
-                                     description="Share of the light budget spent on indirect-light VPLs",
-                                     update=_manual("use_auto_indirect_fraction"))
+                                     description="Share of the light budget spent on indirect-light VPLs")
     use_auto_clamp: BoolProperty(name="Automatic Clamp", default=True,
                                  description="Clamp each VPL relative to the light the VPLs carry (off for "
                                              "brute force)")
     clamp: FloatProperty(name="Clamp", default=0.0, min=0.0,
                          description="Largest cos/d² (1/m²) a VPL may contribute, against splotches "
-                                     "(0 = off)",
-                         update=_manual("use_auto_clamp"))
+                                     "(0 = off)")
     use_auto_compensation: BoolProperty(name="Automatic Bias Compensation", default=True,
                                         description="Compensate the clamp only where it removes a "
                                                     "visible share")
     compensation: IntProperty(name="Bias Compensation", default=0, min=0, max=64,
-                              description="Rays per pixel that restore the energy clamping removes (0 = off)",
-                              update=_manual("use_auto_compensation"))
+                              description="Rays per pixel that restore the energy clamping removes (0 = off)")
     rows: IntProperty(name="Rows", default=300, min=1, description="MRCS: sampled pixels (rows)")
     columns: IntProperty(name="Columns", default=900, min=1, description="MRCS: rendered light clusters (columns)")
     samples: IntProperty(name="Gather Samples", default=1, min=1, max=4096, description="Eye samples per pixel")

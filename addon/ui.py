@@ -1,7 +1,10 @@
 """Render-properties panels, shown only when Many Lights is the render engine."""
 import bpy
 
-from .properties import last_choice
+from .properties import is_auto, last_choice
+
+AUTO_SWITCHES = {"light_budget": "use_auto_lights", "indirect_fraction": "use_auto_indirect_fraction",
+                 "clamp": "use_auto_clamp", "compensation": "use_auto_compensation"}
 
 ENGINE = "MANYLIGHTS"
 # Blender's own panels that make sense for this engine (output, dimensions, colour management,
@@ -31,11 +34,11 @@ class RENDER_PT_manylights(_Panel, bpy.types.Panel):
         layout = self.layout
         layout.use_property_split = True
         layout.prop(s, "method")
-        _auto_row(layout, s, "use_auto_lights", "light_budget")
+        _auto_row(layout, s, "light_budget")
         layout.prop(s, "bounces")
-        _auto_row(layout, s, "use_auto_indirect_fraction", "indirect_fraction")
-        _auto_row(layout, s, "use_auto_clamp", "clamp")
-        _auto_row(layout, s, "use_auto_compensation", "compensation")
+        _auto_row(layout, s, "indirect_fraction")
+        _auto_row(layout, s, "clamp")
+        _auto_row(layout, s, "compensation")
         layout.prop(s, "seed")
         chosen = last_choice.get(context.scene.name)
         if chosen:
@@ -61,13 +64,31 @@ def chosen_lines(chosen: dict) -> list[str]:
     return out
 
 
-def _auto_row(layout, s, auto_prop, prop):
-    """The value, greyed out while its Automatic switch is on."""
+def _auto_row(layout, s, prop):
+    """The value, greyed out while it is automatic, and an Auto button showing and flipping that."""
+    auto = is_auto(s, AUTO_SWITCHES[prop], prop)
     row = layout.row(align=True)
     sub = row.row(align=True)
-    sub.active = not getattr(s, auto_prop)
+    sub.active = not auto
     sub.prop(s, prop)
-    row.prop(s, auto_prop, text="", icon="AUTO")
+    op = row.operator(MANYLIGHTS_OT_toggle_auto.bl_idname, text="", icon="AUTO", depress=auto)
+    op.setting = prop
+
+
+class MANYLIGHTS_OT_toggle_auto(bpy.types.Operator):
+    """Let Many Lights choose this setting from the scene, or use the value beside it"""
+    bl_idname = "manylights.toggle_auto"
+    bl_label = "Automatic"
+    bl_options = {"REGISTER", "UNDO", "INTERNAL"}
+    setting: bpy.props.StringProperty()
+
+    def execute(self, context):
+        s = context.scene.manylights
+        switch = AUTO_SWITCHES.get(self.setting)
+        if switch is None:
+            return {"CANCELLED"}
+        setattr(s, switch, not is_auto(s, switch, self.setting))
+        return {"FINISHED"}
 
 
 class RENDER_PT_manylights_lightcuts(_Panel, bpy.types.Panel):
@@ -102,7 +123,8 @@ class RENDER_PT_manylights_mrcs(_Panel, bpy.types.Panel):
         self.layout.prop(s, "columns")
 
 
-classes = (RENDER_PT_manylights, RENDER_PT_manylights_lightcuts, RENDER_PT_manylights_mrcs)
+classes = (MANYLIGHTS_OT_toggle_auto, RENDER_PT_manylights, RENDER_PT_manylights_lightcuts,
+           RENDER_PT_manylights_mrcs)
 
 
 def register():

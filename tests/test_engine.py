@@ -266,13 +266,19 @@ def test_the_panel_shows_what_the_automatic_mode_chose(bpy):
     s = scene.manylights
     s.bounces = 1
     s.light_budget = 3000  # set: no longer automatic, and not reported as chosen
-    assert not s.use_auto_lights and s.use_auto_clamp
+    assert not properties.is_auto(s, "use_auto_lights", "light_budget")
+    assert properties.is_auto(s, "use_auto_clamp", "clamp")
     bs.render_passes(scene)
     chosen = properties.last_choice[scene.name]
     assert chosen["method"] == "lightcuts" and "lights" not in chosen and chosen["clamp"] > 0
     lines = ui.chosen_lines(chosen)
     assert "Method: lightcuts" in lines and any(line.startswith("Clamp (median): ") for line in lines)
     assert hooks().last_frame.stats["lights"] == pytest.approx(3000, rel=0.1)
+    # the panel's Auto button hands the budget back, and takes it again
+    bpy.ops.manylights.toggle_auto(setting="light_budget")
+    assert properties.is_auto(s, "use_auto_lights", "light_budget")
+    bpy.ops.manylights.toggle_auto(setting="light_budget")
+    assert not properties.is_auto(s, "use_auto_lights", "light_budget") and s.light_budget == 3000
 
 
 @pytest.mark.parametrize("method", ["lightcuts", "mrcs"])
