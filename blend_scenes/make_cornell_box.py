@@ -59,11 +59,9 @@ def build():
     scene.world = world
 
     render_settings(scene, 256, 256, bounces=4)
-    if hasattr(scene, "manylights"):
-        # Clamp the VPLs' corner splotches and give their energy back (measured on this scene:
-        # 4.1% RMSE against Cycles with 16 rays at 10K lights; 8 here keep F12 quick).
-        scene.manylights.clamp = 4.0
-        scene.manylights.compensation = 8
+    # Many Lights' own settings are left automatic: at the defaults lightcuts reached 3.45%
+    # relative RMSE against Cycles in 15.8 s, where the clamp 4 and 8 compensation rays this file
+    # stored before gave 5.89% in 42.9 s (bench/settings_chart.py).
     return scene
 
 
