@@ -83,7 +83,7 @@ def local_clamp(pos: np.ndarray, ratio: float = None) -> np.ndarray:
     return out
 
 
-def clamp_radius(scene, clamp: float) -> float:
+def clamp_radius(clamp: float) -> float:
     """Distance below which a VPL facing the receiver is clamped (m); 0 without a clamp."""
     return 1 / math.sqrt(clamp) if clamp > 0 else 0.0
 
@@ -122,7 +122,7 @@ def resolve_clamp(scene, settings, vpl_pos, chosen: dict):
         s = dataclasses.replace(s, clamp=clamp)
         chosen["clamp"] = s.clamp
     if s.compensation is None:
-        wide = s.clamp > 0 and clamp_radius(scene, s.clamp) > COMPENSATE_ABOVE * scene.size
+        wide = s.clamp > 0 and clamp_radius(s.clamp) > COMPENSATE_ABOVE * scene.size
         wide = wide and s.method != "mrcs"
         s = dataclasses.replace(s, compensation=COMPENSATION_RAYS if wide else 0)
         chosen["compensation"] = s.compensation
@@ -138,19 +138,18 @@ def pilot_cut(ctx, tally=None) -> float:
     pts = _row_points(ctx, PILOT_PIXELS, sampling.rng(ctx.settings.seed, ctx.scene.frame, "auto/pilot"), True)
     if len(pts) == 0:
         return 0.0
-    forest = ctx.cache("forest", lambda: lightcuts.Forest(ctx.lights, ctx.settings.seed, ctx.pool,
-                                                          lightcuts.CENTROID))
-    _, size, _, _ = lightcuts.cut_points(ctx, pts, forest, tally=tally)
+    _, size, _, _ = lightcuts.cut_points(ctx, pts, lightcuts.forest(ctx), tally=tally)
     return float(size.mean())
 
 
-def fallback(settings, original, chosen: dict, method: str):
-    """The settings re-resolved for `method`: what was chosen for the first method is chosen
-    again (the user's own values stay)."""
+def fallback(scene, settings, original, chosen: dict, method: str):
+    """The settings resolved again for `method`: what was chosen for the first method is chosen
+    anew (the user's own values stay); `chosen` is updated to match."""
     s = dataclasses.replace(settings, method=method)
     for name in ("lights", "indirect_fraction", "clamp", "compensation"):
         if name in chosen:
             setattr(s, name, getattr(original, name))
             chosen.pop(name)
-    chosen["method"] = method
+    s, more = resolve(scene, s)
+    chosen.update(more, method=method)
     return s

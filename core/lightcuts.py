@@ -298,17 +298,22 @@ def cut_points(ctx, pts, forest, strict=False, tally=None):
     return rgb, size.astype(np.float32), np.minimum(err, 1e30).astype(np.float32), rays
 
 
+def forest(ctx) -> Forest:
+    """The render's light trees, built on first use and kept in its context."""
+    return ctx.cache("forest", lambda: Forest(ctx.lights, ctx.settings.seed, ctx.pool, CENTROID))
+
+
 def integrate(points, ctx):
     """Returns rgb (K, 3) float64, cut size (K,), error (K,), shadow rays."""
     K = len(points)
     if K == 0 or len(ctx.lights) == 0:
         return np.zeros((K, 3)), np.zeros(K, np.float32), np.zeros(K, np.float32), 0
-    forest = ctx.cache("forest", lambda: Forest(ctx.lights, ctx.settings.seed, ctx.pool, CENTROID))
+    trees = forest(ctx)
     jobs = ctx.chunks(K, POINTS_PER_JOB)
 
     def job(sl):
         sub = points.take(sl)
-        return sl, cut_points(ctx, sub, forest)
+        return sl, cut_points(ctx, sub, trees)
 
     rgb = np.zeros((K, 3))
     cut = np.zeros(K, np.float32)

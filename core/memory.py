@@ -13,8 +13,7 @@ from __future__ import annotations
 import os
 
 PER_LIGHT = 200
-PER_LIGHT_TREE = 900
-PER_LIGHT_BOUNDS = 64
+PER_LIGHT_TREE = 800  # the forest with its bound table
 PER_PIXEL = 100
 SHARE = 0.8  # of the memory free now, the most a render may plan to use
 
@@ -25,7 +24,7 @@ def estimate(scene, settings, workers: int = 1) -> int:
     n = int(settings.lights)
     need = n * PER_LIGHT * (1 + workers) + scene.width * scene.height * PER_PIXEL
     if settings.method in ("lightcuts", "mdlc") or settings.compensation:
-        need += n * (PER_LIGHT_TREE + PER_LIGHT_BOUNDS) * workers
+        need += n * PER_LIGHT_TREE * workers
     if settings.method == "mrcs":
         from .mrcs import VALIDATION
         need += int(n * settings.rows * (1 + VALIDATION) * 4 * 2)  # the matrix and one working copy

@@ -22,10 +22,6 @@ from .scene import Scene
 from .tracer import Tracer, default_threads
 
 METHODS = {"brute": brute.integrate, "lightcuts": lightcuts.integrate, "mrcs": mrcs.integrate}
-# per-render data an integrator builds on first use (Context.cache), by name: worker processes
-# build it before their first tile
-CACHES = {"forest": lambda ctx: (lambda: lightcuts.Forest(ctx.lights, ctx.settings.seed, ctx.pool,
-                                                           lightcuts.CENTROID))}
 
 
 class RenderError(Exception):
@@ -278,7 +274,8 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
         raise RenderError(f"the resolution {scene.width}×{scene.height} has no pixels")
     asked = settings
     settings, chosen = auto.resolve(scene, settings)
-    need, have = memory.estimate(scene, settings, settings.threads or default_threads()), memory.available()
+    threads = settings.threads or default_threads()
+    need, have = memory.estimate(scene, settings, threads), memory.available()
     if have and need > memory.SHARE * have:
         raise RenderError(f"{settings.method} with {settings.lights:,} lights at "
                           f"{scene.width}×{scene.height} "
@@ -286,7 +283,6 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
                           "are free: lower the light budget (or the resolution, or MRCS's rows)")
     t_start = time.perf_counter()
     warnings = list(scene.warnings)
-    threads = settings.threads or default_threads()
     x0, y0, x1, y1 = scene.border or (0, 0, scene.width, scene.height)
     x0, y0 = max(0, x0), max(0, y0)
     x1, y1 = min(scene.width, x1), min(scene.height, y1)
@@ -301,25 +297,24 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
             warnings.append(f"worker processes could not start ({exc}): rendering on threads")
     tracer = Tracer(scene.vertices, scene.size, threads)
     pool = ThreadPoolExecutor(threads) if threads > 1 else None
+
+    def light_context(settings):
+        lights, n_vpl, settings = make_lights(scene, settings, tracer, table, chosen)
+        return Context(scene, settings, tracer, lights, table, far=4 * scene.size, cancelled=cancelled,
+                       pool=pool, threads=threads, n_vpl=n_vpl)
     try:
         t_lights = time.perf_counter()
         table = MaterialTable(scene.materials)
-        lights, n_vpl, settings = make_lights(scene, settings, tracer, table, chosen)
-        ctx = Context(scene, settings, tracer, lights, table, far=4 * scene.size, cancelled=cancelled,
-                      pool=pool, threads=threads, n_vpl=n_vpl)
-        if chosen.get("method") == "lightcuts" and len(lights):
+        ctx = light_context(settings)
+        if chosen.get("method") == "lightcuts" and len(ctx.lights):
             tally = {}
             cut = auto.pilot_cut(ctx, tally)
             dark = tally.get("dark", 0) / max(tally.get("inner", 0), 1)
             if cut >= auto.PILOT_FULL * settings.max_cut and dark >= auto.PILOT_DARK:
-                settings = auto.fallback(settings, asked, chosen, "mrcs")
-                settings, more = auto.resolve(scene, settings)
-                chosen.update(more)
                 chosen["method_reason"] = (f"lightcuts' cut at {auto.PILOT_PIXELS} pilot pixels: {cut:.0f} "
                                            f"of at most {settings.max_cut}, {100 * dark:.0f}% of it occluded")
-                lights, n_vpl, settings = make_lights(scene, settings, tracer, table, chosen)
-                ctx = Context(scene, settings, tracer, lights, table, far=4 * scene.size, cancelled=cancelled,
-                              pool=pool, threads=threads, n_vpl=n_vpl)
+                ctx = light_context(auto.fallback(scene, ctx.settings, asked, chosen, "mrcs"))
+        settings, lights, n_vpl = ctx.settings, ctx.lights, ctx.n_vpl
         t_lights = time.perf_counter() - t_lights
         rays = 0
         if procs is not None:
@@ -329,7 +324,7 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
             try:
                 procs.init({"scene": scene, "settings": settings, "lights": lights, "n_vpl": n_vpl,
                             "cache": {k: v for k, v in ctx._cache.items() if k != "forest"},  # rebuilt there
-                            "build": ["forest"] if scalable and len(lights) else []})
+                            "forest": bool(scalable and len(lights))})
             except workers.WorkerError as exc:
                 warnings.append(f"worker processes did not start, rendering on threads: {exc}")
                 procs.close()
@@ -345,19 +340,19 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
     done = 0
 
     def land(tile, result):
-        nonlocal rays, done
+        nonlocal rays, done, nonfinite_pixels
         tx0, ty0, tx1, ty1 = tile
         rgb, alpha, cut, err, r, nonfinite = result
         sy, sx = slice(ty0 - y0, ty1 - y0), slice(tx0 - x0, tx1 - x0)
         frame.rgb[sy, sx], frame.alpha[sy, sx] = rgb, alpha
         frame.cut_size[sy, sx], frame.error[sy, sx] = cut, err
         rays += r
-        nonfinite_pixels[0] += nonfinite
+        nonfinite_pixels += nonfinite
         done += 1
         if progress is not None:
             progress(done / len(tiles), tile, frame)
 
-    nonfinite_pixels = [0]
+    nonfinite_pixels = 0
     try:
         todo = tiles
         if procs is not None:
@@ -381,8 +376,8 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
         if pool is not None:
             pool.shutdown(wait=True)
         tracer.close()
-    if nonfinite_pixels[0]:
-        warnings.append(f"{nonfinite_pixels[0]} pixels came out NaN or infinite and were set to black: "
+    if nonfinite_pixels:
+        warnings.append(f"{nonfinite_pixels} pixels came out NaN or infinite and were set to black: "
                         "please report the scene")
     seconds = time.perf_counter() - t_start
     npx = frame.width * frame.height

@@ -157,8 +157,8 @@ def serve():
         ctx = R.Context(scene, settings, tracer, lights, MaterialTable(scene.materials), far=4 * scene.size,
                         cancelled=lambda: False, pool=None, threads=1, n_vpl=p["n_vpl"])
         ctx._cache.update(p["cache"])
-        for name in p["build"]:  # what the integrators would build on first use, built now
-            ctx.cache(name, R.CACHES[name](ctx))
+        if p["forest"]:  # the light trees lightcuts would build on first use, built now
+            importlib.import_module(__package__ + ".lightcuts").forest(ctx)
         reply(("ready", dict(ctx.stats)))
         while True:
             try:
