@@ -71,7 +71,7 @@ class Pool:
         try:
             while True:
                 self.inbox.put((k, pickle.load(out)))
-        except (EOFError, OSError, pickle.UnpicklingError):
+        except Exception:  # EOF, a killed worker, or its pipe closed under us by close()
             self.inbox.put((k, ("gone",)))
 
     def init(self, payload: dict):
@@ -128,6 +128,9 @@ class Pool:
                 p.wait(timeout=5)
             except subprocess.TimeoutExpired:
                 pass
+        for t in self.readers:  # a dead worker's pipe ends in EOF: let its reader see it first
+            t.join(timeout=1)
+        for p in self.procs:
             for f in (p.stdin, p.stdout):
                 try:
                     f.close()
