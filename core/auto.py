@@ -135,7 +135,7 @@ def pilot_cut(ctx, tally=None) -> float:
     from . import lightcuts, sampling
     from .mrcs import _row_points
     # over the whole frame, so a render border gets the method of the full frame
-    pts = _row_points(ctx, PILOT_PIXELS, sampling.rng(ctx.settings.seed, ctx.scene.frame, "auto/pilot"), True)
+    pts = _row_points(ctx, PILOT_PIXELS, sampling.rng(ctx.settings.seed, 0, "auto/pilot"), True)
     if len(pts) == 0:
         return 0.0
     _, size, _, _ = lightcuts.cut_points(ctx, pts, lightcuts.forest(ctx), tally=tally)

@@ -257,21 +257,29 @@ def allocate(powers: list[float], extended: list[bool], budget: int) -> list[int
     return counts
 
 
-def light_key(scene: Scene) -> int:
-    """What light generation is seeded with besides the seed: the scene's content (geometry,
-    materials, light sources, world), so a still scene gives the same lights on every frame."""
-    parts = [scene.vertices, scene.material, scene.materials.base_color, scene.materials.emission,
-             np.asarray(scene.world.color, np.float32)]
-    for p in scene.points:
-        parts += [np.asarray(p.position, np.float64), np.asarray(p.power, np.float64),
-                  np.array([p.radius, p.spot_size, p.spot_blend])]
-    for a in scene.areas:
-        parts += [np.asarray(a.position, np.float64), np.asarray(a.axis_u, np.float64), np.asarray(a.power, np.float64)]
-    for u in scene.suns:
-        parts += [np.asarray(u.direction, np.float64), np.asarray(u.strength, np.float64)]
-    if scene.world.image is not None:
-        parts += [np.asarray(scene.world.image[::7, ::7], np.float32), np.asarray(scene.world.rotation, np.float64)]
-    return sampling.content_key(*parts)
+def source_key(scene: Scene, kind: str, src) -> int:
+    """What one source's point lights and light paths are seeded with besides the seed: that
+    source's own content, never the frame or the rest of the scene. A still scene gives the same
+    lights on every frame; where one object or light moves, every other source keeps its samples,
+    so the image changes only where the light does (tests/test_stability.py)."""
+    if kind == "point":
+        parts = [np.asarray(src.position, np.float64), np.asarray(src.power, np.float64),
+                 np.array([src.radius, src.spot_size, src.spot_blend, src.soft_falloff], np.float64)]
+        if src.spot_axis is not None:
+            parts.append(np.asarray(src.spot_axis, np.float64))
+    elif kind == "area":
+        parts = [np.asarray(x, np.float64) for x in (src.position, src.axis_u, src.axis_v, src.normal, src.power)]
+        parts.append(np.frombuffer(src.shape.encode(), np.uint8))
+    elif kind == "sun":
+        parts = [np.asarray(src.direction, np.float64), np.asarray(src.strength, np.float64),
+                 np.array([src.angle], np.float64)]
+    elif kind == "emission":
+        parts = [scene.vertices[src], scene.materials.emission[scene.material[src]]]
+    else:
+        parts = [np.asarray(src.color, np.float32)]
+        if src.image is not None:
+            parts += [np.asarray(src.image[::7, ::7], np.float32), np.asarray(src.rotation, np.float64)]
+    return sampling.content_key(np.frombuffer(kind.encode(), np.uint8), *parts)
 
 
 def build_light_set(scene: Scene, budget: int, seed: int = 0) -> LightSet:
@@ -279,9 +287,8 @@ def build_light_set(scene: Scene, budget: int, seed: int = 0) -> LightSet:
     sources = source_powers(scene)
     counts = allocate([s[2] for s in sources], [s[3] for s in sources], max(1, int(budget)))
     parts = []
-    key = light_key(scene)
-    for i, ((kind, src, _, _), n) in enumerate(zip(sources, counts)):
-        gen = sampling.rng(seed, key, f"lights/{kind}/{i}")
+    for (kind, src, _, _), n in zip(sources, counts):
+        gen = sampling.rng(seed, source_key(scene, kind, src), f"lights/{kind}")
         if kind == "point":
             parts.append(_point_lights(src, n, gen))
         elif kind == "area":

@@ -187,7 +187,7 @@ def prepare(ctx):
     """The c weighted representative lights, and each one's relative variance."""
     s = ctx.settings
     ls = ctx.lights
-    gen = sampling.rng(s.seed, ctx.scene.frame, "mrcs")
+    gen = sampling.rng(s.seed, 0, "mrcs")
     pts = _row_points(ctx, s.rows, gen)
     t0 = time.perf_counter()
     R, rays = row_matrix(ctx, pts)

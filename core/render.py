@@ -16,7 +16,7 @@ import numpy as np
 from . import auto, brute, lightcuts, memory, mrcs, sampling, vpl, workers
 from .camera import eye_rays, shade_hits
 from .frame import Frame
-from .lights import build_light_set, light_key, LightSet
+from .lights import build_light_set, LightSet
 from .materials import MaterialTable
 from .scene import Scene
 from .tracer import Tracer, default_threads
@@ -129,7 +129,7 @@ def make_lights(scene, settings, tracer, table, chosen=None):
         n_ind = budget - len(direct)
     vpls = LightSet()
     if n_ind:
-        vpls = vpl.build(scene, tracer, table, n_ind, settings.bounces, settings.seed, light_key(scene))
+        vpls = vpl.build(scene, tracer, table, n_ind, settings.bounces, settings.seed)
     settings, per_vpl = auto.resolve_clamp(scene, settings, vpls.ori_pos, chosen)
     if len(vpls) == 0:
         return direct, 0, settings
@@ -150,7 +150,7 @@ def compensate(points, pixel_ids, ctx):
     S = s.compensation
     K = len(points)
     purpose = "compensation" if ctx.sample == 0 else f"compensation/{ctx.sample}"
-    u = sampling.pixel_random(s.seed, ctx.scene.frame, purpose, pixel_ids[points.pixel], 2 * S)
+    u = sampling.pixel_random(s.seed, purpose, pixel_ids[points.pixel], 2 * S)
     rep = np.repeat(np.arange(K), S)
     uv = u.reshape(K * S, 2)
     N = points.N[rep].astype(np.float64)
@@ -184,7 +184,7 @@ def _eye_samples(scene, settings, pixel_ids):
     the Cycles references are rendered), on a random lens point if the camera has an aperture.
     More: a Latin hypercube per pixel over the four dimensions (pixel x, y, lens u, v) — every
     dimension stratified into n strata, each used once — with the strata permuted per pixel by
-    k ↦ (a·k + b) mod n (a coprime to n) and jittered inside, all from a hash of (seed, frame,
+    k ↦ (a·k + b) mod n (a coprime to n) and jittered inside, all from a hash of (seed,
     pixel): a jittered edge converges as 1/n, dimensions are decorrelated, no pixel sees
     another's pattern, and the result does not depend on tiles or threads."""
     n = settings.samples
@@ -192,16 +192,16 @@ def _eye_samples(scene, settings, pixel_ids):
     if n == 1:
         lens = None
         if aperture:
-            lens = sampling.square_to_disk(sampling.pixel_random(settings.seed, scene.frame, "eye", pixel_ids, 2))
+            lens = sampling.square_to_disk(sampling.pixel_random(settings.seed, "eye", pixel_ids, 2))
         yield None, lens
         return
-    rnd = sampling.pixel_random(settings.seed, scene.frame, "eye", pixel_ids, 8)
+    rnd = sampling.pixel_random(settings.seed, "eye", pixel_ids, 8)
     coprime = np.array([a for a in range(1, n) if math.gcd(a, n) == 1])  # a few thousand at most
     mult = coprime[np.minimum((rnd[:, :4] * len(coprime)).astype(np.int64), len(coprime) - 1)]
     off = np.minimum((rnd[:, 4:] * n).astype(np.int64), n - 1)
     for k in range(n):
         strata = (mult * k + off) % n
-        u = (strata + sampling.pixel_random(settings.seed, scene.frame, f"eye/{k}", pixel_ids, 4)) / n
+        u = (strata + sampling.pixel_random(settings.seed, f"eye/{k}", pixel_ids, 4)) / n
         yield u[:, :2], (sampling.square_to_disk(u[:, 2:]) if aperture else None)
 
 

@@ -1,7 +1,9 @@
 """Stratified point sets and the seeded random generators everything draws from.
 
-Randomness comes only from `rng(seed, frame, purpose)`: the same (seed, frame, purpose) gives
-the same numbers whatever the tile size or thread count.
+Randomness comes only from `rng(seed, key, purpose)` and `pixel_random`: the same arguments give
+the same numbers whatever the tile size or thread count. The frame number is never part of them
+(as Cycles without Animated Seed): a still scene renders the same image on every frame, and a
+scene where one object moves keeps the noise of everything else in place (tests/test_stability.py).
 """
 from __future__ import annotations
 
@@ -12,9 +14,9 @@ import numpy as np
 _PLASTIC = 1.32471795724474602596  # the R2 sequence's generator (Roberts 2018)
 
 
-def rng(seed: int, frame: int, purpose: str) -> np.random.Generator:
-    key = zlib.crc32(purpose.encode("utf-8"))
-    return np.random.Generator(np.random.PCG64([int(seed) & 0xFFFFFFFF, int(frame) & 0xFFFFFFFF, key]))
+def rng(seed: int, key: int, purpose: str) -> np.random.Generator:
+    crc = zlib.crc32(purpose.encode("utf-8"))
+    return np.random.Generator(np.random.PCG64([int(seed) & 0xFFFFFFFF, int(key) & 0xFFFFFFFF, crc]))
 
 
 def r2(n: int, gen: np.random.Generator) -> np.ndarray:
@@ -104,10 +106,10 @@ def _mix32(x: np.ndarray) -> np.ndarray:
     return x
 
 
-def pixel_random(seed: int, frame: int, purpose: str, pixels: np.ndarray, n: int) -> np.ndarray:
-    """(K, n) uniform numbers in [0, 1) for K pixel indices, a function of (seed, frame, purpose,
-    pixel) alone: the same for a pixel whatever tile or thread renders it."""
-    key = np.uint32(zlib.crc32(f"{seed}/{frame}/{purpose}".encode()))
+def pixel_random(seed: int, purpose: str, pixels: np.ndarray, n: int) -> np.ndarray:
+    """(K, n) uniform numbers in [0, 1) for K pixel indices, a function of (seed, purpose, pixel)
+    alone: the same for a pixel whatever tile, thread or frame renders it."""
+    key = np.uint32(zlib.crc32(f"{seed}/{purpose}".encode()))
     with np.errstate(over="ignore"):
         base = _mix32(np.asarray(pixels, np.uint64).astype(np.uint32) ^ key)
         cols = [_mix32(base + np.uint32(0x9E3779B9) * np.uint32(j + 1)) for j in range(n)]

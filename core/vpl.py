@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import sampling
-from .lights import LightSet, allocate, source_powers, spot_attenuation, EnvironmentDistribution
+from .lights import LightSet, allocate, source_key, source_powers, spot_attenuation, EnvironmentDistribution
 
 MIN_SURVIVAL = 0.05
 
@@ -106,15 +106,22 @@ def _world_paths(scene, world, n, gen):
     return _parallel_paths(scene, d, np.tile(np.asarray(world.color, np.float64) * 4 * np.pi / n, (n, 1)), gen)
 
 
-def emit(scene, n_paths: int, gen):
-    """Light-path starts from every source, ∝ its power: origins, unit directions, flux (RGB)."""
+def starts(scene, n_paths: int):
+    """Light paths per source, ∝ its power: (kind, source, paths, the source's key)."""
     sources = source_powers(scene)
     if not sources or n_paths < 1:
-        z = np.zeros((0, 3))
-        return z, z, z
+        return []
     counts = allocate([s[2] for s in sources], [True] * len(sources), n_paths)
+    return [(kind, src, n, source_key(scene, kind, src)) for (kind, src, _, _), n in zip(sources, counts)]
+
+
+def emit(scene, plan, seed: int, purpose: str):
+    """Light-path starts of `plan` (`starts`): origins, unit directions, flux (RGB). Each source
+    draws from its own stream (its key), every draw a prefix-stable sequence: path k of a source
+    starts the same way whatever the other sources are, and whatever its own path count."""
     out = []
-    for (kind, src, _, _), n in zip(sources, counts):
+    for kind, src, n, key in plan:
+        gen = sampling.rng(seed, key, f"{purpose}/{kind}")
         if kind == "point":
             out.append(_point_paths(src, n, gen))
         elif kind == "area":
@@ -125,23 +132,33 @@ def emit(scene, n_paths: int, gen):
             out.append(_sun_paths(scene, src, n, gen))
         elif kind == "world":
             out.append(_world_paths(scene, src, n, gen))
+    if not out:
+        z = np.zeros((0, 3))
+        return z, z, z
     return tuple(np.concatenate([o[i] for o in out]) for i in range(3))
 
 
-def trace(scene, tracer, table, n_paths: int, bounces: int, gen) -> LightSet:
-    """Trace n_paths light paths for up to `bounces` diffuse bounces; the VPLs they leave."""
+def trace(scene, tracer, table, n_paths: int, bounces: int, seed: int, purpose: str = "vpl/paths") -> LightSet:
+    """Trace n_paths light paths for up to `bounces` diffuse bounces; the VPLs they leave.
+    A path's random numbers at each bounce (roulette, direction) are its own — drawn per source
+    and indexed by the path, not by its place among the paths still alive — so a path that
+    never meets a moved object leaves the same VPLs (flicker, tests/test_stability.py)."""
     f = np.float32
     if bounces < 1 or n_paths < 1 or tracer.triangle_count == 0:
         return LightSet()
-    o, d, flux = emit(scene, n_paths, gen)
+    plan = starts(scene, n_paths)
+    o, d, flux = emit(scene, plan, seed, purpose)
+    path = np.arange(len(o))
     pos, nrm, inten = [], [], []
     eps = tracer.epsilon
-    for _ in range(bounces):  # a loop over bounce depth, vectorised over paths
+    for b in range(bounces):  # a loop over bounce depth, vectorised over paths
         if len(o) == 0:
             break
+        U = np.concatenate([sampling.rng(seed, key, f"{purpose}/{kind}/{b}").random((n, 3))
+                            for kind, _, n, key in plan])
         prim, dist, _, _ = tracer.intersect(o.astype(f), d.astype(f))
         hit = prim >= 0
-        o, d, flux, prim, dist = o[hit], d[hit], flux[hit], prim[hit], dist[hit]
+        o, d, flux, prim, dist, path = o[hit], d[hit], flux[hit], prim[hit], dist[hit], path[hit]
         p = o + d * dist[:, None].astype(np.float64)
         tri = scene.vertices[prim].astype(np.float64)
         n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
@@ -153,10 +170,12 @@ def trace(scene, tracer, table, n_paths: int, bounces: int, gen) -> LightSet:
         nrm.append(n[keep])
         inten.append(flux[keep] * kd[keep] / np.pi)
         q = np.clip(kd.max(axis=1), MIN_SURVIVAL, 1.0)
-        survive = keep & (gen.random(len(q)) < q)
+        u = U[path]
+        survive = keep & (u[:, 0] < q)
         o = p[survive] + n[survive] * eps
-        d = sampling.cosine_hemisphere(gen.random((int(survive.sum()), 2)), n[survive])
+        d = sampling.cosine_hemisphere(u[survive, 1:], n[survive])
         flux = flux[survive] * kd[survive] / q[survive, None]
+        path = path[survive]
     if not pos:
         return LightSet()
     I = np.concatenate(inten)
@@ -164,13 +183,13 @@ def trace(scene, tracer, table, n_paths: int, bounces: int, gen) -> LightSet:
                     ori_I=I.astype(f), ori_indirect=np.ones(len(I), f))
 
 
-def build(scene, tracer, table, count: int, bounces: int, seed: int, key: int) -> LightSet:
+def build(scene, tracer, table, count: int, bounces: int, seed: int) -> LightSet:
     """About `count` VPLs: a pilot of light paths measures VPLs per path, then the full set is
     traced with the number of paths that yields `count` on average."""
     if count < 1 or bounces < 1:
         return LightSet()
     pilot_n = min(count, 2000)
-    pilot = trace(scene, tracer, table, pilot_n, bounces, sampling.rng(seed, key, "vpl/pilot"))
+    pilot = trace(scene, tracer, table, pilot_n, bounces, seed, "vpl/pilot")
     per_path = max(len(pilot) / pilot_n, 1e-3)
     n_paths = max(1, int(round(count / per_path)))
-    return trace(scene, tracer, table, n_paths, bounces, sampling.rng(seed, key, "vpl/paths"))
+    return trace(scene, tracer, table, n_paths, bounces, seed, "vpl/paths")

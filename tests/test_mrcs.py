@@ -1,7 +1,8 @@
 """Matrix row-column sampling against brute force over the same lights.
 
-Lights depend on (seed, scene content), MRCS's own sampling on (seed, frame): rendering a still
-scene on 20 frames varies the rows, clusters and representatives over the same lights."""
+Lights and MRCS's own draws depend on the seed (not the frame: a still scene renders the same
+image on every frame), so statistics over seeds compare each seed's MRCS render with brute force
+over that seed's lights (`per_seed`)."""
 import numpy as np
 import pytest
 
@@ -22,6 +23,12 @@ def lum(frame):
 
 def rel_rmse(x, ref):
     return np.sqrt(np.mean((x - ref) ** 2)) / ref.mean()
+
+
+def per_seed(s, seeds, kw, **mrcs_kw):
+    """[(MRCS frame, brute-force luminance over the same lights)] for each seed."""
+    return [(ml.render(s, ml.Settings(method="mrcs", seed=f, **mrcs_kw, **kw)),
+             lum(ml.render(s, ml.Settings(method="brute", seed=f, **kw)))) for f in seeds]
 
 
 @pytest.fixture(scope="module")
@@ -48,15 +55,13 @@ def test_direct_light_10k():
 
 
 def test_error_falls_as_columns_grow(cornell_brute):
-    s, ref = cornell_brute
+    s, _ = cornell_brute
     means = []
+    refs = [lum(ml.render(s, ml.Settings(method="brute", seed=f, **GI))) for f in range(3)]
     for cols in (100, 300, 900):
-        errs = []
-        for f in range(3):
-            s.frame = f + 1
-            errs.append(rel_rmse(lum(ml.render(s, ml.Settings(method="mrcs", columns=cols, **GI))), ref))
+        errs = [rel_rmse(lum(ml.render(s, ml.Settings(method="mrcs", columns=cols, seed=f, **GI))), refs[f])
+                for f in range(3)]
         means.append(np.mean(errs))
-    s.frame = 1
     print("rel rmse at 100/300/900 columns", means)
     assert means[0] > means[1] > means[2]
 
@@ -64,38 +69,40 @@ def test_error_falls_as_columns_grow(cornell_brute):
 def test_unbiased_over_20_seeds_and_error_band():
     s = cornell_scene(32, 32)
     kw = dict(lights=10000, bounces=1, clamp=4.0, compensation=0)
-    ref = lum(ml.render(s, ml.Settings(method="brute", **kw)))
-    imgs, errs = [], []
-    for f in range(20):
-        s.frame = f + 1
-        m = ml.render(s, ml.Settings(method="mrcs", rows=100, columns=300, **kw))
-        imgs.append(lum(m))
-        errs.append(m.error)
-    X, E = np.array(imgs), np.array(errs)
+    # 20 seeds, each its own lights and MRCS draws, against brute force over that seed's lights:
+    # the frame number no longer changes the draws (sampling.py), the seed changes both
+    runs = per_seed(s, range(20), kw, rows=100, columns=300)
+    X, E, Ref = (np.array([lum(m) for m, _ in runs]), np.array([m.error for m, _ in runs]),
+                 np.array([r for _, r in runs]))
+    ref = Ref.mean(0)
     lit = ref > 1e-6
     assert abs(X.mean(0)[lit].sum() / ref[lit].sum() - 1) <= 0.005
     # The Error AOV is the estimated relative standard error (mrcs.py: cluster variances
     # measured on held-out rows). A Gaussian would give 68/95/99.7% within 1/2/3 SE; MRCS's
-    # errors are heavier-tailed (rare bright columns). Measured here 71.9/91.8/96.0% (at 5 000
+    # errors are heavier-tailed (rare bright columns). Measured here 72.3/91.2/96.1% (at 5 000
     # lights 71.8/90.8/95.5%; with the rows' own variance it was 45/65/73%); asserted a few points below.
-    actual = np.abs(X - ref[None]) / np.maximum(X, 1e-9)
+    actual = np.abs(X - Ref) / np.maximum(X, 1e-9)
     cover = [np.mean((actual <= k * E)[:, lit]) for k in (1, 2, 3)]
     print("within 1/2/3 SE", cover)
     assert cover[0] >= 0.65 and cover[1] >= 0.87 and cover[2] >= 0.93
     # and it is not a band made wide to cover: the median SE is within 2× of the seeds' spread
-    ratio = np.median(E.mean(0)[lit] * X.mean(0)[lit] / np.maximum(X.std(0)[lit], 1e-12))
+    ratio = np.median(E.mean(0)[lit] * X.mean(0)[lit] / np.maximum((X - Ref).std(0)[lit], 1e-12))
     assert 0.7 <= ratio <= 2.0, ratio
 
 
 def test_dark_columns_keep_it_unbiased():
-    """With 12 rows almost every one of 3000 point lights is dark (no row sees it)."""
+    """With 12 rows almost every one of 3000 point lights is dark (no row sees it); were the dark
+    columns lost, the image would lose most of its light. The mean over seeds is tested against
+    brute force at three of its own standard errors: measured over 100 seeds, −0.3% with a
+    spread of 8.2% per render (so 20 seeds at a fixed 2%, as before, failed one run in four)."""
     s = many_points_scene(width=32, height=32)
-    ref = lum(ml.render(s, ml.Settings(method="brute", lights=3000)))
-    imgs = []
-    for f in range(20):
-        s.frame = f + 1
-        imgs.append(lum(ml.render(s, ml.Settings(method="mrcs", lights=3000, rows=12, columns=200))))
-    assert abs(np.mean(imgs) / ref.mean() - 1) <= 0.02
+    ref = lum(ml.render(s, ml.Settings(method="brute", lights=3000))).mean()
+    # point lights without radius: the seed changes only MRCS's draws
+    m = np.array([lum(ml.render(s, ml.Settings(method="mrcs", lights=3000, rows=12, columns=200, seed=f))).mean()
+                  for f in range(40)]) / ref - 1
+    se = m.std(ddof=1) / np.sqrt(len(m))
+    print("mean", m.mean(), "standard error", se)
+    assert se < 0.02 and abs(m.mean()) <= 3 * se
 
 
 def test_subset_scales_intensities():
@@ -114,22 +121,17 @@ def test_settings_validated():
 def test_known_failure_unclamped_vpls_is_reported_by_the_error_aov():
     """Unclamped VPLs make the matrix high-rank (a bright splotch is one column few rows see):
     900 columns miss the 2% target by far. The Error AOV must say so rather than look confident.
-    Measured (48², 10K lights, frames 1-3, VPLs reflecting base colour × (1 − metallic) as
-    Cycles does): RMSE 16.4/9.5/8.3%, the RMSE the Error AOV predicts 5.4/5.8/4.9% — low by
-    3.03× on frame 1, whose splotch few rows see (with the VPL albedo before, 7.3/16.4/8.8%
-    against 3.3/12.3/5.4%, at most 2.2× low). The band asserted is 3.5×: the stability issue's
-    3× target is not met on frame 1 (a calibration miss of the held-out-row estimate, not of
-    the "it fails, and says so" assertion, which holds with room)."""
+    Measured (48², 10K lights, seeds 0-2): RMSE 9.9/10.7/8.8%, the RMSE the Error AOV predicts
+    3.1/5.4/3.6% — low by 3.17× on seed 0, whose splotch few rows see (frames 1-3 before the
+    frame left the draws: 16.4/9.5/8.3% against 5.4/5.8/4.9%, 3.03× low). The band asserted is
+    3.5×: the stability issue's 3× target is not met on seed 0 (a calibration miss of the
+    held-out-row estimate, not of the "it fails, and says so" assertion, which holds with room)."""
     s = cornell_scene(48, 48)
     kw = dict(lights=10000, bounces=1, clamp=0.0, compensation=0)
-    ref = lum(ml.render(s, ml.Settings(method="brute", **kw)))
-    for f in range(3):
-        s.frame = f + 1
-        m = ml.render(s, ml.Settings(method="mrcs", **kw))
+    for f, (m, ref) in enumerate(per_seed(s, range(3), kw)):
         y = lum(m)
         actual = rel_rmse(y, ref)
         predicted = np.sqrt(np.mean((m.error * y) ** 2)) / ref.mean()
-        print("frame", f + 1, "rmse", actual, "predicted", predicted)
+        print("seed", f, "rmse", actual, "predicted", predicted)
         assert actual > 0.02 and predicted > 0.02  # it fails, and says so
         assert actual / 3.5 <= predicted <= actual * 3.5
-    s.frame = 1

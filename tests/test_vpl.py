@@ -4,7 +4,7 @@ import pytest
 
 import manylights as ml
 from manylights import vpl
-from manylights.lights import light_key
+from manylights.lights import source_key
 from manylights.materials import MaterialTable
 from manylights.tracer import Tracer
 from scenes import cornell_scene, quad
@@ -48,7 +48,7 @@ def test_vpls_carry_flux_times_albedo_over_pi():
     s = cornell_scene(8, 8)
     tracer = Tracer(s.vertices, s.size)
     table = MaterialTable(s.materials)
-    ls = vpl.trace(s, tracer, table, 20000, 1, np.random.default_rng(0))
+    ls = vpl.trace(s, tracer, table, 20000, 1, 0)
     # One bounce: every path from the 40 W light hits the box, so Σ I·π = Σ Φ ⊙ kd ≈ 40 W × mean kd
     total = ls.ori_I.astype(np.float64).sum(0) * np.pi
     assert np.all(total > 40 * 0.05) and np.all(total < 40 * 0.73 + 1e-6)
@@ -63,9 +63,9 @@ def test_same_vpls_whatever_tiles_threads_or_frame():
     s.frame = 7  # a still scene on another frame (a camera move) keeps its lights
     c = ml.render(s, ml.Settings(method="brute", lights=800, bounces=2))
     assert np.array_equal(a.rgb, c.rgb)
-    key = light_key(s)
-    s.areas[0].power = s.areas[0].power * 2  # the scene changed: new lights
-    assert light_key(s) != key
+    key = source_key(s, "area", s.areas[0])
+    s.areas[0].power = s.areas[0].power * 2  # the light changed: new samples
+    assert source_key(s, "area", s.areas[0]) != key
 
 
 def test_clamping_removes_energy_and_compensation_restores_it():
