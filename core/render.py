@@ -13,7 +13,7 @@ from dataclasses import dataclass, field, asdict
 
 import numpy as np
 
-from . import auto, brute, lightcuts, memory, mrcs, sampling, vpl, workers
+from . import auto, brute, diagnose, lightcuts, memory, mrcs, sampling, vpl, workers
 from .camera import eye_rays, shade_hits
 from .frame import Frame
 from .lights import build_light_set, LightSet
@@ -379,6 +379,8 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
     if nonfinite_pixels:
         warnings.append(f"{nonfinite_pixels} pixels came out NaN or infinite and were set to black: "
                         "please report the scene")
+    found = diagnose.figures(settings.method, frame, settings)
+    warnings += diagnose.warnings(settings.method, found, settings)
     seconds = time.perf_counter() - t_start
     npx = frame.width * frame.height
     frame.stats = {
@@ -389,7 +391,7 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
         "mean_cut_size": float(frame.cut_size.mean()) if npx else 0.0,
         "max_cut_size": float(frame.cut_size.max()) if npx else 0.0,
         "triangles": scene.triangle_count, "threads": threads, "processes": len(procs.procs) if procs else 0,
-        "settings": asdict(settings), "automatic": chosen, **ctx.stats,
+        "settings": asdict(settings), "automatic": chosen, **found, **ctx.stats,
         "warnings": warnings,
     }
     return frame
