@@ -256,7 +256,7 @@ def run(args) -> int:
     for text in engine.Hooks.last_warnings:
         sys.stderr.write(f"manylights: warning: {text}\n")
     layer = scene.view_layers[0].name if len(scene.view_layers) else "ViewLayer"
-    manylights.exr.write(out, frame, layer=layer)
+    _save(manylights, frame, out, layer)
     if args.preview:
         _write_preview(bpy, scene, os.path.abspath(args.preview))
     st = dict(frame.stats)
@@ -272,6 +272,28 @@ def run(args) -> int:
           f"{st['lights']} lights, {st['shadow_rays'] / 1e6:.2f}M shadow rays, mean cut {st['mean_cut_size']:.0f}, "
           f"{st['seconds']:.2f} s{auto} -> {out}")
     return 0
+
+
+def _save(manylights, frame, out, layer):
+    """Write the EXR so that a failure loses nothing: OpenEXR does not report a full disk (it
+    wrote "successfully" to /dev/full), so the file is written in the temporary folder, read back,
+    and then copied to `out` by Python, which does report it. If the copy fails, the render stays
+    in the temporary file and the message says where."""
+    import shutil
+    import tempfile
+    fd, tmp = tempfile.mkstemp(prefix="manylights-", suffix=".exr")
+    os.close(fd)
+    try:
+        manylights.exr.write(tmp, frame, layer=layer)
+        manylights.exr.read(tmp)  # a truncated file fails here
+    except Exception as exc:
+        os.unlink(tmp)
+        raise UserError(f"could not write the EXR (is the disk full?): {exc}") from None
+    try:
+        shutil.copyfile(tmp, out)
+    except OSError as exc:
+        raise UserError(f"could not write {out} ({exc.strerror or exc}): the render was kept in {tmp}") from None
+    os.unlink(tmp)
 
 
 def _write_preview(bpy, scene, png):

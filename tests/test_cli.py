@@ -60,6 +60,23 @@ def test_bad_input_is_one_line_and_exit_code_2(args, message):
     assert len(lines) == 1 and message in lines[0] and lines[0].startswith("manylights: error:"), r.stderr
 
 
+def test_a_full_disk_loses_nothing(cornell_blend):
+    """/dev/full: every write fails with ENOSPC (OpenEXR itself does not notice). Where the
+    folder check lets it through (as root), the render must be kept and the message say where."""
+    r = run("render", cornell_blend, "-o", "/dev/full", "--resolution", "16x16", "--lights", "50", "--bounces", "0")
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    last = r.stderr.strip().splitlines()[-1]
+    assert last.startswith("manylights: error:"), r.stderr
+    if "not writable" in last:
+        return
+    assert "No space left on device" in last and "the render was kept in " in last, last
+    kept = last.split("the render was kept in ")[1].strip()
+    try:
+        assert exr.read(kept)["ViewLayer.Combined.R"].shape == (16, 16)
+    finally:
+        os.unlink(kept)
+
+
 def test_help_names_only_methods_that_exist():
     import manylights
     r = run("render", "--help")
