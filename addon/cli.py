@@ -292,7 +292,8 @@ def _save(manylights, frame, out, layer):
     try:
         shutil.copyfile(tmp, out)
     except OSError as exc:
-        raise UserError(f"could not write {out} ({exc.strerror or exc}): the render was kept in {tmp}") from None
+        raise UserError(f"could not write {out} ({exc.strerror or exc}): "
+                        f"the render was kept in {tmp}") from None
     os.unlink(tmp)
 
 

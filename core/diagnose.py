@@ -31,7 +31,8 @@ def figures(method: str, frame, settings) -> dict:
         return {"cut_full_share": float(full.sum() / max(int(shaded.sum()), 1))}
     if method == "mrcs":
         y = np.maximum(frame.rgb.astype(np.float64) @ LUMA, 0)
-        e = np.minimum(np.where(np.isfinite(frame.error), frame.error, ERROR_CAP), ERROR_CAP).astype(np.float64)
+        e = np.where(np.isfinite(frame.error), frame.error, ERROR_CAP)
+        e = np.minimum(e, ERROR_CAP).astype(np.float64)
         w = float(np.sum(y * y))
         return {"predicted_error": float(np.sqrt(np.sum((e * y) ** 2) / w)) if w > 0 else 0.0}
     return {}
@@ -41,7 +42,8 @@ def warnings(method: str, found: dict, settings) -> list[str]:
     out = []
     share = found.get("cut_full_share", 0.0)
     if share >= CUT_FULL_SHARE:
-        out.append(f"lightcuts' cut reached its maximum ({settings.max_cut}) at {100 * share:.0f}% of pixels: "
+        out.append(f"lightcuts' cut reached its maximum ({settings.max_cut}) at {100 * share:.0f}% of "
+                   "pixels: "
                    "there it is neither within the error threshold nor faster than brute force, as where "
                    "most light is blocked (a room lit through a window); render with MRCS, or raise Max Cut")
     err = found.get("predicted_error", 0.0)

@@ -138,7 +138,8 @@ def emit(scene, plan, seed: int, purpose: str):
     return tuple(np.concatenate([o[i] for o in out]) for i in range(3))
 
 
-def trace(scene, tracer, table, n_paths: int, bounces: int, seed: int, purpose: str = "vpl/paths") -> LightSet:
+def trace(scene, tracer, table, n_paths: int, bounces: int, seed: int,
+          purpose: str = "vpl/paths") -> LightSet:
     """Trace n_paths light paths for up to `bounces` diffuse bounces; the VPLs they leave.
     A path's random numbers at each bounce (roulette, direction) are its own — drawn per source
     and indexed by the path, not by its place among the paths still alive — so a path that
