@@ -25,6 +25,26 @@ from manylights.lighttree import LUMA  # noqa: E402
 import hard_scenes as hs  # noqa: E402
 
 W, H = 64, 48
+REF_SPP = 4096  # Cycles' converged reference: two halves of 2048 samples, their difference the noise
+
+
+def cycles_reference(scene, bounces):
+    """Cycles' image of the scene (rebuilt in Blender, bench/core_to_blender.py, round trip
+    checked), luminance, and the mean squared noise left in it. Light paths as the core models
+    them: diffuse bounces as rendered, glossy bounces 0 (reflections: issue 17)."""
+    sys.path.insert(0, os.path.join(ROOT, "blend_scenes"))
+    sys.path.insert(0, os.path.join(ROOT, "bench"))
+    import core_to_blender as cb
+    import cycles_reference as cr
+    sc = cb.build(scene)
+    cb.check(scene, sc)
+    a, b = (cr.render_cycles(sc, REF_SPP // 2, seed, bounces)[0][..., :3].astype(np.float64) @ LUMA
+            for seed in (1, 2))
+    return (a + b) / 2, float(np.mean((a - b) ** 2)) / 4
+
+
+def vs_cycles(y, ref, noise):
+    return f"{100 * np.sqrt(max(np.mean((y - ref) ** 2) - noise, 0)) / ref.mean():.2f}%"
 
 
 def lum(f):
@@ -59,8 +79,10 @@ def accuracy_rows(quick):
         b = ml.render(scene, ml.Settings(method="brute", **kw))
         tb = time.perf_counter() - t0
         ref = lum(b)
+        cyc, noise = cycles_reference(scene, kw.get("bounces", 0))
         rows.append(dict(scene=name, method="brute", nan=nonfinite(b), seconds=tb, mean_cut="", max_cut="",
-                         rmse="0 (reference)", aov="", warnings=short(b.stats["warnings"]), mean=ref.mean()))
+                         rmse="0 (reference)", aov="", warnings=short(b.stats["warnings"]), mean=ref.mean(),
+                         cycles=vs_cycles(ref, cyc, noise)))
         for method in ("lightcuts", "mrcs"):
             t0 = time.perf_counter()
             f = ml.render(scene, ml.Settings(method=method, **kw))
@@ -77,13 +99,14 @@ def accuracy_rows(quick):
                        else "exact: every light is a column")
             rows.append(dict(scene=name, method=method, nan=nonfinite(f), seconds=t,
                              mean_cut=f"{f.cut_size.mean():.0f}", max_cut=f"{f.cut_size.max():.0f}",
-                             rmse=f"{100 * rmse:.2f}%", aov=aov, warnings=short(f.stats["warnings"]), mean=y.mean()))
+                             rmse=f"{100 * rmse:.2f}%", aov=aov, warnings=short(f.stats["warnings"]), mean=y.mean(),
+                             cycles=vs_cycles(y, cyc, noise)))
         t0 = time.perf_counter()
         f = ml.render(scene, ml.Settings(bounces=kw.get("bounces", 0)))
         rows.append(dict(scene=name, method=f"auto → {f.stats['method']}", nan=nonfinite(f),
                          seconds=time.perf_counter() - t0, mean_cut=f"{f.cut_size.mean():.0f}",
                          max_cut=f"{f.cut_size.max():.0f}", rmse="(other lights)", aov="",
-                         warnings=short(f.stats["warnings"]), mean=lum(f).mean()))
+                         warnings=short(f.stats["warnings"]), mean=lum(f).mean(), cycles=vs_cycles(lum(f), cyc, noise)))
         for r in rows[-4:]:
             print(r, flush=True)
     return rows
@@ -142,13 +165,15 @@ def flicker_rows(frames):
 
 def write(acc, deg, fl, path, cmd):
     L = ["# Stability where the methods fail", "", f"`{cmd}` — {W}×{H}, this 2-core machine; scenes in "
-         "tests/hard_scenes.py. Error against brute force over the same lights (clamp 0). No Cycles column "
-         "yet: these scenes are built in the core's data model, not in Blender.", "",
-         "| scene | method | NaN/Inf | time | mean / max cut | rel. RMSE vs brute | Error AOV | warnings |",
-         "|---|---|---|---|---|---|---|---|"]
+         "tests/hard_scenes.py. Relative RMSE (luminance) against brute force over the same lights (20K, "
+         f"clamp 0: the method's own error) and against Cycles at {REF_SPP} samples, the reference's noise "
+         "subtracted (what the user sees; includes the VPLs' own error). Cycles renders the scenes rebuilt "
+         "in Blender (bench/core_to_blender.py, round trip checked), glossy bounces 0 like the core.", "",
+         "| scene | method | NaN/Inf | time | mean / max cut | rel. RMSE vs brute | vs Cycles | Error AOV | "
+         "warnings |", "|---|---|---|---|---|---|---|---|---|"]
     for r in acc:
         L.append(f"| {r['scene']} | {r['method']} | {r['nan']} | {r['seconds']:.1f} s | {r['mean_cut']} / "
-                 f"{r['max_cut']} | {r['rmse']} | {r['aov']} | {r['warnings']} |")
+                 f"{r['max_cut']} | {r['rmse']} | {r.get('cycles', '')} | {r['aov']} | {r['warnings']} |")
     L += ["", "## Degenerate input", "", "| scene | method | time | result |", "|---|---|---|---|"]
     for r in deg:
         L.append(f"| {r['scene']} | {r['method']} | {r['seconds']:.1f} s | {r['result']} |")

@@ -66,13 +66,15 @@ def test_scene_renders_with_the_scalable_methods_and_only_its_expected_warnings(
 # 2%, as in the other accuracy tests. The relative RMSE is what those settings give, measured on
 # this window (the reference's own noise, about 1%, not subtracted on a window), with a quarter
 # of headroom: kitchen 24.6% — 2 compensation rays per pixel and 8 000 lights leave speckle and
-# VPL noise; hall 3.6% — 2 000 exact point lights, one bounce of VPLs; glossy 14.7% — highlights
+# VPL noise; hall — 2 000 exact point lights, one bounce of unclamped VPLs, whose rare splotches
+# make one draw's RMSE heavy-tailed (seeds 0-3: 5.7/4.6/3.1/8.5%; with the streams before light
+# sources drew their own, 3.6/3.4/3.5/21.5%), so there the median of three seeds, 4.6%; glossy 14.7% — highlights
 # of area lights split into points, and the clamped corner. What the noise costs against Cycles
 # per second is the chart's business (bench/chart.py).
-WINDOWS = {  # border (min x, max x, min y, max y), relative RMSE and mean tolerances
-    "kitchen": ((0.3, 0.6, 0.3, 0.6), 0.31, 0.02),
-    "hall": ((0.3, 0.6, 0.3, 0.6), 0.045, 0.02),
-    "glossy": ((0.15, 0.45, 0.3, 0.6), 0.185, 0.02),
+WINDOWS = {  # border (min x, max x, min y, max y), relative RMSE and mean tolerances, seeds
+    "kitchen": ((0.3, 0.6, 0.3, 0.6), 0.31, 0.02, (0,)),
+    "hall": ((0.3, 0.6, 0.3, 0.6), 0.058, 0.02, (0, 1, 2)),
+    "glossy": ((0.15, 0.45, 0.3, 0.6), 0.185, 0.02, (0,)),
 }
 
 
@@ -80,7 +82,7 @@ WINDOWS = {  # border (min x, max x, min y, max y), relative RMSE and mean toler
 def test_brute_force_agrees_with_the_reference_on_a_window(bpy, name):
     scene = open_scene(bpy, name)
     ref, meta = reference(name)
-    (x0, x1, y0, y1), tol_rmse, tol_mean = WINDOWS[name]
+    (x0, x1, y0, y1), tol_rmse, tol_mean, seeds = WINDOWS[name]
     r = scene.render
     r.use_border, r.use_crop_to_border = True, True
     r.border_min_x, r.border_max_x, r.border_min_y, r.border_max_y = x0, x1, y0, y1
@@ -89,9 +91,13 @@ def test_brute_force_agrees_with_the_reference_on_a_window(bpy, name):
     px0, px1, py0, py1 = int(x0 * w), int(x1 * w), int(y0 * h), int(y1 * h)
     window = ref[h - py1:h - py0, px0:px1].mean(-1)
     scene.manylights.method = "brute"
-    ours = bs.render_passes(scene)["Combined"][..., :3].astype(np.float64).mean(-1)
-    assert ours.shape == window.shape
-    mean = ours.mean() / window.mean()
-    rmse = np.sqrt(np.mean((ours - window) ** 2)) / window.mean()
-    print(name, "mean", round(mean, 4), "rel rmse", round(rmse, 4))
+    means, rmses = [], []
+    for seed in seeds:
+        scene.manylights.seed = seed
+        ours = bs.render_passes(scene)["Combined"][..., :3].astype(np.float64).mean(-1)
+        assert ours.shape == window.shape
+        means.append(ours.mean() / window.mean())
+        rmses.append(np.sqrt(np.mean((ours - window) ** 2)) / window.mean())
+    mean, rmse = np.mean(means), np.median(rmses)
+    print(name, "mean", round(mean, 4), "rel rmse", np.round(rmses, 4))
     assert abs(mean - 1) <= tol_mean and rmse <= tol_rmse
