@@ -1,9 +1,9 @@
 """Upper bounds of a light cluster's contribution at a shading point (visibility bounded by 1).
 
 For a receiver x and a cluster with bounding box B (positions; for directional lights a cone of
-directions) the bound is  M̄ · Ḡ · Y(I_C),  with Y the luminance of the cluster's total
-intensity, M̄ the largest material term (max over RGB channels) over every direction towards B,
-and Ḡ the largest geometric term:
+directions) the bound is  Ḡ · (cos̄ · Y(kd/π ⊙ I_C) + L̄ · Y(I_C)),  with Y the luminance, I_C the
+cluster's total RGB intensity, cos̄ the largest receiver cosine and L̄ the largest glossy lobe
+value over every direction towards B, and Ḡ the largest geometric term:
 
 - omni:        Ḡ = 1 / (d_min² + soft²_min), times the spot mask's bound: 1, or 0 where every
                direction from the box to x lies beyond the widest spot half-angle (`reach`)
@@ -22,8 +22,10 @@ wall of VPLs): over the box, a·(p − x) is at most a·(c − x) + Σ|a_i| h_i 
 h the half-extents), and d_min ≤ |p − x| ≤ d_max, so cos ≤ that / d_min (or / d_max when it is
 negative); a normal cone of half-angle β turns an angle bound acos k into acos k − β. Each cosine
 takes the smaller of its two bounds.
-Luminance is a positive weighting of RGB, so Y(M ⊙ G I) ≤ max_c(M_c) · G · Y(I) for each light
-and the sum over the cluster follows. Inputs may be float32 (as lightcuts passes them): the
+Luminance is linear, so the diffuse lobe's Y(kd/π cos G ⊙ I) ≤ cos̄ Ḡ Y(kd/π ⊙ I) for each light
+exactly in colour (a red wall under a blue cluster is bounded by little, not by max_c kd · Y(I):
+on uplit_room, 160×120, 300K lights, 4 bounces, unclamped, the mean cut fell from 305 to 279), the glossy lobe (its Fresnel tint ≤ 1 per channel)
+by L̄ Ḡ Y(I), and the sum over the cluster follows. Inputs may be float32 (as lightcuts passes them): the
 result is raised by MARGIN to cover rounding.
 
 Layout: the kernel `bound_rows` works on rows (structure of arrays: one contiguous float32 row
@@ -41,25 +43,29 @@ HALF_PI = np.float32(np.pi / 2)
 # Lightcuts evaluates bounds in float32 (2.5-3× faster than float64 here); a bound is raised by
 # this relative margin, far above float32's rounding (6e-8 per operation, a few dozen operations).
 MARGIN = np.float32(1 + 1e-4)
-# rows of a receiver: position, shading normal, mirror direction, max-channel diffuse albedo / π,
+# rows of a receiver: position, shading normal, mirror direction, diffuse albedo / π (RGB),
 # GGX alpha, glossy factor (the lobes' weights / (4 Nr·wo), 0 where not glossy), the specular
 # lobes' normal Nr (materials.valid_specular_normal)
-P, N, R, KD, ALPHA, SPEC_K, NR = slice(0, 3), slice(3, 6), slice(6, 9), 9, 10, 11, slice(12, 15)
-POINT_ROWS = 15
+P, N, R, KD, ALPHA, SPEC_K, NR = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12), 12, 13, slice(14, 17)
+POINT_ROWS = 17
 # rows of a node: box centre, half-extent, bounding-sphere radius, cone axis and half-angle,
-# luminance, least softening, largest clamp, 1 if every light is a VPL, widest spot half-angle
-C, H, RAD, AXIS, BETA, LUM, SOFT2, CLAMP, INDIRECT = slice(0, 3), slice(3, 6), 6, slice(7, 10), 10, 11, 12, 13, 14
-REACH = 15
-NODE_ROWS = 16
+# intensity's luminance terms (LUMA_c I_c, RGB), least softening, largest clamp, 1 if every
+# light is a VPL, widest spot half-angle
+C, H, RAD, AXIS, BETA, IY = slice(0, 3), slice(3, 6), 6, slice(7, 10), 10, slice(11, 14)
+SOFT2, CLAMP, INDIRECT, REACH = 14, 15, 16, 17
+NODE_ROWS = 18
+LUMA32 = np.array([0.2126, 0.7152, 0.0722], np.float32)
 
 
-def point_rows(x, n, r, kd_max, alpha, spec_k, n_spec=None) -> np.ndarray:
-    """(POINT_ROWS, k) float32 rows of k receivers; n_spec defaults to n."""
+def point_rows(x, n, r, kd, alpha, spec_k, n_spec=None) -> np.ndarray:
+    """(POINT_ROWS, k) float32 rows of k receivers; kd (k, 3) diffuse albedo / π, or (k,) the
+    same for every channel; n_spec defaults to n."""
     k = len(x)
     out = np.empty((POINT_ROWS, k), np.float32)
     out[P], out[N], out[R] = np.asarray(x).T, np.asarray(n).T, np.asarray(r).T
     out[NR] = np.asarray(n if n_spec is None else n_spec).T
-    out[KD] = kd_max
+    kd = np.asarray(kd)
+    out[KD] = kd.T if kd.ndim == 2 else kd[None]
     out[ALPHA] = 0 if alpha is None else alpha
     out[SPEC_K] = 0 if spec_k is None else spec_k
     return out
@@ -73,9 +79,10 @@ def _at(x, idx):
     return x if idx is None else x[idx]
 
 
-def node_rows(lo, hi, axis, cos_cone, lum, soft2, clamp, all_indirect, idx=None, reach=None) -> np.ndarray:
+def node_rows(lo, hi, axis, cos_cone, intensity, soft2, clamp, all_indirect, idx=None, reach=None) -> np.ndarray:
     """(NODE_ROWS, k) float32 rows of nodes idx (default: all m), from their boxes (float64 or
-    float32) and cones; `reach` the omni nodes' widest spot half-angle (default π: no cone)."""
+    float32), cones and RGB intensities (m, 3); `reach` the omni nodes' widest spot half-angle
+    (default π: no cone)."""
     m = len(lo) if idx is None else len(idx)
     out = np.empty((NODE_ROWS, m), np.float32)
     # Centre and half-extent in float64, rounded once to float32, one axis at a time: (m,) rows
@@ -100,7 +107,8 @@ def node_rows(lo, hi, axis, cos_cone, lum, soft2, clamp, all_indirect, idx=None,
     ax = _at(axis, idx)
     out[AXIS] = ax.T if ax.ndim == 2 else ax[:, None]
     out[BETA] = np.arccos(np.clip(_at(cos_cone, idx), -1, 1))
-    out[LUM], out[SOFT2], out[CLAMP], out[INDIRECT] = (_at(x, idx) for x in (lum, soft2, clamp, all_indirect))
+    out[IY] = (np.asarray(_at(intensity, idx), np.float64) * LUMA32.astype(np.float64)).T
+    out[SOFT2], out[CLAMP], out[INDIRECT] = (_at(x, idx) for x in (soft2, clamp, all_indirect))
     # rounded up: the test `angle < reach` must not drop a spot's edge
     out[REACH] = np.nextafter(np.float32(np.pi), np.float32(4)) if reach is None else \
         np.nextafter(np.asarray(_at(reach, idx), np.float32), np.float32(4))
@@ -177,15 +185,15 @@ def bound_rows(kind: str, X: np.ndarray, Cn: np.ndarray, glossy: bool, spots: bo
                 nr = X[NR]
                 cos_g = _cos_capped(np.maximum(_acos_of(nr, v, D) - spread, 0))
                 cos_g = np.minimum(cos_g, _support_cos(nr, v, h, dmin, dmax, far))
-    M = X[KD] * cos_n
+    kd, iy = X[KD], Cn[IY]
+    M = cos_n * (kd[0] * iy[0] + kd[1] * iy[1] + kd[2] * iy[2])  # Y(kd/π ⊙ I) cos̄, exactly in colour
     if glossy:
         a2 = X[ALPHA] * X[ALPHA]
         lobe = ggx_d(np.cos(np.minimum(theta_r, np.float32(np.pi)) * np.float32(0.5)), a2) * X[SPEC_K]
-        M = M + np.where((cos_g > 0) & (Cn[INDIRECT] == 0), lobe, np.float32(0))
-    lum = Cn[LUM]
+        M = M + np.where((cos_g > 0) & (Cn[INDIRECT] == 0), lobe, np.float32(0)) * (iy[0] + iy[1] + iy[2])
     with np.errstate(invalid="ignore", over="ignore"):
-        out = M * G * lum * MARGIN
-    return np.where(M * lum > 0, out, np.float32(0)).astype(np.float32)
+        out = M * G * MARGIN
+    return np.where(M > 0, out, np.float32(0)).astype(np.float32)
 
 
 def whole_rows(kind: str, X: np.ndarray, Cn: np.ndarray) -> np.ndarray:
@@ -207,13 +215,13 @@ def whole_rows(kind: str, X: np.ndarray, Cn: np.ndarray) -> np.ndarray:
     return ok
 
 
-def cluster_bound(kind: str, x, N, wo, R, kd_max, spec, lo, hi, axis, cos_cone, lum, soft2, clamp,
+def cluster_bound(kind: str, x, N, wo, R, kd, spec, lo, hi, axis, cos_cone, intensity, soft2, clamp,
                   all_indirect, n_spec=None, reach=None):
     """`bound_rows` for (n, 3) inputs: x, N, wo, R receiver position, shading normal, view and
-    mirror directions; kd_max (n,) max-channel diffuse albedo / π; spec None, or (alpha (n,),
-    spec_k (n,)); the rest are the nodes' fields (box lo/hi, cone, luminance, …); n_spec the
+    mirror directions; kd (n, 3) diffuse albedo / π; spec None, or (alpha (n,), spec_k (n,));
+    the rest are the nodes' fields (box lo/hi, cone, RGB intensity (n, 3), …); n_spec the
     specular lobes' normal (default N); reach the omni nodes' widest spot half-angle."""
     alpha, k = spec if spec is not None else (None, None)
-    X = point_rows(x, N, R, kd_max, alpha, k, n_spec)
-    Cn = node_rows(lo, hi, axis, cos_cone, lum, soft2, clamp, all_indirect, reach=reach)
+    X = point_rows(x, N, R, kd, alpha, k, n_spec)
+    Cn = node_rows(lo, hi, axis, cos_cone, intensity, soft2, clamp, all_indirect, reach=reach)
     return bound_rows(kind, X, Cn, spec is not None, spots=reach is not None)

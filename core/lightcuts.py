@@ -84,7 +84,7 @@ class Forest:
             # the bounds' inputs: float32 rows (NODE_ROWS, inner nodes), gathered per refinement;
             # leaves are exact (bound 0) and get no row
             inner = np.nonzero(t.left >= 0)[0]
-            rows.append(node_rows(t.lo, t.hi, t.axis, t.cos_cone, t.luminance, t.soft2, t.clamp, t.all_indirect,
+            rows.append(node_rows(t.lo, t.hi, t.axis, t.cos_cone, t.intensity, t.soft2, t.clamp, t.all_indirect,
                                   idx=inner, reach=t.reach))
             row = np.full(t.size, -1, np.int32)
             row[inner] = np.arange(n_rows, n_rows + len(inner), dtype=np.int32)
@@ -198,7 +198,7 @@ def cut_points(ctx, pts, forest, strict=False, tally=None):
     K = len(pts)
     pm = ctx.materials.shading(pts.material, pts.N, pts.wo, pts.Ng)
     R = reflect(pts.wo.astype(np.float64), pm.n_spec.astype(np.float64))
-    point_table = point_rows(pts.P, pts.N, R, pm.kd.max(axis=1) / np.pi, pm.alpha, pm.spec_k, pm.n_spec)
+    point_table = point_rows(pts.P, pts.N, R, pm.kd * np.float32(1 / np.pi), pm.alpha, pm.spec_k, pm.n_spec)
     roots = np.array(forest.roots, np.int64)
     pt = np.repeat(np.arange(K), len(roots))
     node = np.tile(roots, K)

@@ -101,10 +101,18 @@ def test_bound_covers_every_light_in_the_cluster(kind, mat, indirect, seed):
     # arccos of a float32 cosine of a narrow cone is off by up to ulp/sin β, ~1e-4 rad)
     f32 = lambda a: np.asarray(a, np.float32)  # noqa: E731
     spec = None if spec is None else (f32(spec[0]), f32(spec[1]))
-    bound = cluster_bound(kind, f32(x), f32(N), f32(wo), f32(R), f32(pm.kd.max(1) / np.pi), spec, f32(lo), f32(hi),
-                          f32(ax), cosc, f32(np.ones(n)), f32(s2), f32(cl),
-                          np.full(n, indirect), f32(pm.n_spec), reach=reach)
-    # exact contribution of each light, unshadowed, max over RGB of M·G (per unit intensity)
+    # The bound is linear in the node's intensity: with unit luminance in channel c alone it
+    # gives w_c, the bound of Y(M ⊙ G I) per unit of LUMA_c I_c, so each light's bound is
+    # Σ_c w_c LUMA_c I_c — tested against that light's exact luminance (colour included).
+    wc = []
+    for c in range(3):
+        e = np.zeros((n, 3))
+        e[:, c] = 1 / LUMA[c]
+        wc.append(cluster_bound(kind, f32(x), f32(N), f32(wo), f32(R), f32(pm.kd / np.pi), spec, f32(lo), f32(hi),
+                                f32(ax), cosc, e, f32(s2), f32(cl), np.full(n, indirect), f32(pm.n_spec),
+                                reach=reach))
+    wc = np.stack(wc, axis=1)  # (n, 3)
+    # exact contribution of each light, unshadowed: Y(M ⊙ G I) against Σ_c w_c LUMA_c I_c
     f = np.float32
     flat = dict(omni_pos=pos.reshape(-1, 3).astype(f), omni_I=I.reshape(-1, 3).astype(f),
                 omni_axis=np.zeros((n * L, 3), f), omni_cos=np.full(n * L, -2.0, f), omni_smooth=np.zeros(n * L, f),
@@ -125,9 +133,11 @@ def test_bound_covers_every_light_in_the_cluster(kind, mat, indirect, seed):
     if indirect:
         pmr.any_glossy = False  # VPL light: the diffuse lobe only
     m = material_term(pmr, Nr, wor, wi)
-    exact = (m.max(axis=1) * G).reshape(n, L).max(axis=1)
-    ok = bound >= exact * (1 - 1e-4) - 1e-7
-    assert ok.all(), (np.count_nonzero(~ok), exact[~ok][:5], bound[~ok][:5])
+    Iflat = I.reshape(-1, 3)
+    exact = ((m * G[:, None] * Iflat) @ LUMA).reshape(n, L)
+    bound = ((wc[rep] * LUMA) * Iflat).sum(axis=1).reshape(n, L)
+    ok = (bound >= exact * (1 - 1e-4) - 1e-7).all(axis=1)
+    assert ok.all(), (np.count_nonzero(~ok), exact.max(1)[~ok][:5], bound.max(1)[~ok][:5])
     # Lightcuts evaluates a cluster at its luminance-weighted centroid (mean position or
     # direction, mean normal) with its representative's other properties: that estimate must
     # not exceed the bound either, or the Error AOV would not be a certificate.
@@ -140,7 +150,9 @@ def test_bound_covers_every_light_in_the_cluster(kind, mat, indirect, seed):
     pmc = pm.take(np.arange(n))
     pmc.any_glossy = pmc.any_glossy and not indirect  # VPL light: the diffuse lobe only
     m = material_term(pmc, N.astype(f), wo.astype(f), wi[:, None, :])[:, 0]
-    est = m.max(axis=1) * G
+    IC = I.sum(axis=1)  # the cluster's intensity
+    est = (m * G[:, None] * IC) @ LUMA
+    bound = ((wc * LUMA) * IC).sum(axis=1)
     ok = bound >= est * (1 - 1e-4) - 1e-7
     assert ok.all(), (np.count_nonzero(~ok), est[~ok][:5], bound[~ok][:5])
 
@@ -204,7 +216,7 @@ def test_forest_bound_rows_are_the_inner_nodes_rows(kind):
         ls = LightSet(ori_pos=p, ori_normal=nr.astype(np.float32), ori_I=I)
     f = Forest(ls, 0)
     (k, t), = f.trees.items()
-    full = node_rows(t.lo, t.hi, t.axis, t.cos_cone, t.luminance, t.soft2, t.clamp, t.all_indirect)
+    full = node_rows(t.lo, t.hi, t.axis, t.cos_cone, t.intensity, t.soft2, t.clamp, t.all_indirect)
     inner = np.nonzero(~t.is_leaf)[0]
     assert np.all(f.row[t.is_leaf] == -1) and f.bound_table.shape[1] == len(inner) == n - 1
     assert np.array_equal(f.bound_table[:, f.row[inner]], full[:, inner])

@@ -80,8 +80,9 @@ def test_thousands_of_point_lights_certificate():
 
 
 def test_cornell_box_direct_and_indirect_12k_lights():
-    """Measured: p50/p95/p99 0.59/1.78/2.88%, 96.1% within ε, 99.5% within 2ε (the paper's
-    estimate, M·G at the representative: 86.4% and 98.8%)."""
+    """Measured: p50/p95/p99 0.81/1.85/2.91% with the material bound exact in colour (the
+    max-channel bound: 0.59/1.78/2.88%, 96.1% within ε, 99.5% within 2ε; the paper's estimate,
+    M·G at the representative: 86.4% and 98.8%)."""
     rel, cert, lc, brute = compare(cornell_scene(48, 48), lights=12000, bounces=2)
     check(rel, cert, 0.02)
 
@@ -139,12 +140,17 @@ def test_same_image_whatever_tiles_or_threads():
 
 def test_known_failure_cuts_grow_in_shadow():
     """The visibility bound is 1, so where most of a light is occluded the bounds stay large
-    against a small estimate and the cut grows (the paper's known weak spot). Measured (32²,
-    4000 lights, direct): median cut 83 where lit, 256 in the table's penumbra."""
-    s = cornell_scene(32, 32)
+    against a small estimate and the cut grows (the paper's known weak spot). Measured on the
+    floor under a grating lit by an area light (48×36, 4000 lights, direct): median cut 82 where
+    fully lit, 195 in the penumbrae. (This test used the Cornell box's dim pixels before: they
+    were its coloured walls, not a penumbra — 256 against 83 under the max-channel material
+    bound, 81 against 74 with the bound exact in colour.)"""
+    import hard_scenes as hs
+    s = hs.slats(48, 36)
     y = ml.render(s, ml.Settings(method="brute", lights=4000, clamp=0.0)).rgb.astype(np.float64) @ LUMA
     lc = ml.render(s, ml.Settings(method="lightcuts", lights=4000, clamp=0.0))
-    lit = y > 0.2 * np.median(y[y > 0])
-    penumbra = (y > 0) & ~lit
-    assert penumbra.sum() >= 8
+    top = np.percentile(y, 95)
+    lit = y > 0.7 * top
+    penumbra = (y > 0.02 * top) & (y < 0.3 * top)
+    assert penumbra.sum() >= 100 and lit.sum() >= 100
     assert np.median(lc.cut_size[penumbra]) >= 2 * np.median(lc.cut_size[lit])
