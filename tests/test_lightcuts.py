@@ -81,9 +81,8 @@ def test_thousands_of_point_lights_certificate():
 
 def test_cornell_box_direct_and_indirect_12k_lights():
     """Measured: p50/p95/p99 0.81/1.85/2.91%, 96.7% within ε, 99.7% within 2ε with the material
-    bound exact in colour (the
-    max-channel bound: 0.59/1.78/2.88%, 96.1% within ε, 99.5% within 2ε; the paper's estimate,
-    M·G at the representative: 86.4% and 98.8%)."""
+    bound exact in colour (the max-channel bound: 0.59/1.78/2.88%, 96.1% and 99.5%; the paper's
+    estimate, M·G at the representative: 86.9% and 99.1%)."""
     rel, cert, lc, brute = compare(cornell_scene(48, 48), lights=12000, bounces=2)
     check(rel, cert, 0.02)
 
