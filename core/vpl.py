@@ -117,8 +117,10 @@ def starts(scene, n_paths: int):
 
 def emit(scene, plan, seed: int, purpose: str):
     """Light-path starts of `plan` (`starts`): origins, unit directions, flux (RGB). Each source
-    draws from its own stream (its key), every draw a prefix-stable sequence: path k of a source
-    starts the same way whatever the other sources are, and whatever its own path count."""
+    draws from its own stream (its key), so path k of a source starts the same way whatever the
+    other sources are; for points, area lights, suns and uniform worlds also whatever the source's
+    own path count (prefix-stable draws), while emissive triangles and environment maps stratify
+    their choice over the count."""
     out = []
     for kind, src, n, key in plan:
         gen = sampling.rng(seed, key, f"{purpose}/{kind}")
