@@ -153,8 +153,19 @@ def test_the_same_image_whatever_the_units():
         assert np.sqrt(np.mean((y - base) ** 2)) / base.mean() <= 0.08, scale
 
 
+def test_work_is_bounded_by_the_maximum_cut():
+    """Where the cut runs to its maximum M, a shading point still costs at most 2 M shadow rays
+    (a refinement adds one node and casts one ray for the new representative, and one more only
+    where the parent was never traced), so lightcuts' time is bounded whatever the scene."""
+    for M in (8, 64):
+        f = ml.render(hs.high_rank(40, 30), ml.Settings(method="lightcuts", lights=400, max_cut=M, threads=1))
+        print(M, f.stats["shadow_rays"], f.cut_size.sum())
+        assert f.cut_size.max() <= M and np.mean(f.cut_size == M) > 0.25
+        assert f.stats["shadow_rays"] <= 2 * f.cut_size.sum()
+
+
 def test_a_method_that_fails_says_so():
-    # lightcuts with its cut held to 8 nodes among thousands of lights behind posts
+    # lightcuts with its cut held to 8 nodes among 400 lights behind posts
     f = ml.render(hs.high_rank(40, 30), ml.Settings(method="lightcuts", lights=400, max_cut=8, threads=1))
     assert f.stats["cut_full_share"] > 0.25
     assert any("reached its maximum (8)" in w for w in f.stats["warnings"]), f.stats["warnings"]
