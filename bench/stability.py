@@ -138,13 +138,7 @@ def flicker_rows(frames):
     for name, make in (("still scene", hs.still), ("moving object", hs.moving_object),
                        ("moving light", hs.moving_light), ("moving camera", hs.moving_camera)):
         scenes = [make(t) for t in range(frames)]
-        touched = np.zeros((H, W), bool)
-        if make is hs.moving_object:
-            direct = [lum(ml.render(s, ml.Settings(method="brute", lights=1))) for s in scenes]
-            for t, s in enumerate(scenes):
-                touched |= hs.object_pixels(s)
-                if t:
-                    touched |= np.abs(direct[t] - direct[t - 1]) > 1e-4 * np.maximum(direct[t], 1e-6)
+        st = hs.untouched_pixels(scenes) if make is hs.moving_object else np.ones((H, W), bool)
         for method in ("brute", "lightcuts", "mrcs"):
             if make in (hs.moving_light, hs.moving_camera):
                 out = "every pixel's true value changes: not measured"
@@ -152,9 +146,7 @@ def flicker_rows(frames):
                     out += " (the lights are the same on every frame: tests/test_stability.py)"
             else:
                 imgs = [lum(ml.render(s, ml.Settings(method=method, **kw))) for s in scenes]
-                st = ~touched
-                fl = [np.mean(np.abs(imgs[t] - imgs[t - 1])[st] / np.maximum(imgs[t - 1][st], 1e-9))
-                      for t in range(1, frames)]
+                fl = hs.flicker(imgs, st)
                 same = all(np.array_equal(imgs[0], im) for im in imgs[1:])
                 out = f"{100 * np.mean(fl):.3f}% mean, {100 * np.max(fl):.3f}% worst pair" + (
                     ", frames bit-identical" if same else "") + f" ({100 * st.mean():.0f}% of pixels untouched)"

@@ -22,11 +22,12 @@ wall of VPLs): over the box, a·(p − x) is at most a·(c − x) + Σ|a_i| h_i 
 h the half-extents), and d_min ≤ |p − x| ≤ d_max, so cos ≤ that / d_min (or / d_max when it is
 negative); a normal cone of half-angle β turns an angle bound acos k into acos k − β. Each cosine
 takes the smaller of its two bounds.
-Luminance is linear, so the diffuse lobe's Y(kd/π cos G ⊙ I) ≤ cos̄ Ḡ Y(kd/π ⊙ I) for each light
+Luminance is linear, so the diffuse lobe's Y(kd/π cos G ⊙ I) ≤ cos̄ Ḡ Y(kd/π ⊙ I) for each light,
 exactly in colour (a red wall under a blue cluster is bounded by little, not by max_c kd · Y(I):
-on uplit_room, 160×120, 300K lights, 4 bounces, unclamped, the mean cut fell from 305 to 279), the glossy lobe (its Fresnel tint ≤ 1 per channel)
-by L̄ Ḡ Y(I), and the sum over the cluster follows. Inputs may be float32 (as lightcuts passes them): the
-result is raised by MARGIN to cover rounding.
+on uplit_room, 160×120, 300K lights, 4 bounces, unclamped, the mean cut fell from 305 to 279);
+the glossy lobe (its Fresnel tint ≤ 1 per channel) by L̄ Ḡ Y(I); the sum over the cluster
+follows. Inputs may be float32 (as lightcuts passes them): the result is raised by MARGIN to
+cover rounding.
 
 Layout: the kernel `bound_rows` works on rows (structure of arrays: one contiguous float32 row
 per component), which NumPy runs 1.5-2× faster than (n, 3) arrays with einsum; a node is stored
@@ -37,6 +38,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .lighttree import LUMA
 from .materials import ggx_d
 
 HALF_PI = np.float32(np.pi / 2)
@@ -54,18 +56,16 @@ POINT_ROWS = 17
 C, H, RAD, AXIS, BETA, IY = slice(0, 3), slice(3, 6), 6, slice(7, 10), 10, slice(11, 14)
 SOFT2, CLAMP, INDIRECT, REACH = 14, 15, 16, 17
 NODE_ROWS = 18
-LUMA32 = np.array([0.2126, 0.7152, 0.0722], np.float32)
 
 
 def point_rows(x, n, r, kd, alpha, spec_k, n_spec=None) -> np.ndarray:
-    """(POINT_ROWS, k) float32 rows of k receivers; kd (k, 3) diffuse albedo / π, or (k,) the
-    same for every channel; n_spec defaults to n."""
+    """(POINT_ROWS, k) float32 rows of k receivers; kd (k, 3) diffuse albedo / π; n_spec
+    defaults to n."""
     k = len(x)
     out = np.empty((POINT_ROWS, k), np.float32)
     out[P], out[N], out[R] = np.asarray(x).T, np.asarray(n).T, np.asarray(r).T
     out[NR] = np.asarray(n if n_spec is None else n_spec).T
-    kd = np.asarray(kd)
-    out[KD] = kd.T if kd.ndim == 2 else kd[None]
+    out[KD] = np.asarray(kd).T
     out[ALPHA] = 0 if alpha is None else alpha
     out[SPEC_K] = 0 if spec_k is None else spec_k
     return out
@@ -79,7 +79,8 @@ def _at(x, idx):
     return x if idx is None else x[idx]
 
 
-def node_rows(lo, hi, axis, cos_cone, intensity, soft2, clamp, all_indirect, idx=None, reach=None) -> np.ndarray:
+def node_rows(lo, hi, axis, cos_cone, intensity, soft2, clamp, all_indirect, idx=None,
+              reach=None) -> np.ndarray:
     """(NODE_ROWS, k) float32 rows of nodes idx (default: all m), from their boxes (float64 or
     float32), cones and RGB intensities (m, 3); `reach` the omni nodes' widest spot half-angle
     (default π: no cone)."""
@@ -107,7 +108,7 @@ def node_rows(lo, hi, axis, cos_cone, intensity, soft2, clamp, all_indirect, idx
     ax = _at(axis, idx)
     out[AXIS] = ax.T if ax.ndim == 2 else ax[:, None]
     out[BETA] = np.arccos(np.clip(_at(cos_cone, idx), -1, 1))
-    out[IY] = (np.asarray(_at(intensity, idx), np.float64) * LUMA32.astype(np.float64)).T
+    out[IY] = (np.asarray(_at(intensity, idx), np.float64) * LUMA).T
     out[SOFT2], out[CLAMP], out[INDIRECT] = (_at(x, idx) for x in (soft2, clamp, all_indirect))
     # rounded up: the test `angle < reach` must not drop a spot's edge
     out[REACH] = np.nextafter(np.float32(np.pi), np.float32(4)) if reach is None else \

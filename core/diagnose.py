@@ -43,9 +43,9 @@ def warnings(method: str, found: dict, settings) -> list[str]:
     share = found.get("cut_full_share", 0.0)
     if share >= CUT_FULL_SHARE:
         out.append(f"lightcuts' cut reached its maximum ({settings.max_cut}) at {100 * share:.0f}% of "
-                   "pixels: "
-                   "there it is neither within the error threshold nor faster than brute force, as where "
-                   "most light is blocked (a room lit through a window); render with MRCS, or raise Max Cut")
+                   "pixels: there it is neither within the error threshold nor faster than brute force, "
+                   "as where most light is blocked (a room lit through a window); render with MRCS, "
+                   "or raise Max Cut")
     err = found.get("predicted_error", 0.0)
     if err > MRCS_ERROR:
         out.append(f"MRCS's own error estimate is {100 * err:.0f}% (relative standard error, weighted by "

@@ -234,3 +234,22 @@ def object_pixels(scene, first_material=1):
     out = np.zeros(len(prim), bool)
     out[hit] = scene.material[prim[hit]] >= first_material
     return out.reshape(scene.height, scene.width)
+
+
+def untouched_pixels(frames):
+    """(H, W) bool: pixels that the moving cube of `moving_object` never covers and whose direct
+    light never changes (its shadow: direct light of the one point light is exact at 1 light)."""
+    from manylights.lighttree import LUMA
+    direct = [ml.render(s, ml.Settings(method="brute", lights=1, bounces=0)).rgb.astype(np.float64) @ LUMA
+              for s in frames]
+    touched = np.zeros_like(direct[0], bool)
+    for t, s in enumerate(frames):
+        touched |= object_pixels(s)
+        if t:
+            touched |= np.abs(direct[t] - direct[t - 1]) > 1e-4 * np.maximum(direct[t], 1e-6)
+    return ~touched
+
+
+def flicker(images, still):
+    """Per pair of consecutive frames (luminance images), the mean relative change over `still`."""
+    return [float(np.mean(np.abs(b - a)[still] / np.maximum(a[still], 1e-9))) for a, b in zip(images, images[1:])]

@@ -119,19 +119,12 @@ def test_flicker_of_pixels_a_moving_object_never_touches():
     asserted: its rows and clusters follow the image). Before light paths kept their own random
     numbers (a scene-wide key, draws by place among live paths): 1.2%, 1.4%, 1.5%."""
     frames = [hs.moving_object(t, 48, 36) for t in range(4)]
-    direct = [lum(ml.render(s, ml.Settings(method="brute", lights=1, bounces=0))) for s in frames]
-    touched = np.zeros_like(direct[0], bool)
-    for t, s in enumerate(frames):
-        touched |= hs.object_pixels(s)
-        if t:  # its shadow, from the one point light (direct light of a point light is exact)
-            touched |= np.abs(direct[t] - direct[t - 1]) > 1e-4 * np.maximum(direct[t], 1e-6)
-    still = ~touched
+    still = hs.untouched_pixels(frames)
     assert still.mean() > 0.8
     flicker = {}
     for method in ("brute", "lightcuts", "mrcs"):
         imgs = [lum(ml.render(s, ml.Settings(method=method, lights=10000, bounces=2, threads=2))) for s in frames]
-        flicker[method] = np.mean([np.mean(np.abs(imgs[t] - imgs[t - 1])[still] / np.maximum(imgs[t - 1][still], 1e-9))
-                                   for t in range(1, len(imgs))])
+        flicker[method] = np.mean(hs.flicker(imgs, still))
     print("flicker", flicker)
     assert flicker["brute"] <= 0.01 and flicker["lightcuts"] <= 0.01
 
