@@ -45,18 +45,33 @@ def shadow_origins(ctx, pts, k, w):
     return org
 
 
-def visible_pairs(ctx, pts, k, w, dist, parallel=False):
+def visible_pairs(ctx, pts, k, w, dist, parallel=False, light_normal=None):
     """Visibility (n,) of n segments from points k of `pts` (`shadow_origins`) in unit directions
-    w, of lengths dist (shortened by the ray epsilon)."""
+    w, of lengths dist, to lights there.
+
+    Point and distant lights: traced from the point, shortened at the light by 1e-4 of the
+    length and two ray epsilons (a point light may sit on a wall). Oriented lights (VPLs, samples
+    of emitters and area lights; their normals `light_normal` (n, 3)) lie on surfaces, often in
+    corners: traced from the light, lifted by the ray epsilon along its normal, to the point's
+    shadow origin. Shortened at the light instead, a segment from outside a closed box to a VPL
+    in its inside corner ends before the other wall and lets the light through (a light sealed in
+    a cube lit the room outside by 2.3e-5 of its light)."""
     eps = ctx.tracer.epsilon
     org = shadow_origins(ctx, pts, k, w)
-    tmax = dist * np.float32(1 - 1e-4) - np.float32(2 * eps)
-    np.maximum(tmax, 0, out=tmax)
-    return ~ctx.tracer.occluded(org, w, tmax, parallel=parallel)
+    if light_normal is None:
+        tmax = dist * np.float32(1 - 1e-4) - np.float32(2 * eps)
+        np.maximum(tmax, 0, out=tmax)
+        return ~ctx.tracer.occluded(org, w, tmax, parallel=parallel)
+    lamp = (np.take(pts.P, k, axis=0) + w * dist[:, None] + light_normal * np.float32(eps)).astype(np.float32)
+    seg = org - lamp
+    length = np.sqrt(np.einsum("nd,nd->n", seg, seg))
+    seg /= np.maximum(length, np.float32(1e-30))[:, None]
+    return ~ctx.tracer.occluded(lamp, seg, length * np.float32(1 - 1e-5), parallel=parallel)
 
 
-def shadow_rays(ctx, pts, wi, dist, live):
-    """Visibility (K, L) of the pairs where `live`; other pairs are left False."""
+def shadow_rays(ctx, pts, wi, dist, live, light_normal=None):
+    """Visibility (K, L) of the pairs where `live`; other pairs are left False. light_normal
+    (L, 3): the lights' normals, for oriented lights (`visible_pairs`)."""
     K, L = live.shape
     flat = np.flatnonzero(live)
     visible = np.zeros(K * L, bool)
@@ -66,7 +81,8 @@ def shadow_rays(ctx, pts, wi, dist, live):
             w = np.take(wi[0], flat % L, axis=0)
         else:
             w = np.take(wi.reshape(-1, 3), flat, axis=0)
-        visible[flat] = visible_pairs(ctx, pts, k, w, np.take(dist.reshape(-1), flat))
+        nrm = None if light_normal is None else np.take(light_normal, flat % L, axis=0)
+        visible[flat] = visible_pairs(ctx, pts, k, w, np.take(dist.reshape(-1), flat), light_normal=nrm)
     return visible.reshape(K, L), len(flat)
 
 
@@ -89,7 +105,8 @@ def block_terms(ctx, pts, pm, kind, sl):
         if has_vpls:  # VPL light reaches glossy receivers through the diffuse lobe only (vpl.py)
             spec *= (1 - ctx.lights.ori_indirect[sl])[None, :, None]
         live[glossy] |= np.any(spec > 0, axis=2)
-    visible, rays = shadow_rays(ctx, pts, wi, dist, live)
+    visible, rays = shadow_rays(ctx, pts, wi, dist, live,
+                                ctx.lights.ori_normal[sl] if kind == "oriented" else None)
     W *= visible
     if spec is not None:
         spec *= visible[glossy][..., None]
@@ -99,7 +116,7 @@ def block_terms(ctx, pts, pm, kind, sl):
 def shade_block(ctx, pts, pm, kind, sl, square_weights=None):
     """Shadowed contribution (K, 3) of lights `sl` of `kind` at K points; returns (rgb, rays,
     squares): squares (K,) = Σ_l square_weights[l] · Y_l², Y_l light l's luminance at the point
-    (None without weights)."""
+    (None without weights). Weights of shape (n, 2) are per class: column 1 at glossy points."""
     W, spec, I, rays = block_terms(ctx, pts, pm, kind, sl)
     kd = (pm.kd / np.float32(np.pi)).astype(np.float64)
     rgb = kd * (W.astype(np.float64) @ I)
@@ -111,6 +128,8 @@ def shade_block(ctx, pts, pm, kind, sl, square_weights=None):
         if spec is not None:
             Y[pm.glossy] += np.einsum("kld,ld->kl", spec.astype(np.float64), I * LUMA)
         squares = (Y * Y) @ square_weights
+        if squares.ndim == 2:
+            squares = np.where(pm.glossy, squares[:, 1], squares[:, 0])
     return rgb, rays, squares
 
 

@@ -165,7 +165,8 @@ def _evaluate(ctx, pts, pm, forest, pt, node, vis, whole):
         trace = live[vis[sel[live]] < 0]
         if len(trace):  # a shadow ray to the representative itself
             wr, dr, _ = incident_pairs(ctx.lights, kind, light[trace], P[trace], ctx.far)
-            vis[sel[trace]] = visible_pairs(ctx, pts, p[trace], wr, dr)
+            nl = ctx.lights.ori_normal[light[trace]] if kind == "oriented" else None
+            vis[sel[trace]] = visible_pairs(ctx, pts, p[trace], wr, dr, light_normal=nl)
             rays += len(trace)
         mgv[sel[live]] = m[live] * vis[sel[live], None]
     return mgv, rays

@@ -23,7 +23,10 @@ the cluster's relative variance, Σ_i Var_iC / Σ_i B_iC² over rows i (B_iC = �
 Var_iC = T_C Σ_{j∈C} A_ij²/p_j − B_iC² for draws ∝ p_j, T_C = Σ_C p). The clusters are built to
 be coherent on the sampled rows, so those rows understate the variance elsewhere (measured: 2 SE
 held the actual error on 65% of pixels): v_C is measured on VALIDATION × r more rows, drawn
-independently and used for nothing else, which also sees dark clusters. Pixel SE = √(Σ_C v_C x_C²)
+independently and used for nothing else, which also sees dark clusters; with glossy surfaces in
+view, glossy and diffuse pixels get a v_C each, from their own held-out rows (a highlight slides
+across a cluster's members where diffuse light does not: on a near-mirror floor one v_C for both
+predicted 0.14× the actual RMSE, one per class 0.44×). Pixel SE = √(Σ_C v_C x_C²)
 (the columns' squared luminances summed in the column pass). Measured over 20 seeds
 (tests/test_mrcs.py): the actual error is within 1/2/3 SE on 72%/92%/96% of pixels — the errors
 are heavier-tailed than a Gaussian (a rare bright column), so 2 SE covers less than 95%.
@@ -42,6 +45,7 @@ from .lighttree import LUMA, morton_code
 
 PROJECT_DIM = 64
 VALIDATION = 0.25  # held-out rows, as a share of the rows, that measure the clusters' variance
+CLASS_ROWS = 8  # fewest validation rows of a class (glossy, diffuse) that measure its own variance
 
 
 def _intensity_luma(ls):
@@ -68,7 +72,8 @@ def sample_rows(ctx, r, gen, full_frame=False):
 
 
 def row_matrix(ctx, pts):
-    """Luminance of every light at the row points, with visibility: (r, m) float32, and rays."""
+    """Luminance of every light at the row points, with visibility: (r, m) float32, rays, and
+    which rows are glossy (r,) bool."""
     pm = ctx.materials.shading(pts.material, pts.N, pts.wo, pts.Ng)
     offsets = kind_offsets(ctx.lights)
     m = len(ctx.lights)
@@ -83,7 +88,7 @@ def row_matrix(ctx, pts):
         o = offsets[kind][0]
         R[:, o + sl.start:o + sl.stop] = lum
         rays += r
-    return R, rays
+    return R, rays, pm.glossy
 
 
 def cluster(R, c, gen):
@@ -183,6 +188,12 @@ def cluster_variance(Rv, labels, p, totals, fallback):
     return np.where(b2 > 0, var / np.maximum(b2, 1e-300), fallback).clip(0)
 
 
+def class_variance(Rv, labels, p, totals, whole):
+    """cluster_variance on one class of rows; `whole` (the variance over all rows) where the class
+    has too few rows to measure it."""
+    return cluster_variance(Rv, labels, p, totals, whole) if len(Rv) >= CLASS_ROWS else whole
+
+
 def prepare(ctx):
     """The c weighted representative lights, and each one's relative variance."""
     s = ctx.settings
@@ -190,7 +201,7 @@ def prepare(ctx):
     gen = sampling.rng(s.seed, 0, "mrcs")
     pts = _row_points(ctx, s.rows, gen)
     t0 = time.perf_counter()
-    R, rays = row_matrix(ctx, pts)
+    R, rays, _ = row_matrix(ctx, pts)
     t_rows = time.perf_counter() - t0
     dark_all = np.all(R == 0, axis=0)
     n_dark = int(dark_all.sum())
@@ -219,8 +230,13 @@ def prepare(ctx):
     # at other pixels: it is measured on VALIDATION of rows more, drawn independently.
     t1 = time.perf_counter()
     vpts = _row_points(ctx, max(8, int(round(s.rows * VALIDATION))), gen)
-    Rv, vrays = row_matrix(ctx, vpts)
+    Rv, vrays, glossy = row_matrix(ctx, vpts)
     v = cluster_variance(Rv, labels, prob, totals, fallback)
+    if glossy.any():
+        # a glossy pixel's highlight moves across a cluster's members where a diffuse pixel's
+        # light does not: one variance per class, each measured on its own rows
+        v = np.stack([class_variance(Rv[~glossy], labels, prob, totals, v),
+                      class_variance(Rv[glossy], labels, prob, totals, v)], axis=1)
     t_rows += time.perf_counter() - t1
     # in the reduced light set's order (subset groups its lights by kind, keeping their order)
     ends = [e for _, e in kind_offsets(ls).values()]

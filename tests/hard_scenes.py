@@ -213,6 +213,15 @@ def moving_light(t, width=64, height=48):
     return s
 
 
+def moving_light_boxed(t, width=64, height=48):
+    """The room, still, with a second light moving inside the closed cube on the floor: no pixel's
+    true value changes, so any change is the method's (the cube's VPLs are part of every cut)."""
+    s = room(width, height)
+    s.points.append(ml.PointLight(np.array([-0.3 + 0.025 * t, 0.2, 0.4]), np.array([300.0] * 3)))
+    s.frame = t + 1
+    return s
+
+
 def still(t, width=64, height=48):
     s = room(width, height)
     s.frame = t + 1

@@ -36,25 +36,17 @@ def test_degenerate_input_renders_or_refuses_clearly(name):
         assert np.all(f.rgb >= 0)
 
 
-LEAK = ("VPLs closer to an inside corner than the shadow rays' shortening (1e-4 of the distance + "
-        "2 ray epsilons) light through the other wall: a light sealed in a cube leaks 2.3e-5 of what "
-        "it gives the room from outside the cube (measured, brute force, 2000 lights, 1 bounce)")
-
-
-@pytest.mark.xfail(strict=True, reason=LEAK)
 def test_a_sealed_light_lights_nothing_outside():
-    f = ml.render(hs.light_inside_closed_mesh(), ml.Settings(method="brute", lights=2000, bounces=1, threads=1))
-    assert lum(f).max() == 0
+    """Its VPLs sit in the cube's inside corners too: their shadow rays are traced from the VPL
+    (brute.visible_pairs), so none ends before the other wall (traced from the receiver and
+    shortened at the VPL, the cube leaked 2.3e-5 of what the light gives the room from outside)."""
+    for method in ("brute", "lightcuts", "mrcs"):
+        f = ml.render(hs.light_inside_closed_mesh(), ml.Settings(method=method, lights=4000, bounces=2, threads=1))
+        assert lum(f).max() == 0, method
 
 
 def test_degenerate_inputs_give_the_right_image():
     kw = dict(lights=2000, bounces=1, threads=1)
-    # a light sealed in a closed cube: no direct light outside it, and the leak (LEAK) stays tiny
-    # against what the same light gives from outside the cube (1.9 here)
-    for method in ("brute", "lightcuts"):
-        assert lum(ml.render(hs.light_inside_closed_mesh(), ml.Settings(method=method, lights=1))).max() == 0
-        f = ml.render(hs.light_inside_closed_mesh(), ml.Settings(method=method, **kw))
-        assert lum(f).mean() <= 1e-4
     # no geometry: the camera sees the world, exactly
     w = hs.world_only()
     for method in METHODS:
