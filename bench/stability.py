@@ -133,17 +133,33 @@ def degenerate_rows():
 
 
 def flicker_rows(frames):
+    """Flicker per animation × method. A moving light changes every pixel's true value, so it is
+    measured twice: hidden in the closed cube (nothing visible changes: the flicker of every
+    pixel), and in view (the frame-to-frame change of the method's error against brute force over
+    the same lights: its own flicker, on top of the VPLs', which brute force shares)."""
     rows = []
     kw = dict(lights=20000, bounces=2)
     for name, make in (("still scene", hs.still), ("moving object", hs.moving_object),
-                       ("moving light", hs.moving_light), ("moving camera", hs.moving_camera)):
+                       ("moving light, inside the closed cube", hs.moving_light_boxed),
+                       ("moving light, in view", hs.moving_light), ("moving camera", hs.moving_camera)):
         scenes = [make(t) for t in range(frames)]
         st = hs.untouched_pixels(scenes) if make is hs.moving_object else np.ones((H, W), bool)
+        refs = None
         for method in ("brute", "lightcuts", "mrcs"):
-            if make in (hs.moving_light, hs.moving_camera):
-                out = "every pixel's true value changes: not measured"
-                if make is hs.moving_camera:
-                    out += " (the lights are the same on every frame: tests/test_stability.py)"
+            if make is hs.moving_camera:
+                out = ("every pixel's true value changes: not measured (the lights are the same on every "
+                       "frame: tests/test_stability.py)")
+            elif make is hs.moving_light:
+                imgs = [lum(ml.render(s, ml.Settings(method=method, **kw))) for s in scenes]
+                if method == "brute":
+                    refs = imgs
+                    out = "the reference for the other methods' error"
+                else:
+                    err = [im - r for im, r in zip(imgs, refs)]
+                    fl = [float(np.mean(np.abs(b - a) / np.maximum(r, 1e-9)))
+                          for a, b, r in zip(err, err[1:], refs[1:])]
+                    out = (f"{100 * np.mean(fl):.3f}% mean, {100 * np.max(fl):.3f}% worst pair "
+                           "(change of the error against brute force)")
             else:
                 imgs = [lum(ml.render(s, ml.Settings(method=method, **kw))) for s in scenes]
                 fl = hs.flicker(imgs, st)
@@ -169,8 +185,10 @@ def write(acc, deg, fl, path, cmd):
     L += ["", "## Degenerate input", "", "| scene | method | time | result |", "|---|---|---|---|"]
     for r in deg:
         L.append(f"| {r['scene']} | {r['method']} | {r['seconds']:.1f} s | {r['result']} |")
-    L += ["", "## Flicker (20K lights, 2 bounces)", "", "Mean frame-to-frame relative change of pixels the moving "
-          "object never covers or shadows.", "", "| animation | method | flicker |", "|---|---|---|"]
+    L += ["", "## Flicker (20K lights, 2 bounces)", "", "Mean frame-to-frame relative change of pixels whose true "
+          "value does not change: those the moving object never covers or shadows; every pixel with the light "
+          "moving inside the closed cube. With the light in view, the change of the error against brute force.",
+          "", "| animation | method | flicker |", "|---|---|---|"]
     for r in fl:
         L.append(f"| {r['animation']} | {r['method']} | {r['flicker']} |")
     with open(path, "w") as fh:

@@ -15,7 +15,11 @@ directional lights split by direction.
 Each node stores its bounding box (position, or direction for directional lights), a normal or
 direction cone (axis, cos of half-angle), its total RGB intensity and its luminance, a
 representative light chosen among its children's with probability ∝ intensity, so refining a
-node costs one new shadow ray: one child shares the parent's representative — and its
+node costs one new shadow ray: one child shares the parent's representative. The choice is
+Efraimidis–Spirakis's: each light draws u from a hash of its own data, and a node's
+representative is its light of largest u^(1/luminance) — chosen ∝ luminance, and the same light
+on the next frame unless a light of its cluster changed (a light moving elsewhere in the scene
+changed every representative when the draws were made per node: flicker) — and its
 luminance-weighted centroid (mean position or direction; mean normal), where lightcuts
 evaluates the cluster's material and geometric terms.
 """
@@ -24,6 +28,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from .sampling import content_random
 
 LUMA = np.array([0.2126, 0.7152, 0.0722])
 
@@ -257,6 +263,10 @@ def build(kind: str, points: np.ndarray, intensity: np.ndarray, normals: np.ndar
         allind[li] = np.asarray(indirect)[lights_at] > 0
     lum = np.zeros(m)
     lum[li] = I @ LUMA
+    u = content_random(int(gen.integers(1 << 62)), pts, intensity, *([] if nrm_in is None else [nrm_in]))
+    score = np.zeros(m)  # log(u) / luminance: a node's representative has its largest
+    with np.errstate(divide="ignore"):
+        score[li] = np.where(lum[li] > 0, np.log(u[lights_at]) / np.maximum(lum[li], 1e-300), -np.inf)
     for lev in range(len(level_nodes) - 1, -1, -1):  # a loop over tree levels, vectorised inside
         nodes = inner_at[lev]
         if len(nodes) == 0:
@@ -268,8 +278,8 @@ def build(kind: str, points: np.ndarray, intensity: np.ndarray, normals: np.ndar
         inten[nodes] = inten[a] + inten[b]
         wa, wb = lum[a], lum[b]
         lum[nodes] = wa + wb
-        pick_a = gen.random(len(nodes)) * np.maximum(wa + wb, 1e-300) < wa
-        pick_a |= (wa + wb) <= 0
+        pick_a = score[a] >= score[b]
+        score[nodes] = np.where(pick_a, score[a], score[b])
         rep[nodes] = np.where(pick_a, rep[a], rep[b])
         ta = np.where(wa + wb > 0, wa / np.maximum(wa + wb, 1e-300), 0.5)[:, None]
         cen[nodes] = cen[a] * ta + cen[b] * (1 - ta)

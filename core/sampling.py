@@ -19,6 +19,28 @@ def rng(seed: int, key: int, purpose: str) -> np.random.Generator:
     return np.random.Generator(np.random.PCG64([int(seed) & 0xFFFFFFFF, int(key) & 0xFFFFFFFF, crc]))
 
 
+def content_random(salt: int, *arrays: np.ndarray) -> np.ndarray:
+    """One uniform number in (0, 1) per row of the arrays (each (n,) or (n, k)), a hash of the
+    rows' bits and `salt`: an item that is the same on two frames draws the same number, however
+    the other items changed (lighttree.py's representatives)."""
+    n = len(arrays[0])
+    h = np.full(n, np.uint64(salt & 0xFFFFFFFFFFFFFFFF), np.uint64)
+    with np.errstate(over="ignore"):
+        for a in arrays:
+            bits = np.ascontiguousarray(a, np.float32).reshape(n, -1).view(np.uint32).astype(np.uint64)
+            for col in bits.T:  # a loop over a row's words (3-7), vectorised over rows
+                h = _mix(h ^ col)
+    return ((h >> np.uint64(11)).astype(np.float64) + 0.5) / float(1 << 53)
+
+
+def _mix(x: np.ndarray) -> np.ndarray:
+    """SplitMix64's finaliser: every input bit flips each output bit with probability about 1/2."""
+    x = (x + np.uint64(0x9E3779B97F4A7C15)) & np.uint64(0xFFFFFFFFFFFFFFFF)
+    x = (x ^ (x >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    x = (x ^ (x >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return x ^ (x >> np.uint64(31))
+
+
 def r2(n: int, gen: np.random.Generator) -> np.ndarray:
     """n points of the R2 low-discrepancy sequence in [0,1)², with a random toroidal shift."""
     k = np.arange(1, n + 1, dtype=np.float64)[:, None]

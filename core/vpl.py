@@ -142,17 +142,23 @@ def emit(scene, plan, seed: int, purpose: str):
 
 def trace(scene, tracer, table, n_paths: int, bounces: int, seed: int,
           purpose: str = "vpl/paths") -> LightSet:
-    """Trace n_paths light paths for up to `bounces` diffuse bounces; the VPLs they leave.
+    """Trace n_paths light paths for up to `bounces` diffuse bounces; the VPLs they leave."""
+    return trace_plan(scene, tracer, table, starts(scene, n_paths), bounces, seed, purpose)[0]
+
+
+def trace_plan(scene, tracer, table, plan, bounces: int, seed: int, purpose: str):
+    """The VPLs of the light paths of `plan` (`starts`), and how many each source left (list).
     A path's random numbers at each bounce (roulette, direction) are its own — drawn per source
     and indexed by the path, not by its place among the paths still alive — so a path that
     never meets a moved object leaves the same VPLs (flicker, tests/test_stability.py)."""
     f = np.float32
-    if bounces < 1 or n_paths < 1 or tracer.triangle_count == 0:
-        return LightSet()
-    plan = starts(scene, n_paths)
+    plan = [p for p in plan if p[2] > 0]
+    if bounces < 1 or not plan or tracer.triangle_count == 0:
+        return LightSet(), [0] * len(plan)
     o, d, flux = emit(scene, plan, seed, purpose)
+    source = np.repeat(np.arange(len(plan)), [n for _, _, n, _ in plan])
     path = np.arange(len(o))
-    pos, nrm, inten = [], [], []
+    pos, nrm, inten, left = [], [], [], []
     eps = tracer.epsilon
     for b in range(bounces):  # a loop over bounce depth, vectorised over paths
         if len(o) == 0:
@@ -170,6 +176,7 @@ def trace(scene, tracer, table, n_paths: int, bounces: int, seed: int,
         kd = table.kd[scene.material[prim]].astype(np.float64)
         keep = np.any(kd > 0, axis=1) & np.any(flux > 0, axis=1)
         pos.append(p[keep])
+        left.append(source[path[keep]])
         nrm.append(n[keep])
         inten.append(flux[keep] * kd[keep] / np.pi)
         q = np.clip(kd.max(axis=1), MIN_SURVIVAL, 1.0)
@@ -179,20 +186,28 @@ def trace(scene, tracer, table, n_paths: int, bounces: int, seed: int,
         d = sampling.cosine_hemisphere(u[survive, 1:], n[survive])
         flux = flux[survive] * kd[survive] / q[survive, None]
         path = path[survive]
+    counts = np.bincount(np.concatenate(left), minlength=len(plan)).tolist() if left else [0] * len(plan)
     if not pos:
-        return LightSet()
+        return LightSet(), counts
     I = np.concatenate(inten)
     return LightSet(ori_pos=np.concatenate(pos).astype(f), ori_normal=np.concatenate(nrm).astype(f),
-                    ori_I=I.astype(f), ori_indirect=np.ones(len(I), f))
+                    ori_I=I.astype(f), ori_indirect=np.ones(len(I), f)), counts
+
+
+PILOT_PATHS = 2000  # light paths of the pilot that measures VPLs per path, in all
+PILOT_LEAST = 64  # and per source at least (or its whole share, if smaller)
 
 
 def build(scene, tracer, table, count: int, bounces: int, seed: int) -> LightSet:
-    """About `count` VPLs: a pilot of light paths measures VPLs per path, then the full set is
-    traced with the number of paths that yields `count` on average."""
+    """About `count` VPLs, shared among the sources ∝ power: a pilot of each source's light
+    paths measures its VPLs per path, then each source traces the paths that yield its share on
+    average. Per source, so a light that moves (or hides in a closed box) does not change the
+    other sources' VPLs (flicker, tests/test_stability.py)."""
     if count < 1 or bounces < 1:
         return LightSet()
-    pilot_n = min(count, 2000)
-    pilot = trace(scene, tracer, table, pilot_n, bounces, seed, "vpl/pilot")
-    per_path = max(len(pilot) / pilot_n, 1e-3)
-    n_paths = max(1, int(round(count / per_path)))
-    return trace(scene, tracer, table, n_paths, bounces, seed, "vpl/paths")
+    share = [p for p in starts(scene, count) if p[2] > 0]
+    pilot = [(k, src, min(n, max(PILOT_LEAST, n * PILOT_PATHS // count)), key) for k, src, n, key in share]
+    _, left = trace_plan(scene, tracer, table, pilot, bounces, seed, "vpl/pilot")
+    plan = [(k, src, max(1, int(round(n * m / max(c, 1e-3 * m)))), key)
+            for (k, src, n, key), (_, _, m, _), c in zip(share, pilot, left)]
+    return trace_plan(scene, tracer, table, plan, bounces, seed, "vpl/paths")[0]

@@ -197,6 +197,36 @@ def test_representatives_follow_intensity():
     assert abs(np.mean(np.array(reps) == 1) - 0.75) < 0.03
 
 
+def test_representatives_of_many_lights_follow_intensity():
+    """Through the levels too: over 8 lights of luminance 1..8, the root's representative is
+    light j with probability j / 36 (3 000 trees; 4 binomial standard errors at most)."""
+    n, trials = 8, 3000
+    I = np.repeat(np.arange(1.0, n + 1)[:, None], 3, axis=1)
+    p = np.column_stack([np.arange(n, dtype=float), np.zeros(n), np.zeros(n)])
+    reps = np.array([build("omni", p, I, gen=np.random.default_rng(s)).rep[0] for s in range(trials)])
+    q = np.arange(1, n + 1) / 36
+    freq = np.bincount(reps, minlength=n) / trials
+    assert np.all(np.abs(freq - q) <= 4 * np.sqrt(q * (1 - q) / trials))
+
+
+def test_representatives_stay_when_another_light_moves():
+    """A cluster whose lights did not change keeps its representative when a light elsewhere
+    moves (the per-node draws this replaced changed them all: flicker)."""
+    rng = np.random.default_rng(4)
+    p = rng.uniform(0, 1, (512, 3))
+    I = rng.uniform(0.1, 1, (512, 3))
+    a = build("omni", p, I, gen=np.random.default_rng(0))
+    p2 = p.copy()
+    p2[7] = [5.0, 5.0, 5.0]  # far outside: it ends up in other clusters
+    b = build("omni", p2, I, gen=np.random.default_rng(0))
+    def reps(t):
+        return {tuple(sorted(t.lights[t.start[i]:t.end[i]])): int(t.rep[i]) for i in range(t.size)}
+    ra, rb = reps(a), reps(b)
+    same = [c for c in ra if c in rb and 7 not in c]
+    assert len(same) > 500
+    assert all(ra[c] == rb[c] for c in same)
+
+
 @pytest.mark.parametrize("kind", ["omni", "oriented", "oriented_one_normal", "directional"])
 def test_forest_bound_rows_are_the_inner_nodes_rows(kind):
     """Lightcuts keeps bound rows for inner nodes only (leaves are exact): a node's row in the

@@ -121,6 +121,23 @@ def test_flicker_of_pixels_a_moving_object_never_touches():
     assert flicker["brute"] <= 0.01 and flicker["lightcuts"] <= 0.01
 
 
+def test_a_light_moving_out_of_sight_changes_nothing_in_brute_force():
+    """A second light moves inside the closed cube: no pixel's true value changes. Each source
+    measures its own VPLs per path (vpl.build), so the room light's VPLs stay put and brute force
+    renders the same image, bit for bit (with one pilot for all sources, the hidden light's
+    light paths changed the room light's path count: 0.03% flicker). Lightcuts and MRCS change
+    (their trees and clusters hold the hidden VPLs too); measured at 64×48, 20K lights, 2 bounces,
+    4 frames: lightcuts 0.92%, MRCS 1.15% (bench/stability.py); here (32×24, 4K lights, 3 frames)
+    0.93% and 0.73%, asserted below 2%: twice that, a bound on regressions, not a target."""
+    frames = [hs.moving_light_boxed(t, 32, 24) for t in range(3)]
+    kw = dict(lights=4000, bounces=2, threads=2)
+    imgs = [ml.render(s, ml.Settings(method="brute", **kw)).rgb for s in frames]
+    assert all(np.array_equal(imgs[0], im) for im in imgs[1:])
+    for method in ("lightcuts", "mrcs"):
+        imgs = [lum(ml.render(s, ml.Settings(method=method, **kw))) for s in frames]
+        assert np.mean(hs.flicker(imgs, np.ones(imgs[0].shape, bool))) < 0.02, method
+
+
 def test_the_same_image_whatever_the_units():
     """The room at 1 mm and at 10 km per unit of the 1 m room (the light's power scaled by the
     square): the image is the same up to float rounding in direct light; with GI the light
