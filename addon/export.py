@@ -279,9 +279,11 @@ def _direct_world(tree):
     return np.full(3, k), env[0], env[1]
 
 
-def export_world(scene, warn) -> World:
+def export_world(scene, warn, camera=None, size=None) -> World:
     """The world as the core sees it: read directly when it is a colour or an equirectangular
-    image, else evaluated by Blender into an equirectangular map (world_bake)."""
+    image, else evaluated by Blender into an equirectangular map (world_bake) — and, through
+    `camera` (a core Camera without depth of field) at `size` (width, height), into what the
+    camera sees of it."""
     w = scene.world
     out = World(transparent=bool(scene.render.film_transparent))
     if w is None:
@@ -304,7 +306,10 @@ def export_world(scene, warn) -> World:
             warn(f"world '{w.name}': '{node.name}' has no image; Blender shows it magenta")
     from . import world_bake
     try:
-        out.image = world_bake.bake(w)
+        if camera is not None and size is not None and camera.aperture_radius == 0 and not out.transparent:
+            out.image, out.plate = world_bake.bake(w, view=world_bake.view_of(camera, *size))
+        else:
+            out.image = world_bake.bake(w)
     except world_bake.BakeError as e:
         warn(f"world '{w.name}': {e}; the world is black")
     return out
@@ -365,6 +370,6 @@ def export(depsgraph) -> manylights.Scene:
         tm = np.zeros(0, np.float32)
     out.vertices, out.normals, out.material, out.terminator = v, n, mt, tm
     out.materials = manylights.Materials.make(materials)
-    out.world = export_world(scene, warn)
+    out.world = export_world(scene, warn, camera, (width, height))
     out.warnings = warn.items
     return out

@@ -9,12 +9,21 @@ core's) equirectangular convention: u = 0.5 − atan2(y, x)/2π, v = 0.5 + asin(
 each texel over its whole solid angle, so a sun disc smaller than a texel keeps its energy.
 The map is cached per process by a fingerprint of the node tree: an animation bakes once.
 
-This file is also the child's script: `python world_bake.py BLEND WORLD OUT.exr WIDTH SAMPLES`
-(or `blender --background --python world_bake.py -- …` inside Blender proper).
+What the camera sees of the world is rendered by the same child too, when asked (`view`): the
+scene's camera, world only, one sample at each pixel's centre (Gaussian filter of 0.01 px, as the
+references are rendered). Looked up in the map instead, a sky's horizon seen through a window
+was blurred across two rows of pixels (a texel is 0.35°, a pixel of the bundled kitchen 0.2°):
+72 and 49 pixels off by more than half the image's mean, most of its splotches. Cached by the
+tree and the view: a moving camera renders one per frame.
+
+This file is also the child's script:
+`python world_bake.py BLEND WORLD OUT.exr WIDTH SAMPLES [VIEW_JSON VIEW_OUT.exr]` (WIDTH 0: the
+view only), or `blender --background --python world_bake.py -- …` inside Blender proper.
 """
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import subprocess
 import sys
@@ -80,16 +89,40 @@ def _command(script: str, args: list[str]) -> list[str]:
     return [sys.executable, script, *args]  # the bpy module: any Python that imports bpy
 
 
-def bake(world, width: int = WIDTH, samples: int = SAMPLES) -> np.ndarray:
-    """(width/2, width, 3) float32 radiance of `world` (row 0 at +Z). Raises BakeError."""
-    import bpy
+def view_of(camera, width: int, height: int) -> dict:
+    """The view spec the child renders the world through: a core Camera and the frame's size."""
+    return {"matrix": np.asarray(camera.matrix, float).tolist(), "type": camera.type, "lens": camera.lens,
+            "sensor_width": camera.sensor_width, "sensor_height": camera.sensor_height,
+            "sensor_fit": camera.sensor_fit, "ortho_scale": camera.ortho_scale, "shift_x": camera.shift_x,
+            "shift_y": camera.shift_y, "width": int(width), "height": int(height)}
+
+
+def bake(world, width: int = WIDTH, samples: int = SAMPLES, view: dict | None = None):
+    """(width/2, width, 3) float32 radiance of `world` (row 0 at +Z); with `view` (`view_of`)
+    also (map, (height, width, 3) what the camera sees of it, row 0 at the top). Raises
+    BakeError."""
     key = f"{fingerprint(world.node_tree)}:{width}:{samples}"
-    if key in _cache:
-        return _cache[key]
+    vkey = None if view is None else key + ":" + json.dumps(view, sort_keys=True)
+    todo_map, todo_view = key not in _cache, vkey is not None and vkey not in _cache
+    if todo_map or todo_view:
+        env, plate = _run(world, width if todo_map else 0, samples, view if todo_view else None)
+        if todo_map:
+            _cache[key] = env
+        if todo_view:
+            _cache[vkey] = plate
+    return _cache[key] if view is None else (_cache[key], _cache[vkey])
+
+
+def _run(world, width, samples, view):
+    import bpy
     with tempfile.TemporaryDirectory(prefix="manylights-world-") as tmp:
         blend, out = os.path.join(tmp, "world.blend"), os.path.join(tmp, "world.exr")
+        vout = os.path.join(tmp, "view.exr")
         bpy.data.libraries.write(blend, {world}, path_remap="ABSOLUTE", fake_user=True)
-        cmd = _command(os.path.abspath(__file__), [blend, world.name, out, str(width), str(samples)])
+        args = [blend, world.name, out, str(width), str(samples)]
+        if view is not None:
+            args += [json.dumps(view), vout]
+        cmd = _command(os.path.abspath(__file__), args)
         try:
             proc = subprocess.run(cmd, capture_output=True, text=True, timeout=TIMEOUT,
                                   env={**os.environ, "PYTHONNOUSERSITE": "1"})
@@ -97,19 +130,19 @@ def bake(world, width: int = WIDTH, samples: int = SAMPLES) -> np.ndarray:
             raise BakeError(f"evaluating the world took longer than {TIMEOUT} s") from e
         except OSError as e:
             raise BakeError(f"could not start Blender to evaluate the world: {e}") from e
-        if proc.returncode != 0 or not os.path.exists(out):
+        missing = (width and not os.path.exists(out)) or (view is not None and not os.path.exists(vout))
+        if proc.returncode != 0 or missing:
             lines = [ln for ln in (proc.stderr + proc.stdout).splitlines() if ln.strip()]
             raise BakeError("evaluating the world failed: " + (lines[-1] if lines else f"exit {proc.returncode}"))
         from manylights import exr
-        img = exr.read_pass(out, "Combined")[..., :3]
-    img = np.nan_to_num(np.maximum(img, 0.0), nan=0.0, posinf=0.0).astype(np.float32)
-    _cache[key] = img
-    return img
+
+        def read(path):
+            img = exr.read_pass(path, "Combined")[..., :3]
+            return np.nan_to_num(np.maximum(img, 0.0), nan=0.0, posinf=0.0).astype(np.float32)
+        return (read(out) if width else None), (read(vout) if view is not None else None)
 
 
 def _child(argv: list[str]) -> None:
-    import math
-
     import bpy
     blend, name, out, width, samples = argv[0], argv[1], argv[2], int(argv[3]), int(argv[4])
     bpy.ops.wm.read_factory_settings(use_empty=True)
@@ -117,6 +150,55 @@ def _child(argv: list[str]) -> None:
         dst.worlds = [name]
     scene = bpy.context.scene
     scene.world = dst.worlds[0]
+    if width:
+        _render_map(bpy, scene, out, width, samples)
+    if len(argv) > 6:
+        _render_view(bpy, scene, json.loads(argv[5]), argv[6])
+
+
+def _common(bpy, scene, out, samples, pixel_filter):
+    r = scene.render
+    r.engine = "CYCLES"
+    r.film_transparent = False
+    r.use_border = False
+    c = scene.cycles
+    c.device = "CPU"
+    c.samples = samples
+    c.use_adaptive_sampling = False
+    c.use_denoising = False
+    c.pixel_filter_type = pixel_filter
+    c.sample_clamp_direct = c.sample_clamp_indirect = 0.0
+    settings = r.image_settings
+    if hasattr(settings, "media_type"):
+        settings.media_type = "IMAGE"
+    settings.file_format = "OPEN_EXR"
+    settings.color_depth = "32"
+    settings.color_mode = "RGB"
+    r.filepath = out
+
+
+def _render_view(bpy, scene, view, out):
+    """The world through the scene's camera, at the pixels' centres."""
+    import mathutils
+    cam = bpy.data.cameras.new("View")
+    cam.type = view["type"]
+    cam.lens, cam.sensor_width, cam.sensor_height = view["lens"], view["sensor_width"], view["sensor_height"]
+    cam.sensor_fit, cam.ortho_scale = view["sensor_fit"], view["ortho_scale"]
+    cam.shift_x, cam.shift_y = view["shift_x"], view["shift_y"]
+    ob = bpy.data.objects.new("View", cam)
+    ob.matrix_world = mathutils.Matrix(view["matrix"])  # rows
+    scene.collection.objects.link(ob)
+    scene.camera = ob
+    r = scene.render
+    r.resolution_x, r.resolution_y, r.resolution_percentage = view["width"], view["height"], 100
+    r.pixel_aspect_x = r.pixel_aspect_y = 1.0
+    _common(bpy, scene, out, 1, "GAUSSIAN")
+    r.filter_size = 0.01
+    bpy.ops.render.render(write_still=True)
+
+
+def _render_map(bpy, scene, out, width, samples):
+    import math
     cam = bpy.data.cameras.new("Pano")
     cam.type = "PANO"
     if hasattr(cam, "panorama_type"):
@@ -128,23 +210,8 @@ def _child(argv: list[str]) -> None:
     scene.collection.objects.link(ob)
     scene.camera = ob
     r = scene.render
-    r.engine = "CYCLES"
     r.resolution_x, r.resolution_y, r.resolution_percentage = width, width // 2, 100
-    r.film_transparent = False
-    c = scene.cycles
-    c.device = "CPU"
-    c.samples = samples
-    c.use_adaptive_sampling = False
-    c.use_denoising = False
-    c.pixel_filter_type = "BOX"
-    c.sample_clamp_direct = c.sample_clamp_indirect = 0.0
-    settings = r.image_settings
-    if hasattr(settings, "media_type"):
-        settings.media_type = "IMAGE"
-    settings.file_format = "OPEN_EXR"
-    settings.color_depth = "32"
-    settings.color_mode = "RGB"
-    r.filepath = out
+    _common(bpy, scene, out, samples, "BOX")
     bpy.ops.render.render(write_still=True)
     _refine_small_bright_region(bpy, scene, out)
 

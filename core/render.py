@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 import time
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field, asdict
+from dataclasses import dataclass, field, asdict, replace
 
 import numpy as np
 
@@ -235,7 +235,11 @@ def render_tile(ctx, tile):
         # What the camera sees directly: emitting surfaces, and the world where rays miss.
         part[pts.pixel] += ctx.materials.emission[pts.material]
         if not scene.world.transparent and not scene.world.is_black:
-            part[~hit] += scene.world.radiance(d[~hit])
+            miss = ~hit
+            world = scene.world
+            if world.plate is not None and world.plate.shape[:2] != (scene.height, scene.width):
+                world = replace(world, plate=None)  # not this frame's: the map then
+            part[miss] += world.seen(d[miss], xs[miss], ys[miss], None if jitter is None else jitter[miss])
         if len(pts):
             c, cs, e, r = METHODS[settings.method](pts, ctx)
             if settings.compensation and settings.clamp > 0 and ctx.n_vpl:

@@ -119,12 +119,16 @@ class World:
     """The world's radiance: a uniform colour, or an equirectangular map (Blender's convention).
 
     `image` (H, W, 3) is radiance already times strength, row 0 at the *top* (+Z); `rotation`
-    maps a world direction to the direction the map is looked up with (the Mapping node)."""
+    maps a world direction to the direction the map is looked up with (the Mapping node).
+    `plate` (height, width, 3), if given, is what the camera sees of the world at each pixel's
+    centre, row 0 at the top (rendered by Blender for worlds it evaluates: a map blurs a sharp
+    horizon); camera rays that miss read it instead of the map."""
 
     color: np.ndarray = field(default_factory=lambda: np.zeros(3, np.float32))  # radiance, colour × strength
     transparent: bool = False  # film transparent: camera rays that miss show alpha 0 and no colour
     image: np.ndarray | None = None
     rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
+    plate: np.ndarray | None = None
 
     @property
     def is_black(self) -> bool:
@@ -149,6 +153,25 @@ class World:
         top = img[ya, xa] * (1 - fx) + img[ya, xb] * fx
         bottom = img[yb, xa] * (1 - fx) + img[yb, xb] * fx
         return (top * (1 - fy) + bottom * fy).astype(np.float32)
+
+
+    def seen(self, directions: np.ndarray, xs: np.ndarray, ys: np.ndarray, jitter: np.ndarray | None):
+        """What camera rays that miss see (K, 3): rays through pixels (xs, ys) at `jitter` (K, 2)
+        in the pixel (None: its centre) along unit directions (K, 3). From the plate when there
+        is one, bilinear between pixel centres; else `radiance`."""
+        if self.plate is None:
+            return self.radiance(directions)
+        h, w = self.plate.shape[:2]
+        if jitter is None:
+            return self.plate[np.clip(ys, 0, h - 1), np.clip(xs, 0, w - 1)].astype(np.float32)
+        x, y = xs + jitter[:, 0] - 0.5, ys + jitter[:, 1] - 0.5
+        x0, y0 = np.floor(x).astype(np.int64), np.floor(y).astype(np.int64)
+        fx, fy = (x - x0)[:, None], (y - y0)[:, None]
+        xa, xb = np.clip(x0, 0, w - 1), np.clip(x0 + 1, 0, w - 1)
+        ya, yb = np.clip(y0, 0, h - 1), np.clip(y0 + 1, 0, h - 1)
+        p = self.plate
+        top = p[ya, xa] * (1 - fx) + p[ya, xb] * fx
+        return (top * (1 - fy) + (p[yb, xa] * (1 - fx) + p[yb, xb] * fx) * fy).astype(np.float32)
 
 
 def equirect_uv(d: np.ndarray):

@@ -151,3 +151,27 @@ def test_depth_of_field_and_pixel_samples_agree_with_cycles(bpy):
     cam.dof.use_dof = False
     sharp = bs.render_manylights(scene, lights=1)["Combined"]
     assert bs.compare(sharp, *pair)["rel_rmse"] > 2 * c["rel_rmse"]
+
+
+@pytest.mark.parametrize("fit,shift", [("AUTO", 0.0), ("VERTICAL", 0.15)])
+def test_the_sky_the_camera_sees_is_cycles_pixel_for_pixel(bpy, fit, shift):
+    """A Sky Texture world with its horizon across the frame, no geometry: every pixel is what
+    the camera sees of the world, rendered by Blender through the scene's camera (world_bake;
+    sensor fit and lens shift must follow). Looked up in the 1024-texel map instead: p99 2.8% and
+    10.7%, worst pixel 7.7% and 13.4% (the kitchen's window: 20% at the horizon)."""
+    scene = bs.stage(80, 48)
+    for ob in [o for o in bpy.data.objects if o.type == "MESH"]:
+        bpy.data.objects.remove(ob)
+    bs.camera((0.0, 0.0, 1.0), (88, 0, 30), lens=35.0, sensor_fit=fit, shift_y=shift)
+    bs.sky_world(elevation_deg=20.0, rotation_deg=40.0)
+    a, b = bs.cycles_pair(scene, 4)
+    ours = bs.render_manylights(scene, lights=16)["Combined"][..., :3].astype(np.float64)
+    ref = (a[..., :3] + b[..., :3]) / 2
+    rel = np.abs(ours - ref).mean(-1) / np.maximum(ref.mean(-1), 1e-6)
+    # Cycles' own two renders differ at the horizon (its 0.01 px filter still moves the sample):
+    # each pixel within 0.5% or their difference; measured p99 0.06/0.09%, worst 1.7% where a
+    # and b differ by 3%
+    spread = np.abs(a[..., :3] - b[..., :3]).mean(-1) / np.maximum(ref.mean(-1), 1e-6)
+    print(fit, shift, "p99", np.percentile(rel, 99), "worst", rel.max())
+    assert np.percentile(rel, 99) < 0.002
+    assert np.all(rel <= 0.005 + spread)
