@@ -193,7 +193,7 @@ def _render_view(bpy, scene, view, out):
     r.resolution_x, r.resolution_y, r.resolution_percentage = view["width"], view["height"], 100
     r.pixel_aspect_x = r.pixel_aspect_y = 1.0
     _common(bpy, scene, out, 1, "GAUSSIAN")
-    r.filter_size = 0.01
+    scene.cycles.filter_width = 0.01  # Cycles' own width (render.filter_size is not read by Cycles)
     bpy.ops.render.render(write_still=True)
 
 

@@ -41,8 +41,10 @@ def arcade(stone, dark):
         box(f"Beam.{i}", (cx - 0.45, -Y, 5.8), (cx + 0.45, Y, 6.6), stone)
         for j in range(len(COLUMN_Y) - 1):
             y0, y1 = COLUMN_Y[j] + 0.55, COLUMN_Y[j + 1] - 0.55
-            box(f"Arch.{i}.{j}.a", (cx - 0.35, y0, 5.0), (cx + 0.35, y0 + 0.45, 5.8), stone)
-            box(f"Arch.{i}.{j}.b", (cx - 0.35, y1 - 0.45, 5.0), (cx + 0.35, y1, 5.8), stone)
+            # the steps end below the lintel: boxes that overlap with coplanar sides render black
+            # in Cycles where they overlap (a shadow ray from one face hits the other at once)
+            box(f"Arch.{i}.{j}.a", (cx - 0.35, y0, 5.0), (cx + 0.35, y0 + 0.45, 5.45), stone)
+            box(f"Arch.{i}.{j}.b", (cx - 0.35, y1 - 0.45, 5.0), (cx + 0.35, y1, 5.45), stone)
             box(f"Arch.{i}.{j}.c", (cx - 0.35, y0, 5.45), (cx + 0.35, y1, 5.8), stone)
             if j % 2 == 0:
                 box(f"Parapet.{i}.{j}", (cx - 0.15, y0 - 0.15, 0.0), (cx + 0.15, y1 + 0.15, 1.2), dark)

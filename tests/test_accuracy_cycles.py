@@ -169,7 +169,7 @@ def test_the_sky_the_camera_sees_is_cycles_pixel_for_pixel(bpy, fit, shift):
     ref = (a[..., :3] + b[..., :3]) / 2
     rel = np.abs(ours - ref).mean(-1) / np.maximum(ref.mean(-1), 1e-6)
     # Cycles' own two renders differ at the horizon (its 0.01 px filter still moves the sample):
-    # each pixel within 0.5% or their difference; measured p99 0.06/0.09%, worst 1.7% where a
+    # each pixel within 0.5% or their difference; measured p99 0.04/0.07%, worst 1.7% where a
     # and b differ by 3%
     spread = np.abs(a[..., :3] - b[..., :3]).mean(-1) / np.maximum(ref.mean(-1), 1e-6)
     print(fit, shift, "p99", np.percentile(rel, 99), "worst", rel.max())
