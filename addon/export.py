@@ -12,6 +12,7 @@ import numpy as np
 
 import manylights
 from manylights.scene import AreaLight, Camera, PointLight, SunLight, World, clean_geometry
+from manylights import pixel_filter
 
 from .shaders import convert_material
 
@@ -76,10 +77,16 @@ def export_camera(scene, depsgraph, warn) -> Camera | None:
     if scene.render.use_motion_blur:
         warn("motion blur is not modelled; objects are rendered where they are at the frame")
     radius, focus = _depth_of_field(ob, data, m, warn)
+    film = getattr(scene, "cycles", None)  # the Film panel's pixel filter (Cycles' settings)
+    kind = getattr(film, "pixel_filter_type", "BLACKMAN_HARRIS")
+    width = float(getattr(film, "filter_width", 1.5))
+    if kind not in pixel_filter.KINDS:
+        warn(f"pixel filter {kind} is not modelled; gather samples use Blackman-Harris")
+        kind = "BLACKMAN_HARRIS"
     return Camera(matrix=m, type=data.type, lens=data.lens, sensor_width=data.sensor_width,
                   sensor_height=data.sensor_height, sensor_fit=data.sensor_fit, ortho_scale=data.ortho_scale,
                   shift_x=data.shift_x, shift_y=data.shift_y, clip_start=data.clip_start, clip_end=data.clip_end,
-                  aperture_radius=radius, focus_distance=focus)
+                  aperture_radius=radius, focus_distance=focus, pixel_filter=kind, filter_width=max(width, 1e-3))
 
 
 def _depth_of_field(ob, data, m, warn) -> tuple[float, float]:

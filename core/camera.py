@@ -61,7 +61,8 @@ def _plane_extent(cam: Camera, width: int, height: int) -> tuple[float, float]:
 def eye_rays(cam: Camera, width: int, height: int, xs: np.ndarray, ys: np.ndarray,
              jitter: np.ndarray | None = None, lens: np.ndarray | None = None):
     """World-space rays through pixels (xs, ys) of a width×height frame: through their centres,
-    or at `jitter` (K, 2) in [0, 1)² within them; from `lens` (K, 2), points of the unit disk,
+    or at `jitter` (K, 2) from their corners, in pixels ([0, 1)² is within them; the pixel filter
+    spreads gather samples beyond); from `lens` (K, 2), points of the unit disk,
     when the camera has an aperture.
 
     Returns origins (K,3), unit directions (K,3), and the far distance (K,) per ray; origins are

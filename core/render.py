@@ -13,7 +13,7 @@ from dataclasses import dataclass, field, asdict, replace
 
 import numpy as np
 
-from . import auto, brute, diagnose, lightcuts, memory, mrcs, sampling, vpl, workers
+from . import auto, brute, diagnose, lightcuts, memory, mrcs, pixel_filter, sampling, vpl, workers
 from .camera import eye_rays, shade_hits
 from .frame import Frame
 from .lights import build_light_set, LightSet
@@ -186,9 +186,12 @@ def _eye_samples(scene, settings, pixel_ids):
     dimension stratified into n strata, each used once — with the strata permuted per pixel by
     k ↦ (a·k + b) mod n (a coprime to n) and jittered inside, all from a hash of (seed,
     pixel): a jittered edge converges as 1/n, dimensions are decorrelated, no pixel sees
-    another's pattern, and the result does not depend on tiles or threads."""
+    another's pattern, and the result does not depend on tiles or threads. The pixel
+    dimensions are spread by the camera's pixel filter (pixel_filter.py), as Cycles spreads
+    its samples, so the image is filtered as Cycles filters it."""
     n = settings.samples
-    aperture = scene.camera.aperture_radius > 0
+    cam = scene.camera
+    aperture = cam.aperture_radius > 0
     if n == 1:
         lens = None
         if aperture:
@@ -202,7 +205,8 @@ def _eye_samples(scene, settings, pixel_ids):
     for k in range(n):
         strata = (mult * k + off) % n
         u = (strata + sampling.pixel_random(settings.seed, f"eye/{k}", pixel_ids, 4)) / n
-        yield u[:, :2], (sampling.square_to_disk(u[:, 2:]) if aperture else None)
+        jitter = 0.5 + pixel_filter.offsets(cam.pixel_filter, cam.filter_width, u[:, :2])
+        yield jitter, (sampling.square_to_disk(u[:, 2:]) if aperture else None)
 
 
 def _tiles(x0, y0, x1, y1, size):

@@ -78,6 +78,9 @@ class Camera:
     # and the focus distance along the view axis.
     aperture_radius: float = 0.0
     focus_distance: float = 10.0
+    # The pixel filter gather samples are spread by (pixel_filter.py): Blender's Film panel
+    pixel_filter: str = "BOX"
+    filter_width: float = 1.0
 
 
 @dataclass

@@ -175,3 +175,27 @@ def test_the_sky_the_camera_sees_is_cycles_pixel_for_pixel(bpy, fit, shift):
     print(fit, shift, "p99", np.percentile(rel, 99), "worst", rel.max())
     assert np.percentile(rel, 99) < 0.002
     assert np.all(rel <= 0.005 + spread)
+
+
+@pytest.mark.parametrize("kind,width", [("BLACKMAN_HARRIS", 1.5), ("GAUSSIAN", 1.0)])
+def test_gather_samples_filter_an_edge_as_cycles_does(bpy, kind, width):
+    """An emitter's slanted edge over a black world, the Film panel's pixel filter as set:
+    Gather Samples 256 against Cycles at 1024 samples with the same filter. Measured: the
+    largest difference 1.2% (Blackman-Harris 1.5) and 0.7% (Gaussian 1); with the box filter
+    over the pixel that gather samples drew from before, 10.6% and 9.8%. Bound 3.5%: three
+    standard errors of 256 samples at a pixel half covered."""
+    scene = bs.stage(24, 24)
+    for ob in [o for o in bpy.data.objects if o.type == "MESH"]:
+        bpy.data.objects.remove(ob)
+    glow = bs.shader_material("Glow", "ShaderNodeEmission", Strength=1.0)
+    bs.mesh("Edge", [(-3, -3, 0), (0.1, -3, 0), (0.5, 3, 0), (-3, 3, 0)], [(0, 1, 2, 3)], glow)
+    cam = bs.camera((0, 0, 5), (0, 0, 0))
+    cam.data.type, cam.data.ortho_scale = "ORTHO", 3.0
+    cycles_reference.configure(scene, 1024, 0, 0)
+    scene.cycles.pixel_filter_type, scene.cycles.filter_width = kind, width
+    ref = cycles_reference.render_to_array(scene)[..., :3].astype(np.float64).mean(-1)
+    scene.manylights.samples = 256
+    ours = bs.render_manylights(scene, lights=1)["Combined"][..., :3].astype(np.float64).mean(-1)
+    diff = np.abs(ours - ref)
+    print(kind, width, "largest difference", diff.max())
+    assert diff.max() < 0.035
