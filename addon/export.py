@@ -86,7 +86,8 @@ def export_camera(scene, depsgraph, warn) -> Camera | None:
     return Camera(matrix=m, type=data.type, lens=data.lens, sensor_width=data.sensor_width,
                   sensor_height=data.sensor_height, sensor_fit=data.sensor_fit, ortho_scale=data.ortho_scale,
                   shift_x=data.shift_x, shift_y=data.shift_y, clip_start=data.clip_start, clip_end=data.clip_end,
-                  aperture_radius=radius, focus_distance=focus, pixel_filter=kind, filter_width=max(width, 1e-3))
+                  aperture_radius=radius, focus_distance=focus, pixel_filter=kind,
+                  filter_width=max(width, 1e-3))
 
 
 def _depth_of_field(ob, data, m, warn) -> tuple[float, float]:

@@ -66,8 +66,8 @@ class ManyLightsSettings(bpy.types.PropertyGroup):
     rows: IntProperty(name="Rows", default=300, min=1, description="MRCS: sampled pixels (rows)")
     columns: IntProperty(name="Columns", default=900, min=1, description="MRCS: rendered light clusters (columns)")
     samples: IntProperty(name="Gather Samples", default=1, min=1, max=4096,
-                         description="Eye samples per pixel, spread by the Film panel's pixel filter as Cycles "
-                                     "spreads its samples")
+                         description="Eye samples per pixel, spread by the Film panel's pixel filter "
+                                     "as Cycles spreads its samples")
     seed: IntProperty(name="Seed", default=0, min=0, description="Seed for every random choice")
 
 

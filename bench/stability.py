@@ -185,9 +185,10 @@ def write(acc, deg, fl, path, cmd):
     L += ["", "## Degenerate input", "", "| scene | method | time | result |", "|---|---|---|---|"]
     for r in deg:
         L.append(f"| {r['scene']} | {r['method']} | {r['seconds']:.1f} s | {r['result']} |")
-    L += ["", "## Flicker (20K lights, 2 bounces)", "", "Mean frame-to-frame relative change of pixels whose true "
-          "value does not change: those the moving object never covers or shadows; every pixel with the light "
-          "moving inside the closed cube. With the light in view, the change of the error against brute force.",
+    L += ["", "## Flicker (20K lights, 2 bounces)", "", "Mean frame-to-frame relative change of pixels "
+          "whose true value does not change: those the moving object never covers or shadows; every pixel "
+          "with the light moving inside the closed cube. With the light in view, the change of the error "
+          "against brute force.",
           "", "| animation | method | flicker |", "|---|---|---|"]
     for r in fl:
         L.append(f"| {r['animation']} | {r['method']} | {r['flicker']} |")

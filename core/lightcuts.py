@@ -47,7 +47,7 @@ from .bounds import NODE_ROWS, bound_rows, node_rows, point_rows, whole_rows
 from .brute import Cancelled, visible_pairs
 from .lights import incident_at, incident_pairs, positions
 from .lighttree import LUMA, build_all
-from .materials import cosine, glossy_term, reflect
+from .materials import glossy_term, reflect
 
 KIND_CODE = {"omni": 0, "oriented": 1, "directional": 2}
 POINTS_PER_JOB = 1024

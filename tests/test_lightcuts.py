@@ -80,10 +80,11 @@ def test_thousands_of_point_lights_certificate():
     certificate(rel, cert)
 
 
-CORNELL_GAP = ("≥ 95% of pixels within ε is not met on the Cornell box with GI over seeds: the cut stops when each "
-               "node's bound is below ε of the estimate, so bounds of many nodes add up past ε. Measured (48², "
-               "12K lights, 2 bounces), within ε per seed 0-3: 91.8/94.3/93.0/93.5% (the representatives drawn "
-               "per node instead, as until 2026-12-17: 96.7/91.8/93.4/96.9% — the 96.7% once quoted was seed 0's)")
+CORNELL_GAP = ("≥ 95% of pixels within ε is not met on the Cornell box with GI over seeds: the cut stops "
+               "when each node's bound is below ε of the estimate, so bounds of many nodes add up past ε. "
+               "Measured (48², 12K lights, 2 bounces), within ε per seed 0-3: 91.8/94.3/93.0/93.5% (the "
+               "representatives drawn per node instead, as until 2026-12-17: 96.7/91.8/93.4/96.9% — the "
+               "96.7% once quoted was seed 0's)")
 
 
 @functools.lru_cache(maxsize=1)

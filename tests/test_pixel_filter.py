@@ -45,7 +45,8 @@ def _edge_scene(kind, width):
                     type="ORTHO", ortho_scale=2.0, pixel_filter=kind, filter_width=width)
     x_edge = -1 + 2 * 10.3 / 20
     tris = quad((-3, -3, 0), (x_edge, -3, 0), (x_edge, 3, 0), (-3, 3, 0))
-    mats = ml.Materials.make([{"base_color": (0, 0, 0), "emission": (1.0, 1.0, 1.0), "emission_strength": 1.0}])
+    glow = {"base_color": (0, 0, 0), "emission": (1.0, 1.0, 1.0), "emission_strength": 1.0}
+    mats = ml.Materials.make([glow])
     return ml.Scene(np.array(tris, float), None, np.zeros(len(tris), np.int32), mats, cam, 20, 20)
 
 

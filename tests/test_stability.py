@@ -41,7 +41,8 @@ def test_a_sealed_light_lights_nothing_outside():
     (brute.visible_pairs), so none ends before the other wall (traced from the receiver and
     shortened at the VPL, the cube leaked 2.3e-5 of what the light gives the room from outside)."""
     for method in ("brute", "lightcuts", "mrcs"):
-        f = ml.render(hs.light_inside_closed_mesh(), ml.Settings(method=method, lights=4000, bounces=2, threads=1))
+        settings = ml.Settings(method=method, lights=4000, bounces=2, threads=1)
+        f = ml.render(hs.light_inside_closed_mesh(), settings)
         assert lum(f).max() == 0, method
 
 
