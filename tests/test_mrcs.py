@@ -125,7 +125,10 @@ def test_known_failure_unclamped_vpls_is_reported_by_the_error_aov():
     3.1/5.4/3.6% — low by 3.17× on seed 0, whose splotch few rows see (frames 1-3 before the
     frame left the draws: 16.4/9.5/8.3% against 5.4/5.8/4.9%, 3.03× low). The band asserted is
     3.5×: the stability issue's 3× target is not met on seed 0 (a calibration miss of the
-    held-out-row estimate, not of the "it fails, and says so" assertion, which holds with room)."""
+    held-out-row estimate, not of the "it fails, and says so" assertion, which holds with room).
+    Seeds 0-9 (measured): predicted/actual 0.12–0.75, median 0.44 — seed 8's RMSE is 99.4% ten
+    pixels of one splotch in brute force's image that no row saw, which no estimate from the
+    rows can predict; seeds 0-2 are not the worst of them."""
     s = cornell_scene(48, 48)
     kw = dict(lights=10000, bounces=1, clamp=0.0, compensation=0)
     for f, (m, ref) in enumerate(per_seed(s, range(3), kw)):
