@@ -240,10 +240,7 @@ def render_tile(ctx, tile):
         part[pts.pixel] += ctx.materials.emission[pts.material]
         if not scene.world.transparent and not scene.world.is_black:
             miss = ~hit
-            world = scene.world
-            if world.plate is not None and world.plate.shape[:2] != (scene.height, scene.width):
-                world = replace(world, plate=None)  # not this frame's: the map then
-            part[miss] += world.seen(d[miss], xs[miss], ys[miss], None if jitter is None else jitter[miss])
+            part[miss] += scene.world.seen(d[miss], xs[miss], ys[miss], None if jitter is None else jitter[miss])
         if len(pts):
             c, cs, e, r = METHODS[settings.method](pts, ctx)
             if settings.compensation and settings.clamp > 0 and ctx.n_vpl:
@@ -280,6 +277,9 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
         raise RenderError("the scene has no camera: add one and make it the scene's active camera")
     if scene.width < 1 or scene.height < 1:
         raise RenderError(f"the resolution {scene.width}×{scene.height} has no pixels")
+    plate = scene.world.plate
+    if plate is not None and plate.shape[:2] != (scene.height, scene.width):  # not this frame's
+        scene = replace(scene, world=replace(scene.world, plate=None))  # the map, then
     asked = settings
     settings, chosen = auto.resolve(scene, settings)
     threads = settings.threads or default_threads()

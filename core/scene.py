@@ -146,17 +146,7 @@ class World:
         u, v = equirect_uv(np.asarray(directions, np.float64) @ np.asarray(self.rotation, np.float64).T)
         h, w = self.image.shape[:2]
         # Bilinear, as Cycles' default 'Linear' interpolation: wraps around in u, clamps in v.
-        x = u * w - 0.5
-        y = (1 - v) * h - 0.5
-        x0, y0 = np.floor(x).astype(np.int64), np.floor(y).astype(np.int64)
-        fx, fy = (x - x0)[:, None], (y - y0)[:, None]
-        xa, xb = np.mod(x0, w), np.mod(x0 + 1, w)
-        ya, yb = np.clip(y0, 0, h - 1), np.clip(y0 + 1, 0, h - 1)
-        img = self.image
-        top = img[ya, xa] * (1 - fx) + img[ya, xb] * fx
-        bottom = img[yb, xa] * (1 - fx) + img[yb, xb] * fx
-        return (top * (1 - fy) + bottom * fy).astype(np.float32)
-
+        return bilinear(self.image, u * w - 0.5, (1 - v) * h - 0.5, wrap_x=True)
 
     def seen(self, directions: np.ndarray, xs: np.ndarray, ys: np.ndarray, jitter: np.ndarray | None):
         """What camera rays that miss see (K, 3): rays through pixels (xs, ys) at `jitter` (K, 2)
@@ -167,14 +157,23 @@ class World:
         h, w = self.plate.shape[:2]
         if jitter is None:
             return self.plate[np.clip(ys, 0, h - 1), np.clip(xs, 0, w - 1)].astype(np.float32)
-        x, y = xs + jitter[:, 0] - 0.5, ys + jitter[:, 1] - 0.5
-        x0, y0 = np.floor(x).astype(np.int64), np.floor(y).astype(np.int64)
-        fx, fy = (x - x0)[:, None], (y - y0)[:, None]
+        return bilinear(self.plate, xs + jitter[:, 0] - 0.5, ys + jitter[:, 1] - 0.5, wrap_x=False)
+
+
+def bilinear(img: np.ndarray, x: np.ndarray, y: np.ndarray, wrap_x: bool) -> np.ndarray:
+    """img (H, W, C) at texel coordinates (x, y) (texel centres at integers), bilinear: x wraps
+    around or clamps, y clamps. (K, C) float32."""
+    h, w = img.shape[:2]
+    x0, y0 = np.floor(x).astype(np.int64), np.floor(y).astype(np.int64)
+    fx, fy = (x - x0)[:, None], (y - y0)[:, None]
+    if wrap_x:
+        xa, xb = np.mod(x0, w), np.mod(x0 + 1, w)
+    else:
         xa, xb = np.clip(x0, 0, w - 1), np.clip(x0 + 1, 0, w - 1)
-        ya, yb = np.clip(y0, 0, h - 1), np.clip(y0 + 1, 0, h - 1)
-        p = self.plate
-        top = p[ya, xa] * (1 - fx) + p[ya, xb] * fx
-        return (top * (1 - fy) + (p[yb, xa] * (1 - fx) + p[yb, xb] * fx) * fy).astype(np.float32)
+    ya, yb = np.clip(y0, 0, h - 1), np.clip(y0 + 1, 0, h - 1)
+    top = img[ya, xa] * (1 - fx) + img[ya, xb] * fx
+    bottom = img[yb, xa] * (1 - fx) + img[yb, xb] * fx
+    return (top * (1 - fy) + bottom * fy).astype(np.float32)
 
 
 def equirect_uv(d: np.ndarray):
