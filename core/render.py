@@ -240,7 +240,8 @@ def render_tile(ctx, tile):
         part[pts.pixel] += ctx.materials.emission[pts.material]
         if not scene.world.transparent and not scene.world.is_black:
             miss = ~hit
-            part[miss] += scene.world.seen(d[miss], xs[miss], ys[miss], None if jitter is None else jitter[miss])
+            jm = None if jitter is None else jitter[miss]
+            part[miss] += scene.world.seen(d[miss], xs[miss], ys[miss], jm)
         if len(pts):
             c, cs, e, r = METHODS[settings.method](pts, ctx)
             if settings.compensation and settings.clamp > 0 and ctx.n_vpl:
