@@ -78,6 +78,8 @@ def _share(text):
 # flag → (the scene.manylights property, its automatic switch or None)
 SCENE_FLAGS = {"threshold": ("threshold", None), "max_cut": ("max_cut", None),
                "lights": ("light_budget", "use_auto_lights"), "bounces": ("bounces", None),
+               "glossy_bounces": ("glossy_bounces", None),
+               "glossy_samples": ("glossy_samples", "use_auto_glossy_samples"),
                "indirect_share": ("indirect_fraction", "use_auto_indirect_fraction"),
                "clamp": ("clamp", "use_auto_clamp"),
                "compensation": ("compensation", "use_auto_compensation"),
@@ -104,6 +106,10 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--max-cut", type=_positive(int), help="lightcuts maximum cut size (default 1000)")
     r.add_argument("--lights", type=_auto_or(_positive(int)), help="total point-light budget, or auto")
     r.add_argument("--bounces", type=_non_negative_int, help="indirect diffuse bounces (0 = direct only)")
+    r.add_argument("--glossy-bounces", type=_non_negative_int,
+                   help="glossy bounces of reflections (0 = reflections of direct light only)")
+    r.add_argument("--glossy-samples", type=_auto_or(_positive(int)),
+                   help="reflection paths per glossy point, or auto")
     r.add_argument("--indirect-share", type=_auto_or(_share), help="share of the budget for VPLs, or auto")
     r.add_argument("--clamp", type=_auto_or(_non_negative_float),
                    help="largest cos/d² (1/m²) of one VPL (0 = off), or auto")

@@ -176,9 +176,10 @@ def export_light(ob, matrix, scene_out, warn):
     pos = matrix[:3, 3].copy()
     col = matrix[:3, :3]
     power = _light_power(data)
+    glossy = bool(getattr(ob, "visible_glossy", True))  # its ray visibility: seen in mirrors
     if data.type in {"POINT", "SPOT"}:
         light = PointLight(position=pos, power=power, radius=float(data.shadow_soft_size),
-                           soft_falloff=bool(getattr(data, "use_soft_falloff", True)))
+                           soft_falloff=bool(getattr(data, "use_soft_falloff", True)), visible_glossy=glossy)
         if data.type == "SPOT":
             axis = -col[:, 2]
             light.spot_axis = axis / np.linalg.norm(axis)
@@ -196,7 +197,8 @@ def export_light(ob, matrix, scene_out, warn):
         n = n / np.linalg.norm(n)
         if getattr(data, "spread", math.pi) < math.pi - 1e-4:
             warn(f"light '{name}': area light spread below 180° is not modelled")
-        light = AreaLight(position=pos, axis_u=u, axis_v=v, normal=n, power=power, shape=data.shape)
+        light = AreaLight(position=pos, axis_u=u, axis_v=v, normal=n, power=power, shape=data.shape,
+                          visible_glossy=glossy)
         if not getattr(data, "normalize", True):
             light.power = power * light.area  # 'Normalize' off: the power is per square metre
         if light.area <= 0:
@@ -206,7 +208,8 @@ def export_light(ob, matrix, scene_out, warn):
         scene_out.areas.append(light)
     elif data.type == "SUN":
         d = col[:, 2] / np.linalg.norm(col[:, 2])
-        scene_out.suns.append(SunLight(direction=d, strength=power, angle=float(data.angle)))
+        scene_out.suns.append(SunLight(direction=d, strength=power, angle=float(data.angle),
+                                         visible_glossy=glossy))
 
 
 def _euler_matrix(rot) -> np.ndarray:
@@ -296,6 +299,7 @@ def export_world(scene, warn, camera=None, size=None) -> World:
     out = World(transparent=bool(scene.render.film_transparent))
     if w is None:
         return out
+    out.visible_glossy = bool(getattr(getattr(w, "cycles_visibility", None), "glossy", True))
     tree = w.node_tree
     import bpy
     if tree is None or (bpy.app.version < (5, 0, 0) and not w.use_nodes):
@@ -321,6 +325,23 @@ def export_world(scene, warn, camera=None, size=None) -> World:
     except world_bake.BakeError as e:
         warn(f"world '{w.name}': {e}; the world is black")
     return out
+
+
+def _light_path_warnings(scene, mats, warn):
+    """What Cycles' Light Paths would add to glossy reflections that the core leaves out."""
+    from .properties import scene_bounces, scene_glossy_bounces
+    c = getattr(scene, "cycles", None)
+    s = getattr(scene, "manylights", None)
+    if c is None or s is None or not np.any((mats.metallic > 0) | (mats.specular > 0)):
+        return
+    glossy = s.glossy_bounces if s.glossy_bounces >= 0 else scene_glossy_bounces(scene)
+    diffuse = s.bounces if s.bounces >= 0 else scene_bounces(scene)
+    if glossy >= 2 and getattr(c, "blur_glossy", 0) > 0:
+        warn("Filter Glossy is not modelled: glossy surfaces seen in other glossy surfaces are as sharp "
+             "as with Filter Glossy 0")
+    if glossy >= 1 and diffuse >= 1 and getattr(c, "caustics_reflective", False):
+        warn("reflective caustics are not modelled: light reaching diffuse surfaces by way of glossy ones "
+             "is left out (as with Light Paths → Caustics → Reflective off)")
 
 
 def export(depsgraph) -> manylights.Scene:
@@ -378,6 +399,7 @@ def export(depsgraph) -> manylights.Scene:
         tm = np.zeros(0, np.float32)
     out.vertices, out.normals, out.material, out.terminator = v, n, mt, tm
     out.materials = manylights.Materials.make(materials)
+    _light_path_warnings(scene, out.materials, warn)
     out.world = export_world(scene, warn, camera, (width, height))
     out.warnings = warn.items
     return out

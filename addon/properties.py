@@ -48,6 +48,14 @@ class ManyLightsSettings(bpy.types.PropertyGroup):
                               description="Total number of point lights the scene's lights are turned into")
     bounces: IntProperty(name="Indirect Bounces", default=-1, min=-1, max=64,
                          description="Diffuse bounces of indirect light; -1 uses the scene's Light Paths setting")
+    glossy_bounces: IntProperty(name="Glossy Bounces", default=-1, min=-1, max=64,
+                                description="Glossy bounces of reflections; -1 uses the scene's Light Paths "
+                                            "setting")
+    use_auto_glossy_samples: BoolProperty(name="Automatic Glossy Samples", default=True,
+                                          description="Choose the reflection paths per glossy point")
+    glossy_samples: IntProperty(name="Glossy Samples", default=4, min=1, max=256,
+                                description="Reflection paths traced from each glossy shading point (a "
+                                            "mirror takes one)")
     use_auto_indirect_fraction: BoolProperty(name="Automatic Indirect Share", default=True,
                                              description="Choose the share of VPLs from the scene")
     indirect_fraction: FloatProperty(name="Indirect Share", default=0.8, min=0.0, max=0.95, subtype="FACTOR",
@@ -80,6 +88,14 @@ def scene_bounces(scene) -> int:
     return int(min(getattr(cycles, "diffuse_bounces", 0), getattr(cycles, "max_bounces", 0)))
 
 
+def scene_glossy_bounces(scene) -> int:
+    """The scene's glossy bounce count from Blender's Light Paths (Cycles), capped by the total."""
+    cycles = getattr(scene, "cycles", None)
+    if cycles is None:
+        return 0
+    return int(min(getattr(cycles, "glossy_bounces", 0), getattr(cycles, "max_bounces", 0)))
+
+
 def core_settings(scene) -> manylights.Settings:
     s = scene.manylights
     r = scene.render
@@ -88,6 +104,8 @@ def core_settings(scene) -> manylights.Settings:
         method=s.method, threshold=s.threshold, max_cut=s.max_cut,
         lights=None if is_auto(s, "use_auto_lights", "light_budget") else s.light_budget,
         bounces=s.bounces if s.bounces >= 0 else scene_bounces(scene),
+        glossy_bounces=s.glossy_bounces if s.glossy_bounces >= 0 else scene_glossy_bounces(scene),
+        glossy_samples=None if is_auto(s, "use_auto_glossy_samples", "glossy_samples") else s.glossy_samples,
         indirect_fraction=(None if is_auto(s, "use_auto_indirect_fraction", "indirect_fraction")
                            else s.indirect_fraction),
         clamp=None if is_auto(s, "use_auto_clamp", "clamp") else s.clamp,

@@ -4,7 +4,8 @@ import bpy
 from .properties import is_auto, last_choice
 
 AUTO_SWITCHES = {"light_budget": "use_auto_lights", "indirect_fraction": "use_auto_indirect_fraction",
-                 "clamp": "use_auto_clamp", "compensation": "use_auto_compensation"}
+                 "clamp": "use_auto_clamp", "compensation": "use_auto_compensation",
+                 "glossy_samples": "use_auto_glossy_samples"}
 
 ENGINE = "MANYLIGHTS"
 # Blender's own panels that make sense for this engine (output, dimensions, colour management,
@@ -36,6 +37,8 @@ class RENDER_PT_manylights(_Panel, bpy.types.Panel):
         layout.prop(s, "method")
         _auto_row(layout, s, "light_budget")
         layout.prop(s, "bounces")
+        layout.prop(s, "glossy_bounces")
+        _auto_row(layout, s, "glossy_samples")
         _auto_row(layout, s, "indirect_fraction")
         _auto_row(layout, s, "clamp")
         _auto_row(layout, s, "compensation")
@@ -49,7 +52,8 @@ class RENDER_PT_manylights(_Panel, bpy.types.Panel):
 
 
 _NAMES = {"method": "Method", "lights": "Light Budget", "indirect_fraction": "Indirect Share",
-          "clamp": "Clamp (median)", "compensation": "Bias Compensation", "method_reason": "Because"}
+          "clamp": "Clamp (median)", "compensation": "Bias Compensation",
+          "glossy_samples": "Glossy Samples", "method_reason": "Because"}
 
 
 def chosen_lines(chosen: dict) -> list[str]:

@@ -14,7 +14,8 @@ Settings that make Cycles comparable with Many Lights, pixel for pixel:
   Many Lights does with one sample per pixel (the default 1.5 px Blackman-Harris filter blurs
   edges; the Box filter ignores the width and always averages over the whole pixel — measured);
 - no adaptive sampling, no denoising, no light or sample clamping, caustics off;
-- `bounces` sets max and diffuse bounces (0 = direct light only); glossy, transmission, volume
+- `bounces` sets diffuse bounces (0 = direct light only), glossy bounces are the scene's (capped
+  by its total), max bounces their sum; Filter Glossy 0 (not modelled); transmission, volume
   and transparent bounces are 0, as the core models none of them.
 The reference is rendered as two halves with different seeds; the EXR holds their mean, and the
 JSON beside it records every setting, the render time, and the reference's own noise: the mean
@@ -36,7 +37,7 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 
 
-def configure(scene, samples: int, seed: int, bounces: int, threads: int = 0) -> dict:
+def configure(scene, samples: int, seed: int, bounces: int, threads: int = 0, glossy: int = 0) -> dict:
     scene.render.engine = "CYCLES"
     c = scene.cycles
     c.device = "CPU"
@@ -46,9 +47,9 @@ def configure(scene, samples: int, seed: int, bounces: int, threads: int = 0) ->
     c.use_denoising = False
     c.pixel_filter_type = "GAUSSIAN"
     c.filter_width = 0.01
-    c.max_bounces = bounces
+    c.max_bounces = bounces + glossy
     c.diffuse_bounces = bounces
-    c.glossy_bounces = 0
+    c.glossy_bounces = glossy
     c.transmission_bounces = 0
     c.volume_bounces = 0
     c.transparent_max_bounces = 0
@@ -61,8 +62,8 @@ def configure(scene, samples: int, seed: int, bounces: int, threads: int = 0) ->
         scene.render.threads_mode = "FIXED"
         scene.render.threads = threads
     return {"engine": "CYCLES", "device": "CPU", "samples": samples, "seed": seed, "adaptive_sampling": False,
-            "denoising": False, "pixel_filter": "GAUSSIAN", "filter_width": 0.01, "max_bounces": bounces,
-            "diffuse_bounces": bounces, "glossy_bounces": 0, "clamp_direct": 0, "clamp_indirect": 0,
+            "denoising": False, "pixel_filter": "GAUSSIAN", "filter_width": 0.01, "max_bounces": bounces + glossy,
+            "diffuse_bounces": bounces, "glossy_bounces": glossy, "clamp_direct": 0, "clamp_indirect": 0,
             "blender": bpy.app.version_string}
 
 
@@ -87,8 +88,8 @@ def render_to_array(scene) -> np.ndarray:
     return render_channels(scene)["Combined"]
 
 
-def render_cycles(scene, samples: int, seed: int = 0, bounces: int = 0) -> tuple[np.ndarray, dict]:
-    meta = configure(scene, samples, seed, bounces)
+def render_cycles(scene, samples: int, seed: int = 0, bounces: int = 0, glossy: int = 0) -> tuple[np.ndarray, dict]:
+    meta = configure(scene, samples, seed, bounces, glossy=glossy)
     t0 = time.perf_counter()
     img = render_to_array(scene)
     meta["seconds"] = round(time.perf_counter() - t0, 3)
@@ -101,6 +102,11 @@ def scene_bounces(scene) -> int:
     return int(min(scene.cycles.diffuse_bounces, scene.cycles.max_bounces))
 
 
+def scene_glossy_bounces(scene) -> int:
+    """The scene's glossy bounces as Many Lights reads them: glossy, capped by the total."""
+    return int(min(scene.cycles.glossy_bounces, scene.cycles.max_bounces))
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("scene")
@@ -108,6 +114,8 @@ def main(argv=None):
     p.add_argument("--samples", type=int, default=4096)
     p.add_argument("--bounces", type=int, default=None,
                    help="diffuse bounces (default: the scene's own Light Paths, diffuse capped by total)")
+    p.add_argument("--glossy-bounces", type=int, default=None,
+                   help="glossy bounces (default: the scene's own, glossy capped by total)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--resolution", default=None, help="WxH")
     a = p.parse_args(argv)
@@ -125,8 +133,9 @@ def main(argv=None):
         scene.render.resolution_x, scene.render.resolution_y = (int(v) for v in a.resolution.split("x"))
         scene.render.resolution_percentage = 100
     bounces = a.bounces if a.bounces is not None else scene_bounces(scene)
-    half_a, meta = render_cycles(scene, a.samples // 2, a.seed, bounces)
-    half_b, meta_b = render_cycles(scene, a.samples // 2, a.seed + 1, bounces)
+    glossy = a.glossy_bounces if a.glossy_bounces is not None else scene_glossy_bounces(scene)
+    half_a, meta = render_cycles(scene, a.samples // 2, a.seed, bounces, glossy)
+    half_b, meta_b = render_cycles(scene, a.samples // 2, a.seed + 1, bounces, glossy)
     img = (half_a + half_b) / 2
     meta["samples"] = 2 * (a.samples // 2)
     meta["seeds"] = [a.seed, a.seed + 1]

@@ -66,16 +66,18 @@ def hdri_path(name="forest.exr"):
     return path
 
 
-def render_settings(scene, width, height, bounces):
-    """Resolution, engine, view transform, and Light Paths: `bounces` diffuse bounces, none of
-    the kinds the core does not model (the bundled scenes share these)."""
+def render_settings(scene, width, height, bounces, glossy=0):
+    """Resolution, engine, view transform, and Light Paths: `bounces` diffuse bounces, `glossy`
+    glossy ones (their sum the total), none of the kinds the core does not model, Filter Glossy
+    and reflective caustics off (not modelled; the bundled scenes share these)."""
     r = scene.render
     r.resolution_x, r.resolution_y, r.resolution_percentage = width, height, 100
     r.engine = "MANYLIGHTS" if hasattr(scene, "manylights") else "CYCLES"
     scene.view_settings.view_transform = "Standard"
     c = scene.cycles
-    c.diffuse_bounces = c.max_bounces = bounces
-    c.glossy_bounces = c.transmission_bounces = c.volume_bounces = c.transparent_max_bounces = 0
+    c.diffuse_bounces, c.glossy_bounces, c.max_bounces = bounces, glossy, bounces + glossy
+    c.transmission_bounces = c.volume_bounces = c.transparent_max_bounces = 0
+    c.blur_glossy, c.caustics_reflective = 0.0, False
 
 
 def save(build_fn, default_name, argv):

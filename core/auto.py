@@ -34,6 +34,8 @@ summary line and the Render Properties panel.
   renders the image from its columns' lights, each scaled to stand for its cluster, so its
   VPLs are clamped as a set of `columns` would be (the density × columns / VPLs). The settings
   report the median of the VPLs' clamps.
+- **glossy samples**: GLOSSY_SAMPLES eye paths per glossy shading point (glossy.py; a mirror
+  takes one).
 - **compensation**: rays that give back what the clamp removed, only where the clamped region is
   wider than COMPENSATE_ABOVE of the scene's size (at the automatic budgets it is a few mm in a
   room, below a pixel: the bias is not worth rays), and never for MRCS, whose compensation rays
@@ -61,6 +63,7 @@ DEFAULT_METHOD = "lightcuts"
 PILOT_PIXELS = 256
 PILOT_FULL = 0.5
 PILOT_DARK = 0.5
+GLOSSY_SAMPLES = 4
 
 
 def local_clamp(pos: np.ndarray, ratio: float = None) -> np.ndarray:
@@ -102,6 +105,10 @@ def resolve(scene, settings):
     if s.indirect_fraction is None:
         s = dataclasses.replace(s, indirect_fraction=INDIRECT_SHARE if s.bounces > 0 else 0.0)
         chosen["indirect_fraction"] = s.indirect_fraction
+    if s.glossy_samples is None:
+        s = dataclasses.replace(s, glossy_samples=GLOSSY_SAMPLES)
+        if s.glossy_bounces > 0:
+            chosen["glossy_samples"] = s.glossy_samples
     return s, chosen
 
 

@@ -83,7 +83,8 @@ def smith_lambda(cos_t, a2):
 
 def ggx_d(cos_h, a2):
     t = cos_h * cos_h * (a2 - 1) + 1
-    return a2 / (np.float32(np.pi) * t * t)
+    with np.errstate(invalid="ignore", divide="ignore"):  # a mirror's 0/0, masked by its callers
+        return a2 / (np.float32(np.pi) * t * t)
 
 
 def _visible_normals(mu, alpha, n=_QUAD):
@@ -232,6 +233,7 @@ class MaterialTable:
         self.metal_b = (schlick82 * (7 / (k5 * k)) * (1 - np.minimum(tint, 1))).astype(f)
         self.fss_m = (self.metal_f0 + (1 - self.metal_f0) / 21 - self.metal_b / 126).astype(f)
         self.glossy = lobe & ((m > 0) | self.has_dielectric)
+        self.mirror = ~lobe & ((m > 0) | self.has_dielectric)  # no lobe for lights: eye paths only
         self.layered = (m > 0) | self.has_dielectric  # materials that need the tables
         self._E_avg = None
         # Diffuse albedo of a light path's bounce (VPLs), for Cycles with reflective caustics off
@@ -288,20 +290,21 @@ class MaterialTable:
         spec_k = np.where(glossy, (w_m.max(1) + w_d.max(1)) / (4 * np.maximum(cos_o, 1e-4)), 0)
         return PointMaterial(kd, self.alpha[i], glossy, Nr, cos_o, w_m.astype(f), w_d.astype(f),
                              self.metal_f0[i], self.metal_b[i], self.f0t[i], self.eta[i], self.f0_real[i],
-                             spec_k.astype(f))
+                             spec_k.astype(f), self.mirror[i] & (cos_o > 0))
 
 
 class PointMaterial:
     """The model's coefficients at K shading points (see `MaterialTable.shading`)."""
 
     FIELDS = ("kd", "alpha", "glossy", "n_spec", "cos_o", "w_metal", "w_dielectric", "metal_f0", "metal_b",
-              "f0t", "eta", "f0_real", "spec_k")
+              "f0t", "eta", "f0_real", "spec_k", "mirror")
 
     def __init__(self, kd, alpha, glossy, n_spec, cos_o, w_metal, w_dielectric, metal_f0, metal_b, f0t, eta,
-                 f0_real, spec_k):
+                 f0_real, spec_k, mirror=None):
         self.kd, self.alpha, self.glossy, self.n_spec, self.cos_o = kd, alpha, glossy, n_spec, cos_o
         self.w_metal, self.w_dielectric, self.metal_f0, self.metal_b = w_metal, w_dielectric, metal_f0, metal_b
         self.f0t, self.eta, self.f0_real, self.spec_k = f0t, eta, f0_real, spec_k
+        self.mirror = np.zeros(len(kd), bool) if mirror is None else mirror  # a mirror lobe faces wo
         self.any_glossy = bool(np.any(glossy))
 
     def take(self, idx):
@@ -332,6 +335,11 @@ def glossy_term(pm: PointMaterial, wo: np.ndarray, wi: np.ndarray) -> np.ndarray
     g2 = 1.0 / (1.0 + smith_lambda(cos_i, a2) + smith_lambda(cos_o, a2))
     spec = ggx_d(np.maximum(cos_h, 0), a2) * g2 / (4 * np.maximum(cos_o, 1e-4))
     spec = np.where((cos_i > 0) & (cos_o > 0) & pm.glossy[:, None], spec, 0.0)
+    return (spec[..., None] * lobe_fresnel(pm, cd)).astype(np.float32)
+
+
+def lobe_fresnel(pm: PointMaterial, cd: np.ndarray) -> np.ndarray:
+    """F_w (K, L, 3): the specular lobes' weighted Fresnel at cos(wo, h) = cd (K, L)."""
     one_c = 1 - cd
     s5 = (one_c * one_c) ** 2 * one_c
     f0m, b = pm.metal_f0[:, None, :], pm.metal_b[:, None, :]
@@ -340,8 +348,7 @@ def glossy_term(pm: PointMaterial, wo: np.ndarray, wi: np.ndarray) -> np.ndarray
     s = np.clip((fresnel_dielectric(cd, pm.eta[:, None]) - f0r) / np.maximum(1 - f0r, 1e-6), 0, 1)
     f0t = pm.f0t[:, None, :]
     fd = f0t + (1 - f0t) * s[..., None]
-    F = pm.w_metal[:, None, :] * f82 + pm.w_dielectric[:, None, :] * fd
-    return (spec[..., None] * F).astype(np.float32)
+    return pm.w_metal[:, None, :] * f82 + pm.w_dielectric[:, None, :] * fd
 
 
 def material_term(pm: PointMaterial, N: np.ndarray, wo: np.ndarray, wi: np.ndarray) -> np.ndarray:

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field, asdict, replace
 
 import numpy as np
 
-from . import auto, brute, diagnose, lightcuts, memory, mrcs, pixel_filter, sampling, vpl, workers
+from . import auto, brute, diagnose, glossy, lightcuts, memory, mrcs, pixel_filter, sampling, vpl, workers
 from .camera import eye_rays, shade_hits
 from .frame import Frame
 from .lights import build_light_set, LightSet
@@ -41,6 +41,8 @@ class Settings:
     max_cut: int = 1000
     lights: int | None = None  # the total point-light budget
     bounces: int = 0  # indirect diffuse bounces (0 = direct light only)
+    glossy_bounces: int = 0  # glossy bounces of eye paths (glossy.py; 0 = reflections of direct light only)
+    glossy_samples: int | None = None  # paths per glossy shading point
     indirect_fraction: float | None = None  # share of the light budget spent on indirect VPLs
     clamp: float | None = None  # VPL clamp: the most cos φ/d² (1/m²) a VPL may give, 0 = off
     compensation: int | None = None  # bias compensation samples per pixel for clamped VPLs (0 = off)
@@ -64,8 +66,10 @@ class Settings:
             raise RenderError(f"rows and columns must be at least 1, got {self.rows} and {self.columns}")
         if self.max_cut < 1:
             raise RenderError(f"the maximum cut size must be at least 1, got {self.max_cut}")
-        if self.bounces < 0:
-            raise RenderError(f"bounces must be 0 or more, got {self.bounces}")
+        if self.bounces < 0 or self.glossy_bounces < 0:
+            raise RenderError(f"bounces must be 0 or more, got {min(self.bounces, self.glossy_bounces)}")
+        if self.glossy_samples is not None and self.glossy_samples < 1:
+            raise RenderError(f"glossy samples must be at least 1, got {self.glossy_samples}")
         if self.indirect_fraction is not None and not 0 <= self.indirect_fraction < 1:
             raise RenderError(f"the indirect fraction must be in [0, 1), got {self.indirect_fraction}")
         if (self.clamp or 0) < 0 or (self.compensation or 0) < 0:
@@ -140,7 +144,7 @@ def make_lights(scene, settings, tracer, table, chosen=None):
     return LightSet.concat([direct, vpls]), len(vpls), settings
 
 
-def compensate(points, pixel_ids, ctx):
+def compensate(points, pixel_ids, ctx, purpose=None):
     """Bias compensation for clamped VPLs (Kollig & Keller 2004), one level: from each shading
     point, cosine-distributed rays find the surfaces y that light it; where the clamp cut the
     coupling cos_y/d² down to b, the share max(0, 1 − b d²/cos_y) of y's outgoing radiance (its
@@ -149,7 +153,10 @@ def compensate(points, pixel_ids, ctx):
     s = ctx.settings
     S = s.compensation
     K = len(points)
-    purpose = "compensation" if ctx.sample == 0 else f"compensation/{ctx.sample}"
+    if purpose is None:
+        purpose = "compensation" if ctx.sample == 0 else f"compensation/{ctx.sample}"
+    else:
+        purpose = f"compensation/{purpose}"
     u = sampling.pixel_random(s.seed, purpose, pixel_ids[points.pixel], 2 * S)
     rep = np.repeat(np.arange(K), S)
     uv = u.reshape(K * S, 2)
@@ -177,6 +184,19 @@ def compensate(points, pixel_ids, ctx):
         kd = ctx.materials.shading(points.material, points.N, points.wo, points.Ng).kd.astype(np.float64)
         np.add.at(out, owner, kd[owner] * L * (share[sel] / S)[:, None])
     return out, rays + len(d)
+
+
+def shade(pts, ctx, purpose=None):
+    """Light reflected at shading points by the render's method, plus bias compensation:
+    (rgb (K, 3), cut size, error, rays). `purpose` keys the compensation rays' random numbers
+    (None: the camera's vertex)."""
+    c, cs, e, r = METHODS[ctx.settings.method](pts, ctx)
+    s = ctx.settings
+    if s.compensation and s.clamp > 0 and ctx.n_vpl:
+        comp, r2 = compensate(pts, ctx.tile_pixels, ctx, purpose)
+        c = c + comp
+        r += r2
+    return c, cs, e, r
 
 
 def _eye_samples(scene, settings, pixel_ids):
@@ -243,11 +263,12 @@ def render_tile(ctx, tile):
             jm = None if jitter is None else jitter[miss]
             part[miss] += scene.world.seen(d[miss], xs[miss], ys[miss], jm)
         if len(pts):
-            c, cs, e, r = METHODS[settings.method](pts, ctx)
-            if settings.compensation and settings.clamp > 0 and ctx.n_vpl:
-                comp, r2 = compensate(pts, ctx.tile_pixels, ctx)
-                c = c + comp
-                r += r2
+            c, cs, e, r = shade(pts, ctx)
+            if settings.glossy_bounces:
+                pm = ctx.materials.shading(pts.material, pts.N, pts.wo, pts.Ng)
+                g, gcut, gerr, r2 = glossy.reflect(pts, pm, ctx, shade)
+                e = (e * (c @ glossy.LUMA) + gerr) / np.maximum((c + g) @ glossy.LUMA, 1e-30)
+                c, cs, r = c + g, cs + gcut, r + r2
             np.add.at(part, pts.pixel, c * pts.weight[:, None])
             np.add.at(cut, pts.pixel, cs)
             np.add.at(err, pts.pixel, e)

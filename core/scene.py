@@ -93,6 +93,7 @@ class PointLight:
     spot_axis: np.ndarray | None = None
     spot_size: float = np.pi  # full cone angle, radians
     spot_blend: float = 0.0
+    visible_glossy: bool = True  # seen in mirror reflections (its ray visibility), with a radius
 
 
 @dataclass
@@ -103,6 +104,7 @@ class AreaLight:
     normal: np.ndarray  # (3,) unit, the emitting side (local -Z)
     power: np.ndarray  # (3,) W
     shape: str = "SQUARE"  # SQUARE, RECTANGLE, DISK, ELLIPSE
+    visible_glossy: bool = True  # its shape seen in mirror reflections (its ray visibility)
 
     @property
     def area(self) -> float:
@@ -115,6 +117,7 @@ class SunLight:
     direction: np.ndarray  # (3,) unit, from the scene towards the sun
     strength: np.ndarray  # (3,) irradiance at normal incidence, W/m², colour × strength
     angle: float = 0.0  # angular diameter, radians
+    visible_glossy: bool = True  # its disk seen in mirror reflections, with an angle
 
 
 @dataclass
@@ -132,6 +135,7 @@ class World:
     image: np.ndarray | None = None
     rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
     plate: np.ndarray | None = None
+    visible_glossy: bool = True  # seen in mirror reflections (the world's ray visibility)
 
     @property
     def is_black(self) -> bool:

@@ -97,16 +97,19 @@ def render_passes(scene, engine="MANYLIGHTS"):
     return cycles_reference.render_channels(scene)
 
 
-def render_manylights(scene, lights=4096, bounces=0, method="brute"):
+def render_manylights(scene, lights=4096, bounces=0, method="brute", glossy=None):
+    """glossy: the glossy bounces (None: the scene's Light Paths, as Cycles was last set)."""
     s = scene.manylights
     s.method, s.light_budget, s.bounces = method, lights, bounces
+    if glossy is not None:
+        s.glossy_bounces = glossy
     return render_passes(scene)
 
 
-def cycles_pair(scene, samples, bounces=0):
+def cycles_pair(scene, samples, bounces=0, glossy=0):
     """Two Cycles renders with different seeds (direct light only by default)."""
-    a, _ = cycles_reference.render_cycles(scene, samples, 0, bounces)
-    b, _ = cycles_reference.render_cycles(scene, samples, 1, bounces)
+    a, _ = cycles_reference.render_cycles(scene, samples, 0, bounces, glossy)
+    b, _ = cycles_reference.render_cycles(scene, samples, 1, bounces, glossy)
     return a, b
 
 

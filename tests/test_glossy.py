@@ -1,0 +1,175 @@
+"""Glossy eye paths (manylights.glossy): the lobe sampler against the BRDF, energy in a furnace,
+mirrors, and glossy bounces 0 leaving the image as it was."""
+import os
+import sys
+
+import numpy as np
+import pytest
+
+import manylights as ml
+from manylights import glossy
+from manylights.materials import MaterialTable, glossy_term
+
+sys.path.insert(0, os.path.dirname(__file__))
+from hard_scenes import gloss  # noqa: E402
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+
+
+def _points(mat, view_deg, n):
+    """n copies of one shading point on the plane z = 0 seen from view_deg off its normal."""
+    t = np.radians(view_deg)
+    wo = np.tile([np.sin(t), 0.0, np.cos(t)], (n, 1)).astype(np.float32)
+    N = np.tile([0, 0, 1.0], (n, 1)).astype(np.float32)
+    table = MaterialTable(ml.Materials.make([mat]))
+    return table.shading(np.zeros(n, np.int32), N, wo, N), wo, N
+
+
+def _ggx_albedo(pm, wo, alpha, n, rng):
+    """∫ lobe × cos dωi by sampling half vectors ∝ D·cos θh (the classic GGX sampler, not the
+    visible normals the renderer draws from): an independent estimate of the lobe's albedo."""
+    u = rng.random((n, 2))
+    th = np.arctan(alpha * np.sqrt(u[:, 0] / (1 - u[:, 0])))
+    ph = 2 * np.pi * u[:, 1]
+    h = np.stack([np.sin(th) * np.cos(ph), np.sin(th) * np.sin(ph), np.cos(th)], 1)
+    c = np.sum(wo * h, 1)
+    wi = 2 * c[:, None] * h - wo
+    a2 = alpha * alpha
+    d = a2 / (np.pi * (np.cos(th) ** 2 * (a2 - 1) + 1) ** 2)
+    pdf = d * np.cos(th) / (4 * np.abs(c))
+    f = glossy_term(pm, wo, wi[:, None, :].astype(np.float32))[:, 0].astype(np.float64)
+    return np.mean(np.where((c > 0)[:, None], f / pdf[:, None], 0), axis=0)
+
+
+MATERIALS = [({"base_color": (0.9, 0.6, 0.3), "metallic": 1.0, "roughness": 0.3}, 30),
+             ({"base_color": (0.9, 0.9, 0.9), "metallic": 1.0, "roughness": 0.15}, 60),
+             ({"base_color": (0.2, 0.3, 0.4), "specular": 0.04, "roughness": 0.4}, 70),
+             ({"base_color": (0.5, 0.5, 0.5), "metallic": 0.5, "specular": 0.04, "roughness": 0.6}, 10)]
+
+
+@pytest.mark.parametrize("mat,view", MATERIALS)
+def test_the_lobe_sampler_carries_the_lobe_albedo(mat, view):
+    """The mean throughput of visible-normal samples is ∫ lobe cos dω, estimated by another
+    sampler. 200K samples each: both estimates are within ~0.3% (their spread over seeds), so
+    1% separates a wrong weight (a missing G1 or cosine is off by far more) from noise."""
+    n = 200_000
+    pm, wo, N = _points(mat, view, n)
+    rng = np.random.default_rng(1)
+    wi, thr = glossy.sample_lobe(pm, wo, rng.random((n, 2)), N)
+    assert np.all(np.isfinite(thr)) and np.all(thr >= 0)
+    assert np.allclose(np.linalg.norm(wi, axis=1), 1, atol=1e-6)
+    ours = thr.mean(0)
+    ref = _ggx_albedo(pm, wo.astype(np.float64), float(pm.alpha[0]), n, rng)
+    assert np.allclose(ours, ref, rtol=0.01), (ours, ref)
+
+
+def test_a_mirror_reflects_about_its_normal_with_its_fresnel():
+    n = 8
+    pm, wo, N = _points({"base_color": (0.9, 0.5, 0.2), "metallic": 1.0, "roughness": 0.0}, 0.0, n)
+    assert pm.mirror.all() and not pm.glossy.any()
+    wi, thr = glossy.sample_lobe(pm, wo, np.random.default_rng(0).random((n, 2)), N)
+    assert np.allclose(wi, wo, atol=1e-6)  # seen head-on: straight back
+    assert np.allclose(thr, [0.9, 0.5, 0.2], rtol=1e-3)  # F82 at normal incidence is the base colour
+    pm, wo, N = _points({"base_color": (0.9, 0.5, 0.2), "metallic": 1.0, "roughness": 0.0}, 50.0, n)
+    wi, _ = glossy.sample_lobe(pm, wo, np.random.default_rng(0).random((n, 2)), N)
+    assert np.allclose(wi, wo * [-1, -1, 1], atol=1e-6)
+
+
+def _uv_sphere(radius, rings, segments, inward=False):
+    th = np.linspace(0, np.pi, rings + 1)
+    ph = np.linspace(0, 2 * np.pi, segments + 1)
+    P = radius * np.stack([np.sin(th)[:, None] * np.cos(ph), np.sin(th)[:, None] * np.sin(ph),
+                           np.cos(th)[:, None] * np.ones_like(ph)], -1)
+    tris = []
+    for i in range(rings):
+        for j in range(segments):
+            a, b, c, d = P[i, j], P[i + 1, j], P[i + 1, j + 1], P[i, j + 1]
+            if i > 0:
+                tris.append([a, b, d] if not inward else [a, d, b])
+            if i < rings - 1:
+                tris.append([b, c, d] if not inward else [b, d, c])
+    return np.array(tris)
+
+
+def test_a_glossy_sphere_in_a_furnace_neither_gains_nor_loses_energy():
+    """A white metal sphere (F0 = 1, roughness 0.3: albedo 1 with multiscatter GGX) inside an
+    emitting sphere of radiance Le and diffuse albedo a, direct light only, one glossy bounce.
+    Inside a sphere cos·cos/d² is 1/(4R²) for every pair of points, so the wall's reflected light
+    is a·Le less the inner sphere's shadow (its projected solid angle, (r/R)² = 1%), and the
+    metal reflects Le (through the emitter samples) + a·Le·0.99 (through its eye paths): 1.495
+    Le for a = 0.5. Without the paths it would be 1.0, with the walls' emission counted twice
+    2.495. Tolerance 2%: the tessellated spheres and the paths' noise over ~300 pixels."""
+    outer = _uv_sphere(10.0, 24, 48, inward=True)
+    inner = _uv_sphere(1.0, 24, 48)
+    V = np.concatenate([outer, inner])
+    M = np.r_[np.zeros(len(outer)), np.ones(len(inner))].astype(np.int32)
+    Le = 2.0
+    mats = ml.Materials.make([{"base_color": (0.5,) * 3, "emission": (Le,) * 3},
+                              {"base_color": (1.0,) * 3, "metallic": 1.0, "roughness": 0.3}])
+    cam = np.eye(4)
+    cam[:3, 3] = (0, 0, 5.0)
+    scene = ml.Scene(V, None, M, mats, ml.Camera(matrix=cam, lens=50, clip_start=0.01), 32, 24)
+    f = ml.render(scene, ml.Settings(method="brute", lights=4000, glossy_bounces=1, glossy_samples=8, threads=2))
+    y = f.rgb.mean(-1)
+    sphere = f.cut_size > f.stats["lights"] + 0.5  # points on the metal: their paths add cuts
+    assert sphere.sum() > 100
+    assert abs(y[sphere].mean() / (Le * (1 + 0.5 * 0.99)) - 1) < 0.02, y[sphere].mean()
+    f0 = ml.render(scene, ml.Settings(method="brute", lights=4000, threads=2))
+    assert abs(f0.rgb.mean(-1)[sphere].mean() / Le - 1) < 0.02  # without paths: Le alone
+
+
+GOLDEN = os.path.join(HERE, "data", "glossy_bounces_0.npz")
+
+
+def test_glossy_bounces_0_renders_the_image_as_before_bit_for_bit():
+    """tests/data/glossy_bounces_0.npz was rendered by the code before glossy eye paths existed
+    (commit ebffc52): a near-mirror metal floor and a mirror cube, one diffuse bounce."""
+    scene = gloss(40, 30)
+    scene.materials.metallic[2], scene.materials.roughness[2] = 1.0, 0.0
+    golden = np.load(GOLDEN)
+    for method in ("brute", "lightcuts", "mrcs"):
+        f = ml.render(scene, ml.Settings(method=method, lights=2000, bounces=1, indirect_fraction=0.5, clamp=0,
+                                         compensation=0, rows=60, columns=120, threads=1))
+        assert np.array_equal(f.rgb, golden[method]), method
+
+
+@pytest.mark.parametrize("method", ["brute", "lightcuts", "mrcs"])
+def test_every_method_renders_reflections_of_indirect_light(method):
+    """The near-mirror floor of `gloss` reflects the lit wall and cube: with glossy bounces its
+    image gains that light (and only there), deterministically, with finite pixels."""
+    scene = gloss(40, 30)
+    base = ml.Settings(method=method, lights=2000, bounces=1, indirect_fraction=0.5, clamp=0, compensation=0,
+                       rows=60, columns=120, threads=2)
+    f0 = ml.render(scene, base)
+    base.glossy_bounces = 2
+    f1 = ml.render(scene, base)
+    f2 = ml.render(scene, base)
+    assert np.array_equal(f1.rgb, f2.rgb)
+    assert np.all(np.isfinite(f1.rgb)) and f1.stats["automatic"]["glossy_samples"] == 4
+    gain = (f1.rgb - f0.rgb).mean(-1)
+    assert gain.mean() > 0.02 * f0.rgb.mean()
+    assert np.all(f1.error >= 0) and np.all(np.isfinite(f1.error))
+
+
+def test_a_mirror_sees_area_lights_and_the_world_as_they_are():
+    """A camera looking straight down at a horizontal mirror sees, reflected, an area light
+    above it (radiance P/(πA)) where the light is, and the world elsewhere."""
+    v = np.array([[(-5, -5, 0), (5, -5, 0), (5, 5, 0)], [(-5, -5, 0), (5, 5, 0), (-5, 5, 0)]], float)
+    mats = ml.Materials.make([{"base_color": (1.0, 1.0, 1.0), "metallic": 1.0, "roughness": 0.0}])
+    cam = np.eye(4)
+    cam[2, 3] = 3.0
+    light = ml.AreaLight(np.array([0, 0, 6.0]), np.array([2.0, 0, 0]), np.array([0, 2.0, 0]), np.array([0, 0, -1.0]),
+                         np.array([40.0] * 3))
+    world = ml.World(color=np.array([0.1, 0.2, 0.3], np.float32))
+    scene = ml.Scene(v, None, np.zeros(2), mats, ml.Camera(matrix=cam, type="ORTHO", ortho_scale=6, clip_start=0.01),
+                     30, 30, areas=[light], world=world)
+    f = ml.render(scene, ml.Settings(method="brute", lights=64, glossy_bounces=1, threads=1))
+    L = 40.0 / (np.pi * 4.0)
+    xs = (np.arange(30) + 0.5) / 30 * 6 - 3
+    inside = (np.abs(xs)[None, :] < 1) & (np.abs(xs)[:, None] < 1)
+    assert np.allclose(f.rgb[inside], L, rtol=1e-4)
+    assert np.allclose(f.rgb[~inside], world.color, rtol=1e-4)
+    scene.areas[0].visible_glossy = False
+    scene.world.visible_glossy = False
+    f = ml.render(scene, ml.Settings(method="brute", lights=64, glossy_bounces=1, threads=1))
+    assert np.all(f.rgb == 0)
