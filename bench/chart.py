@@ -47,12 +47,14 @@ def reference(scene, name, ref_spp, bounces):
     w, h = scene.render.resolution_x, scene.render.resolution_y
     if os.path.exists(path):
         meta = json.load(open(path[:-4] + ".json"))
-        if (meta["width"], meta["height"], meta["diffuse_bounces"]) == (w, h, bounces):
+        same = (w, h, bounces, cr.scene_glossy_bounces(scene))
+        if (meta["width"], meta["height"], meta["diffuse_bounces"], meta.get("glossy_bounces", 0)) == same:
             img = exr.read_pass(path, "Combined")[..., :3].astype(np.float64)
             print(f"{name}: committed reference {path} ({meta['samples']} spp)", flush=True)
             return img @ GREY, meta["noise_mse_luminance"]
-    a, _ = cr.render_cycles(scene, ref_spp // 2, 0, bounces)
-    b, _ = cr.render_cycles(scene, ref_spp // 2, 1, bounces)
+    glossy = cr.scene_glossy_bounces(scene)
+    a, _ = cr.render_cycles(scene, ref_spp // 2, 0, bounces, glossy)
+    b, _ = cr.render_cycles(scene, ref_spp // 2, 1, bounces, glossy)
     la, lb = a[..., :3] @ GREY, b[..., :3] @ GREY
     return (la + lb) / 2, float(np.mean((la - lb) ** 2) / 4)
 
@@ -75,7 +77,7 @@ def run_scene(name, width, ref_spp, methods=None, kept=()):
     size = f"{scene.render.resolution_x}x{scene.render.resolution_y}"
     for spp in CYCLES_SAMPLES if methods is None or "cycles" in methods else ():
         t0 = time.perf_counter()
-        img, _ = cr.render_cycles(scene, spp, 7, bounces)
+        img, _ = cr.render_cycles(scene, spp, 7, bounces, cr.scene_glossy_bounces(scene))
         t = time.perf_counter() - t0
         rows.append({"scene": name, "size": size, "method": "cycles", "param": spp, "seconds": round(t, 3),
                      "rel_rmse_cycles": rel_rmse(img[..., :3] @ GREY, ref, noise), "rel_rmse_brute": None})

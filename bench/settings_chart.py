@@ -37,7 +37,8 @@ CYCLES_SAMPLES = (4, 16, 64, 256)
 SCENES = "cornell_box,kitchen,tableau,hall,glossy,dof_motion,uplit_room,window_room,hdri_objects"
 RESET = ("method", "threshold", "max_cut", "light_budget", "use_auto_lights", "indirect_fraction",
          "use_auto_indirect_fraction", "clamp", "use_auto_clamp", "compensation", "use_auto_compensation",
-         "rows", "columns", "samples", "seed", "bounces")
+         "rows", "columns", "samples", "seed", "bounces", "glossy_bounces", "glossy_samples",
+         "use_auto_glossy_samples")
 
 
 def flip_error(ref_rgb, img_rgb):
@@ -99,10 +100,10 @@ def run_scene(name, modes):
         return sc
 
     scene = open_scene()
-    bounces = cr.scene_bounces(scene)
+    bounces, glossy = cr.scene_bounces(scene), cr.scene_glossy_bounces(scene)
     for spp in CYCLES_SAMPLES:
         t0 = time.perf_counter()
-        img, _ = cr.render_cycles(scene, spp, 7, bounces)
+        img, _ = cr.render_cycles(scene, spp, 7, bounces, glossy)
         measure("cycles", "", img, time.perf_counter() - t0)
         rows[-1]["spp"] = spp
     from manylights_addon import engine
@@ -122,7 +123,7 @@ def run_scene(name, modes):
     if best < min(r["rel_rmse"] for r in rows if r["method"] == "cycles"):
         scene = open_scene()
         t0 = time.perf_counter()
-        img, _ = cr.render_cycles(scene, 1024, 7, bounces)
+        img, _ = cr.render_cycles(scene, 1024, 7, bounces, glossy)
         measure("cycles", "", img, time.perf_counter() - t0)
         rows[-1]["spp"] = 1024
     for r in rows:
@@ -138,9 +139,9 @@ def fmt(x, pct=False):
     return f"{100 * x:.2f}%" if pct else f"{x:.2f}×"
 
 
-def write(rows, out_dir):
+def write(rows, out_dir, name="settings_chart"):
     keys = sorted({k for r in rows for k in r}, key=lambda k: list(rows[0]).index(k) if k in rows[0] else 99)
-    with open(os.path.join(out_dir, "settings_chart.csv"), "w", newline="") as fh:
+    with open(os.path.join(out_dir, f"{name}.csv"), "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=keys)
         w.writeheader()
         w.writerows(rows)
@@ -161,7 +162,7 @@ def write(rows, out_dir):
     md += ["### Cycles", "", "| scene | spp | s | rel. RMSE | HDR-FLIP |", "|---|---|---|---|---|"]
     md += [f"| {r['scene']} | {r['spp']} | {r['seconds']:.1f} | {fmt(r['rel_rmse'], True)} | {r['flip']:.4f} |"
            for r in rows if r["method"] == "cycles"]
-    with open(os.path.join(out_dir, "settings_chart.md"), "w") as fh:
+    with open(os.path.join(out_dir, f"{name}.md"), "w") as fh:
         fh.write("\n".join(md) + "\n")
 
 
@@ -169,6 +170,7 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--scenes", default=SCENES)
     p.add_argument("--settings", default="defaults,stored")
+    p.add_argument("--out", default="settings_chart", help="results file name in bench/results (no suffix)")
     a = p.parse_args(argv)
     import manylights_addon
     manylights_addon.register()
@@ -176,8 +178,8 @@ def main(argv=None):
     rows = []
     for name in a.scenes.split(","):
         rows += run_scene(name, a.settings.split(","))
-        write(rows, out_dir)
-    print(open(os.path.join(out_dir, "settings_chart.md")).read())
+        write(rows, out_dir, a.out)
+    print(open(os.path.join(out_dir, f"{a.out}.md")).read())
 
 
 if __name__ == "__main__":

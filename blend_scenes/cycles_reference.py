@@ -62,7 +62,8 @@ def configure(scene, samples: int, seed: int, bounces: int, threads: int = 0, gl
         scene.render.threads_mode = "FIXED"
         scene.render.threads = threads
     return {"engine": "CYCLES", "device": "CPU", "samples": samples, "seed": seed, "adaptive_sampling": False,
-            "denoising": False, "pixel_filter": "GAUSSIAN", "filter_width": 0.01, "max_bounces": bounces + glossy,
+            "denoising": False, "pixel_filter": "GAUSSIAN", "filter_width": 0.01,
+            "max_bounces": bounces + glossy,
             "diffuse_bounces": bounces, "glossy_bounces": glossy, "clamp_direct": 0, "clamp_indirect": 0,
             "blender": bpy.app.version_string}
 
@@ -88,7 +89,8 @@ def render_to_array(scene) -> np.ndarray:
     return render_channels(scene)["Combined"]
 
 
-def render_cycles(scene, samples: int, seed: int = 0, bounces: int = 0, glossy: int = 0) -> tuple[np.ndarray, dict]:
+def render_cycles(scene, samples: int, seed: int = 0, bounces: int = 0,
+                  glossy: int = 0) -> tuple[np.ndarray, dict]:
     meta = configure(scene, samples, seed, bounces, glossy=glossy)
     t0 = time.perf_counter()
     img = render_to_array(scene)

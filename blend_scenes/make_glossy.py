@@ -6,9 +6,8 @@ Rerun with:  .venv/bin/python blend_scenes/make_glossy.py [OUT.blend]
 A 6 × 5 m stage with a back and a side wall (diffuse), a polished dark floor (Principled,
 roughness 0.25), and on it a glossy red sphere (roughness 0.2), a rough gold metal sphere
 (0.35), a diffuse white sphere, a brushed-steel box (metal, 0.3) and a diffuse blue box. Two
-rectangular area lights, their highlights in view. Two diffuse bounces. Indirect light reaches
-glossy surfaces through their diffuse part only (VPLs cannot carry a sharp lobe, see
-manylights.vpl); the Cycles references are rendered with Glossy bounces 0 to match.
+rectangular area lights, their highlights in view. Two diffuse bounces and four glossy ones
+(Cycles' default): indirect light reaches the glossy lobes through eye paths (manylights.glossy).
 """
 import math
 import os
@@ -38,7 +37,7 @@ def build():
     area("FillLight", 120.0, 0.8, (2.2, -1.0, 2.5), (math.radians(30), 0, math.radians(45)), size_y=0.8)
     world((0, 0, 0))
     camera((0.5, -5.2, 1.7), (78, 0, 4), lens=32.0)
-    render_settings(scene, 320, 240, bounces=2)
+    render_settings(scene, 320, 240, bounces=2, glossy=4)
     if hasattr(scene, "manylights"):
         scene.manylights.clamp = 4.0
         scene.manylights.compensation = 4

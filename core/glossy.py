@@ -56,7 +56,8 @@ def sample_lobe(pm, wo: np.ndarray, u: np.ndarray, Ng: np.ndarray | None = None)
     vh /= np.maximum(np.linalg.norm(vh, axis=1, keepdims=True), 1e-30)
     lensq = vh[:, 0] ** 2 + vh[:, 1] ** 2
     inv = 1 / np.sqrt(np.maximum(lensq, 1e-30))
-    t1 = np.where((lensq > 1e-20)[:, None], np.stack([-vh[:, 1] * inv, vh[:, 0] * inv, 0 * inv], 1), [[1.0, 0, 0]])
+    t1 = np.stack([-vh[:, 1] * inv, vh[:, 0] * inv, 0 * inv], 1)
+    t1 = np.where((lensq > 1e-20)[:, None], t1, [[1.0, 0, 0]])
     t2 = np.cross(vh, t1)
     r, phi = np.sqrt(u[:, 0]), 2 * np.pi * u[:, 1]
     p1, p2 = r * np.cos(phi), r * np.sin(phi)
@@ -153,7 +154,8 @@ def reflect(pts, pm, ctx, integrate, depth: int = 1, path=None):
         share = 1.0 / np.repeat(count, count)
     else:
         owner, path_no, share = idx, path[idx], np.ones(len(idx))
-    u = sampling.pixel_random(s.seed, f"glossy/{ctx.sample}/{depth}", ctx.tile_pixels[pts.pixel[owner]], 2 * S)
+    pixels = ctx.tile_pixels[pts.pixel[owner]]
+    u = sampling.pixel_random(s.seed, f"glossy/{ctx.sample}/{depth}", pixels, 2 * S)
     u = np.stack([u[np.arange(len(owner)), 2 * path_no], u[np.arange(len(owner)), 2 * path_no + 1]], 1)
     sub = pm.take(owner)
     wi, thr = sample_lobe(sub, pts.wo[owner], u, pts.Ng[owner].astype(np.float64))

@@ -199,3 +199,44 @@ def test_gather_samples_filter_an_edge_as_cycles_does(bpy, kind, width):
     diff = np.abs(ours - ref)
     print(kind, width, "largest difference", diff.max())
     assert diff.max() < 0.035
+
+
+def test_a_mirror_shows_the_scene_where_cycles_shows_it(bpy):
+    """A mirror floor (metal, roughness 0) reflecting an emitting wall with a slanted edge, one
+    glossy bounce: the pixels the wall covers, seen directly and in the mirror, are the same."""
+    scene = bpy.context.scene
+    bs.black_world()
+    mirror = bs.shader_material("Mirror", "ShaderNodeBsdfPrincipled",
+                                **{"Base Color": (1, 1, 1, 1), "Metallic": 1.0, "Roughness": 0.0})
+    bs.mesh("Mirror", [(-6, -6, 0), (6, -6, 0), (6, 6, 0), (-6, 6, 0)], [(0, 1, 2, 3)], mirror)
+    glow = bs.shader_material("Glow", "ShaderNodeEmission", Strength=1.0)
+    bs.mesh("Edge", [(-6, 3, 0.2), (0.173, 3, 0.2), (0.91, 3, 4.0), (-6, 3, 4.0)], [(0, 1, 2, 3)], glow)
+    bs.camera((0.1, -4.0, 2.0), (80, 0, 4), lens=30)
+    scene.render.resolution_x, scene.render.resolution_y = 37, 29
+    scene.render.resolution_percentage = 100
+    ref, _ = bs.cycles_reference.render_cycles(scene, 16, glossy=1)
+    ours = bs.render_manylights(scene, lights=16, glossy=1)["Combined"]
+    inside_ref, inside = ref[..., 0] > 0.5, ours[..., 0] > 0.5
+    assert 0.2 < inside.mean() < 0.8
+    assert np.array_equal(inside, inside_ref)
+    assert np.allclose(ours[inside, :3], ref[inside, :3], rtol=0.02)  # F = 1: the wall itself
+
+
+def test_glossy_reflections_of_lit_surfaces_agree_with_cycles(bpy):
+    """A near-mirror metal floor (roughness 0.1) reflecting a wall and a box lit by an area
+    light, direct light only and one glossy bounce: what the floor shows comes through its eye
+    paths (16 per point) alone. Tolerances as above: mean within 2%, relative RMSE within 5%
+    net of the reference's noise."""
+    scene = bs.stage()
+    metal = bs.shader_material("Metal", "ShaderNodeBsdfPrincipled",
+                               **{"Base Color": (0.9, 0.8, 0.7, 1), "Metallic": 1.0, "Roughness": 0.1})
+    bpy.data.objects["Floor"].data.materials[0] = metal
+    bs.light("AREA", location=(0.3, -1.5, 2.5), rotation_deg=(-20, 0, 0), energy=200.0, size=0.8)
+    a, b = bs.cycles_pair(scene, 1024, glossy=1)
+    scene.manylights.use_auto_glossy_samples, scene.manylights.glossy_samples = False, 16
+    ours = bs.render_manylights(scene, lights=1024, glossy=1)["Combined"]
+    assert np.all(np.isfinite(ours))
+    c = bs.compare(ours, a, b)
+    print({k: round(float(v), 4) for k, v in c.items()})
+    assert abs(c["mean_ratio"] - 1) <= 0.02, c
+    assert c["rel_rmse"] <= 0.05, c

@@ -109,7 +109,8 @@ def test_a_glossy_sphere_in_a_furnace_neither_gains_nor_loses_energy():
     cam = np.eye(4)
     cam[:3, 3] = (0, 0, 5.0)
     scene = ml.Scene(V, None, M, mats, ml.Camera(matrix=cam, lens=50, clip_start=0.01), 32, 24)
-    f = ml.render(scene, ml.Settings(method="brute", lights=4000, glossy_bounces=1, glossy_samples=8, threads=2))
+    f = ml.render(scene, ml.Settings(method="brute", lights=4000, glossy_bounces=1, glossy_samples=8,
+                                     threads=2))
     y = f.rgb.mean(-1)
     sphere = f.cut_size > f.stats["lights"] + 0.5  # points on the metal: their paths add cuts
     assert sphere.sum() > 100
@@ -128,8 +129,8 @@ def test_glossy_bounces_0_renders_the_image_as_before_bit_for_bit():
     scene.materials.metallic[2], scene.materials.roughness[2] = 1.0, 0.0
     golden = np.load(GOLDEN)
     for method in ("brute", "lightcuts", "mrcs"):
-        f = ml.render(scene, ml.Settings(method=method, lights=2000, bounces=1, indirect_fraction=0.5, clamp=0,
-                                         compensation=0, rows=60, columns=120, threads=1))
+        f = ml.render(scene, ml.Settings(method=method, lights=2000, bounces=1, indirect_fraction=0.5,
+                                         clamp=0, compensation=0, rows=60, columns=120, threads=1))
         assert np.array_equal(f.rgb, golden[method]), method
 
 
@@ -158,11 +159,11 @@ def test_a_mirror_sees_area_lights_and_the_world_as_they_are():
     mats = ml.Materials.make([{"base_color": (1.0, 1.0, 1.0), "metallic": 1.0, "roughness": 0.0}])
     cam = np.eye(4)
     cam[2, 3] = 3.0
-    light = ml.AreaLight(np.array([0, 0, 6.0]), np.array([2.0, 0, 0]), np.array([0, 2.0, 0]), np.array([0, 0, -1.0]),
-                         np.array([40.0] * 3))
+    light = ml.AreaLight(np.array([0, 0, 6.0]), np.array([2.0, 0, 0]), np.array([0, 2.0, 0]),
+                         np.array([0, 0, -1.0]), np.array([40.0] * 3))
     world = ml.World(color=np.array([0.1, 0.2, 0.3], np.float32))
-    scene = ml.Scene(v, None, np.zeros(2), mats, ml.Camera(matrix=cam, type="ORTHO", ortho_scale=6, clip_start=0.01),
-                     30, 30, areas=[light], world=world)
+    camera = ml.Camera(matrix=cam, type="ORTHO", ortho_scale=6, clip_start=0.01)
+    scene = ml.Scene(v, None, np.zeros(2), mats, camera, 30, 30, areas=[light], world=world)
     f = ml.render(scene, ml.Settings(method="brute", lights=64, glossy_bounces=1, threads=1))
     L = 40.0 / (np.pi * 4.0)
     xs = (np.arange(30) + 0.5) / 30 * 6 - 3
