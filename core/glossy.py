@@ -173,8 +173,12 @@ def reflect(pts, pm, ctx, integrate, depth: int = 1, path=None):
     rays = len(o)
     if len(ys):
         ys.pixel, at = pts.pixel[owner[ys.pixel]], ys.pixel  # pixel of the tile; path of this level
-        c, cs, e, r = integrate(ys, ctx, f"glossy/{ctx.sample}/{depth}")
         pm_y = ctx.materials.shading(ys.material, ys.N, ys.wo, ys.Ng)
+        c, cs, e = np.zeros((len(ys), 3)), np.zeros(len(ys)), np.zeros(len(ys))
+        lit = np.nonzero(pm_y.glossy | np.any(pm_y.kd > 0, axis=1))[0]  # a pure mirror reflects no light
+        r = 0
+        if len(lit):
+            c[lit], cs[lit], e[lit], r = integrate(ys.take(lit), ctx, f"glossy/{ctx.sample}/{depth}")
         c2, cs2, e2, r2 = reflect(ys, pm_y, ctx, integrate, depth + 1, path_no[at])
         L[at] = c + c2
         np.add.at(cut, owner[at], (cs + cs2) * share[at])
