@@ -33,14 +33,6 @@ from .lighttree import LUMA
 from .lights import spot_attenuation
 from .materials import lobe_fresnel, smith_lambda
 
-def _frames(n: np.ndarray):
-    """Orthonormal tangents (t, b) (K, 3) each for unit normals n (K, 3)."""
-    helper = np.where(np.abs(n[:, :1]) < 0.9, [[1.0, 0, 0]], [[0, 1.0, 0]])
-    t = np.cross(helper, n)
-    t /= np.linalg.norm(t, axis=1, keepdims=True)
-    return t, np.cross(n, t)
-
-
 def sample_lobe(pm, wo: np.ndarray, u: np.ndarray, Ng: np.ndarray | None = None):
     """A direction wi (K, 3) per point from its specular lobe and the throughput (K, 3) it
     carries: lobe × cosine / pdf. Glossy lobes: GGX's visible normals (Heitz 2018), throughput
@@ -49,7 +41,7 @@ def sample_lobe(pm, wo: np.ndarray, u: np.ndarray, Ng: np.ndarray | None = None)
     directions below the lobe's normal or the face, get throughput 0."""
     N = pm.n_spec.astype(np.float64)
     wo = np.asarray(wo, np.float64)
-    t, b = _frames(N)
+    t, b = sampling.tangent_frames(N)
     lo = np.stack([np.sum(wo * t, 1), np.sum(wo * b, 1), np.sum(wo * N, 1)], 1)
     a = np.where(pm.mirror, 0.0, pm.alpha.astype(np.float64))
     vh = np.stack([a * lo[:, 0], a * lo[:, 1], lo[:, 2]], 1)

@@ -154,8 +154,13 @@ def cosine_hemisphere(uv: np.ndarray, normals: np.ndarray) -> np.ndarray:
     x, y = r * np.cos(phi), r * np.sin(phi)
     z = np.sqrt(np.maximum(0, 1 - uv[:, 0]))
     n = np.asarray(normals, np.float64)
+    t, b = tangent_frames(n)
+    return x[:, None] * t + y[:, None] * b + z[:, None] * n
+
+
+def tangent_frames(n: np.ndarray):
+    """Orthonormal tangents (t, b) (K, 3) each about unit normals n (K, 3)."""
     helper = np.where(np.abs(n[:, :1]) < 0.9, [[1.0, 0, 0]], [[0, 1.0, 0]])
     t = np.cross(helper, n)
     t /= np.linalg.norm(t, axis=1, keepdims=True)
-    b = np.cross(n, t)
-    return x[:, None] * t + y[:, None] * b + z[:, None] * n
+    return t, np.cross(n, t)
