@@ -35,7 +35,16 @@ summary line and the Render Properties panel.
   VPLs are clamped as a set of `columns` would be (the density × columns / VPLs). The settings
   report the median of the VPLs' clamps.
 - **glossy samples**: GLOSSY_SAMPLES eye paths per glossy shading point (glossy.py; a mirror
-  takes one).
+  takes one), and SIGHT_PER_PATH sight rays per path (rays only, no cut: on the reflections
+  scene's polished floor beside the copper sphere 0, 64 and 256 sight rays left 109%, 29% and
+  16% relative RMSE in the same time, 17–19 s for the crop).
+- **sharp lobes**: GGX α below SHARP_ALPHA (roughness 0.1) takes the lights that rays can see
+  from its paths (glossy.py). Measured on crops of the reflections scene, lightcuts at the
+  defaults, relative RMSE with the line at α = 0 / 0.005 / 0.01 / 0.03 / 0.1: gold sphere
+  (α 0.0025) 16 / 12 / 12 / 13 / 13%; silver (α 0.0225) 42 / 21 / 21 / 46 / 43%; copper
+  (α 0.09) 34 / 34 / 34 / 34 / 77%; floor reflecting the gold sphere 24 / 5.7 / 5.7 / 5.7 /
+  6.0%: lobes narrower than about the spacing of an area light's samples are served better by
+  rays, wider ones by the lights.
 - **compensation**: rays that give back what the clamp removed, only where the clamped region is
   wider than COMPENSATE_ABOVE of the scene's size (at the automatic budgets it is a few mm in a
   room, below a pixel: the bias is not worth rays), and never for MRCS, whose compensation rays
@@ -64,6 +73,8 @@ PILOT_PIXELS = 256
 PILOT_FULL = 0.5
 PILOT_DARK = 0.5
 GLOSSY_SAMPLES = 4
+SIGHT_PER_PATH = 16
+SHARP_ALPHA = 0.01
 
 
 def local_clamp(pos: np.ndarray, ratio: float = None) -> np.ndarray:
@@ -109,6 +120,10 @@ def resolve(scene, settings):
         s = dataclasses.replace(s, glossy_samples=GLOSSY_SAMPLES)
         if s.glossy_bounces > 0:
             chosen["glossy_samples"] = s.glossy_samples
+    if s.sight_samples is None:
+        s = dataclasses.replace(s, sight_samples=SIGHT_PER_PATH * s.glossy_samples)
+    if s.sharp_alpha is None:
+        s = dataclasses.replace(s, sharp_alpha=SHARP_ALPHA)
     return s, chosen
 
 

@@ -25,20 +25,32 @@ is added, weighted by its throughput, to the pixel's.
 """
 from __future__ import annotations
 
+from contextlib import contextmanager
+from types import SimpleNamespace
+
 import numpy as np
 
 from . import sampling
 from .camera import shade_hits
 from .lighttree import LUMA
-from .lights import spot_attenuation
-from .materials import lobe_fresnel, smith_lambda
+from .brute import visible_pairs
+from .lights import incident_pairs, intensities, spot_attenuation
+from .materials import glossy_term, lobe_fresnel, smith_lambda
 
-def sample_lobe(pm, wo: np.ndarray, u: np.ndarray, Ng: np.ndarray | None = None):
+SIGHT_RAYS_PER_BATCH = 1 << 18  # sight rays traced together: (rays, 3) arrays of a few MB
+
+
+def sample_lobe(pm, wo: np.ndarray, u: np.ndarray, Ng: np.ndarray | None = None, weights: bool = True):
     """A direction wi (K, 3) per point from its specular lobe and the throughput (K, 3) it
     carries: lobe × cosine / pdf. Glossy lobes: GGX's visible normals (Heitz 2018), throughput
     F_w(wo·h) · G2/G1(wo) (D and the cosines cancel); mirrors: the mirror direction, F_w(wo·N).
-    u (K, 2) in [0, 1); Ng (K, 3) the geometric normals, if any. Points with neither lobe, and
-    directions below the lobe's normal or the face, get throughput 0."""
+    u (K, 2) in [0, 1), or (K, E, 2) for E directions per point (then (K, E, 3) out; the frames
+    are built once per point); Ng (K, 3) the geometric normals, if any. Points with neither
+    lobe, and directions below the lobe's normal or the face, get throughput 0. weights=False:
+    (wi, whether the direction is valid) only, for rays whose throughput most callers never
+    need."""
+    flat = u.ndim == 2
+    u = u[:, None] if flat else u
     N = pm.n_spec.astype(np.float64)
     wo = np.asarray(wo, np.float64)
     t, b = sampling.tangent_frames(N)
@@ -51,25 +63,33 @@ def sample_lobe(pm, wo: np.ndarray, u: np.ndarray, Ng: np.ndarray | None = None)
     t1 = np.stack([-vh[:, 1] * inv, vh[:, 0] * inv, 0 * inv], 1)
     t1 = np.where((lensq > 1e-20)[:, None], t1, [[1.0, 0, 0]])
     t2 = np.cross(vh, t1)
-    r, phi = np.sqrt(u[:, 0]), 2 * np.pi * u[:, 1]
+    if not weights:  # directions for rays only: float32 halves the memory traffic of (K, E, 3)
+        t, b, N, lo, a, vh, t1, t2 = (x.astype(np.float32) for x in (t, b, N, lo, a, vh, t1, t2))
+        u = u.astype(np.float32)
+    r, phi = np.sqrt(u[..., 0]), np.float32(2 * np.pi) * u[..., 1]  # (K, E) from here on
     p1, p2 = r * np.cos(phi), r * np.sin(phi)
-    s = 0.5 * (1 + vh[:, 2])
+    s = 0.5 * (1 + vh[:, 2:])
     p2 = (1 - s) * np.sqrt(np.maximum(1 - p1 * p1, 0)) + s * p2
-    nh = p1[:, None] * t1 + p2[:, None] * t2 + np.sqrt(np.maximum(1 - p1 * p1 - p2 * p2, 0))[:, None] * vh
-    m = np.stack([a * nh[:, 0], a * nh[:, 1], np.maximum(nh[:, 2], 0)], 1)
-    m /= np.maximum(np.linalg.norm(m, axis=1, keepdims=True), 1e-30)
-    m = np.where(pm.mirror[:, None], [[0, 0, 1.0]], m)  # a mirror reflects about N itself
-    c = np.sum(lo * m, 1)
-    wi_l = 2 * c[:, None] * m - lo
-    wi = wi_l[:, :1] * t + wi_l[:, 1:2] * b + wi_l[:, 2:] * N
-    a2 = a * a
-    g = np.where(pm.mirror, 1.0, (1 + smith_lambda(lo[:, 2], a2))
-                 / (1 + smith_lambda(lo[:, 2], a2) + smith_lambda(np.maximum(wi_l[:, 2], 1e-12), a2)))
-    F = lobe_fresnel(pm, np.clip(c, 0, 1)[:, None])[:, 0]
-    ok = (pm.glossy | pm.mirror) & (wi_l[:, 2] > 0) & (lo[:, 2] > 0)
+    p3 = np.sqrt(np.maximum(1 - p1 * p1 - p2 * p2, 0))
+    nh = p1[..., None] * t1[:, None] + p2[..., None] * t2[:, None] + p3[..., None] * vh[:, None]
+    m = np.stack([a[:, None] * nh[..., 0], a[:, None] * nh[..., 1], np.maximum(nh[..., 2], 0)], -1)
+    m /= np.maximum(np.linalg.norm(m, axis=-1, keepdims=True), 1e-30)
+    m = np.where(pm.mirror[:, None, None], np.array([0, 0, 1], m.dtype), m)  # a mirror reflects about N itself
+    c = np.sum(lo[:, None] * m, -1)
+    wi_l = 2 * c[..., None] * m - lo[:, None]
+    wi = wi_l[..., :1] * t[:, None] + wi_l[..., 1:2] * b[:, None] + wi_l[..., 2:] * N[:, None]
+    lobe = pm.glossy | pm.mirror | getattr(pm, "sharp", False)
+    ok = lobe[:, None] & (wi_l[..., 2] > 0) & (lo[:, None, 2] > 0)
     if Ng is not None:  # below the face itself: the path would leave through it
-        ok &= np.sum(wi * Ng, 1) > 0
-    return wi, np.where(ok[:, None], F * g[:, None], 0.0)
+        ok &= np.sum(wi * np.asarray(Ng, wi.dtype)[:, None], -1) > 0
+    if not weights:
+        return (wi[:, 0], ok[:, 0]) if flat else (wi, ok)
+    a2 = (a * a)[:, None]
+    lam_o = smith_lambda(lo[:, None, 2], a2)
+    g = np.where(pm.mirror[:, None], 1.0, (1 + lam_o) / (1 + lam_o + smith_lambda(np.maximum(wi_l[..., 2], 1e-12), a2)))
+    F = lobe_fresnel(pm, np.clip(c, 0, 1))
+    thr = np.where(ok[..., None], F * g[..., None], 0.0)
+    return (wi[:, 0], thr[:, 0]) if flat else (wi, thr)
 
 
 def seen_lights(scene, o: np.ndarray, d: np.ndarray, tmax: np.ndarray):
@@ -123,71 +143,221 @@ def seen_lights(scene, o: np.ndarray, d: np.ndarray, tmax: np.ndarray):
     return out, stopped
 
 
-def reflect(pts, pm, ctx, integrate, depth: int = 1, path=None):
-    """Glossy indirect light at points `pts` (with `pm` their materials): rgb (K, 3), the cut
-    sizes of the path vertices (K,), their throughput-weighted absolute errors (K,) and the rays
-    cast. `integrate(points, ctx, purpose)` shades a vertex (the method, plus compensation);
-    depth 1 is the camera's vertex: `samples` paths per glossy point, one per mirror; deeper
-    vertices continue each path once. `path` (K,) is each point's path number within its pixel
-    (None at depth 1), which keeps every path's random numbers its own."""
+def _seen(ctx, o, d, hit, dist, hit_material):
+    """What rays o + t·d leaving a mirror see directly (K, 3): light shapes, the emission of the
+    surface they hit (`hit_material` per hit, in hit order) and the world where they escape."""
+    direct, stopped = seen_lights(ctx.scene, o, d, np.where(hit, dist, np.inf))
+    direct[hit] += ctx.materials.emission[hit_material]
+    w = ctx.scene.world
+    away = np.nonzero(~hit & ~stopped)[0]
+    if len(away) and w.visible_glossy and not w.is_black:
+        direct[away] += w.radiance(d[away])
+    return direct
+
+
+@contextmanager
+def sharpening(ctx, depth: int):
+    """Shade the vertices of path depth `depth` with sharp lobes where their paths go on (depth ≤
+    glossy bounces): there a lobe narrower than `sharp_alpha` takes the lights that rays can see
+    from its paths instead (see the module's note); at the last depth every lobe takes them all."""
+    table = ctx.materials
+    before = table.sharp_alpha
+    s = ctx.settings
+    table.sharp_alpha = (s.sharp_alpha or 0.0) if depth <= s.glossy_bounces else 0.0
+    try:
+        yield
+    finally:
+        table.sharp_alpha = before
+
+
+def any_unseen(ls) -> bool:
+    """Whether any light is one no glossy ray can see (`unseen_specular`)."""
+    return bool(np.any(ls.omni_unseen) or np.any(ls.dir_unseen) or np.any((ls.ori_unseen > 0) & (ls.ori_indirect == 0)))
+
+
+def unseen_specular(pts, pm, ctx):
+    """The sharp lobes' light from the lights no ray can see (point lights of radius 0, suns of
+    angle 0, Glossy visibility off): rgb (K, 3) and the shadow rays, every such light at every
+    sharp point (they are few: each is one light)."""
+    rgb = np.zeros((len(pts), 3))
+    sharp = np.nonzero(pm.sharp)[0]
+    if not len(sharp):
+        return rgb, 0
+    ls, rays = ctx.lights, 0
+    ps = pm.take(sharp)
+    ps.glossy = np.ones(len(sharp), bool)
+    for kind, unseen in (("omni", ls.omni_unseen), ("oriented", ls.ori_unseen), ("directional", ls.dir_unseen)):
+        lights = np.nonzero(unseen > 0)[0]
+        if kind == "oriented":
+            lights = lights[ls.ori_indirect[lights] == 0]
+        if not len(lights):
+            continue
+        k = np.repeat(np.arange(len(sharp)), len(lights))
+        li = np.tile(lights, len(sharp))
+        wi, dist, G = incident_pairs(ls, kind, li, pts.P[sharp[k]], ctx.far)
+        f = glossy_term(ps.take(k), pts.wo[sharp[k]], wi[:, None, :])[:, 0] * G[:, None]
+        live = np.nonzero(np.any(f > 0, axis=1))[0]
+        if not len(live):
+            continue
+        nl = ls.ori_normal[li[live]] if kind == "oriented" else None
+        vis = visible_pairs(ctx, pts, sharp[k[live]], wi[live], dist[live], light_normal=nl)
+        rays += len(live)
+        I = intensities(ls, kind, slice(None))[li[live]].astype(np.float64)
+        np.add.at(rgb, sharp[k[live]], f[live] * I * vis[:, None])
+    return rgb, rays
+
+
+def _seeing_materials(ctx):
+    """(M,) bool: materials whose lobes see light directly along their paths (mirrors, and lobes
+    that are sharp at the current `sharp_alpha`)."""
+    t = ctx.materials
+    return t.mirror | (t.glossy & (t.alpha < t.sharp_alpha))
+
+
+def sight(pts, pm, idx, ctx):
+    """Light seen directly from glossy camera points `idx` (K, 3), and the rays cast:
+    `sight_samples` lobe directions per point, each followed while it meets lobes that see
+    light directly (mirrors, sharp lobes; their own lobe directions), up to the glossy bounces.
+    Along each ray from such a lobe — and from the point itself if its lobe is sharp — what the
+    ray sees is added: light shapes, emitters, the world. This is the noisiest part of a glossy
+    path (a polished floor sees a light's shape in a mirror along few directions) and the
+    cheapest (rays only, no cut), so it gets its own, larger, sample count; the eye paths
+    (`reflect`) leave it out."""
+    s, E = ctx.settings, ctx.settings.sight_samples
+    out = np.zeros((len(pts), 3))
+    if not len(idx) or not E:
+        return out, 0
+    with sharpening(ctx, 2):
+        seeing_mat = _seeing_materials(ctx)
+    if not np.any(pm.sharp[idx]) and (s.glossy_bounces < 2 or not np.any(seeing_mat)):
+        return out, 0
+    rays = 0
+    step = max(1, SIGHT_RAYS_PER_BATCH // E)
+    for a in range(0, len(idx), step):  # batches of about SIGHT_RAYS_PER_BATCH rays
+        rays += _sight_batch(pts, pm, idx[a:a + step], ctx, out)
+    return out, rays
+
+
+def _sight_batch(pts, pm, idx, ctx, out):
+    """`sight` for points idx, added into out; returns the rays cast."""
+    s, E = ctx.settings, ctx.settings.sight_samples
+    u = sampling.pixel_random(s.seed, f"glossy-sight/{ctx.sample}", ctx.tile_pixels[pts.pixel[idx]], 2 * E)
+    u = u.reshape(len(idx), E, 2)
+    lobe = SimpleNamespace(n_spec=pm.n_spec[idx], alpha=pm.alpha[idx], mirror=pm.mirror[idx],
+                           glossy=pm.glossy[idx] | pm.sharp[idx])
+    wi, ok = sample_lobe(lobe, pts.wo[idx], u, pts.Ng[idx], weights=False)
+    at_point, k = np.nonzero(ok)
+    owner, wi, u = idx[at_point], wi[at_point, k], u[at_point, k]
+    wo, Ng = pts.wo[owner], pts.Ng[owner].astype(np.float64)
+    o = pts.P[owner].astype(np.float64)
+    thr = None  # the first segment's throughput: only for the rays that need it
+    sees = pm.sharp[owner]  # whether what each ray meets is this term's light
+    rays = 0
+    for bounce in range(1, s.glossy_bounces + 1):
+        if thr is not None:
+            live = np.nonzero(np.any(thr > 0, axis=1))[0]
+            owner, wi, thr, o, Ng, sees, k = (x[live] for x in (owner, wi, thr, o, Ng, sees, k))
+        if not len(owner):
+            break
+        ro, rd = (o + Ng * ctx.tracer.epsilon).astype(np.float32), wi.astype(np.float32)
+        prim, dist, bu, bv = ctx.tracer.intersect(ro, rd)
+        rays += len(ro)
+        hit = prim >= 0
+        go_on = np.zeros(len(ro), bool)
+        if bounce < s.glossy_bounces:
+            with sharpening(ctx, bounce + 1):
+                go_on[hit] = _seeing_materials(ctx)[ctx.scene.material[prim[hit]]]
+        if thr is None:
+            need = np.nonzero(sees | go_on)[0]
+            thr = np.zeros((len(ro), 3))
+            thr[need] = sample_lobe(pm.take(owner[need]), wo[need], u[need], Ng[need])[1]
+        if np.any(sees):
+            w = np.nonzero(sees)[0]
+            seen = _seen(ctx, ro[w], rd[w], hit[w], dist[w], ctx.scene.material[prim[w][hit[w]]])
+            np.add.at(out, owner[w], thr[w] * seen / E)
+        at = np.nonzero(go_on)[0]
+        if not len(at):
+            break
+        _, ys = shade_hits(ctx.scene, prim[at], bu[at], bv[at], ro[at], rd[at], dist[at])
+        with sharpening(ctx, bounce + 1):
+            pm_y = ctx.materials.shading(ys.material, ys.N, ys.wo, ys.Ng)
+        Ng = ys.Ng.astype(np.float64)
+        owner, k = owner[at], k[at]
+        uy = sampling.pixel_random_pair(s.seed, f"glossy-sight/{ctx.sample}/{bounce}",
+                                        ctx.tile_pixels[pts.pixel[owner]], k)
+        wi, t = sample_lobe(pm_y, ys.wo, uy, Ng)
+        thr, o = thr[at] * t, ys.P.astype(np.float64)
+        sees = pm_y.mirror | pm_y.sharp
+    return rays
+
+
+def reflect(pts, pm, ctx, integrate, depth: int = 1, path=None, quiet=None):
+    """Glossy indirect light at points `pts` (with `pm` their materials, shaded at this depth):
+    rgb (K, 3), the cut sizes of the path vertices (K,), their throughput-weighted absolute
+    errors (K,) and the rays cast. `integrate(points, ctx, purpose)` shades a vertex (the
+    method, plus compensation); depth 1 is the camera's vertex: `samples` paths per glossy
+    point, one per mirror, and the sight rays (`sight`); deeper vertices continue each path
+    once. `path` (K,) is each point's path number within its pixel (None at depth 1), which
+    keeps every path's random numbers its own; `quiet` (K,) where what a point's path sees
+    directly is counted by the sight rays instead."""
     s = ctx.settings
     K = len(pts)
     rgb, cut, err = np.zeros((K, 3)), np.zeros(K), np.zeros(K)
-    lobe = pm.glossy | pm.mirror
+    seeing = pm.mirror | pm.sharp  # lobes whose paths add the light they see directly
+    lobe = pm.glossy | seeing
     if depth > s.glossy_bounces or not np.any(lobe):
         return rgb, cut, err, 0
     S = max(1, s.glossy_samples or 1)
     idx = np.nonzero(lobe)[0]
+    seen, sight_rays = np.zeros((K, 3)), 0
     if depth == 1:
         count = np.where(pm.mirror[idx], 1, S)
         owner = np.repeat(idx, count)
         first = np.cumsum(count) - count
         path_no = np.arange(len(owner)) - np.repeat(first, count)
         share = 1.0 / np.repeat(count, count)
+        quiet = (pm.glossy | pm.sharp) & bool(s.sight_samples)
+        seen, sight_rays = sight(pts, pm, np.nonzero(quiet)[0], ctx)
+        quiet_child = quiet[owner]
     else:
         owner, path_no, share = idx, path[idx], np.ones(len(idx))
+        quiet_child = quiet[owner] & seeing[owner]
     pixels = ctx.tile_pixels[pts.pixel[owner]]
-    u = sampling.pixel_random(s.seed, f"glossy/{ctx.sample}/{depth}", pixels, 2 * S)
-    u = np.stack([u[np.arange(len(owner)), 2 * path_no], u[np.arange(len(owner)), 2 * path_no + 1]], 1)
+    u = sampling.pixel_random_pair(s.seed, f"glossy/{ctx.sample}/{depth}", pixels, path_no)
     sub = pm.take(owner)
     wi, thr = sample_lobe(sub, pts.wo[owner], u, pts.Ng[owner].astype(np.float64))
     live = np.nonzero(np.any(thr > 0, axis=1))[0]
     if len(live) == 0:
-        return rgb, cut, err, 0
+        return rgb + seen, cut, err, sight_rays
     owner, path_no, share, wi, thr = owner[live], path_no[live], share[live], wi[live], thr[live]
-    mirror = sub.mirror[live]
+    quiet_child = quiet_child[live]
+    direct = seeing[owner] & ~quiet[owner]
     eps = ctx.tracer.epsilon
     o = (pts.P[owner] + pts.Ng[owner] * eps).astype(np.float32)
     d = wi.astype(np.float32)
     prim, dist, bu, bv = ctx.tracer.intersect(o, d)
     hit, ys = shade_hits(ctx.scene, prim, bu, bv, o, d, dist)
     L = np.zeros((len(o), 3))
-    rays = len(o)
+    rays = len(o) + sight_rays
     if len(ys):
         ys.pixel, at = pts.pixel[owner[ys.pixel]], ys.pixel  # pixel of the tile; path of this level
-        pm_y = ctx.materials.shading(ys.material, ys.N, ys.wo, ys.Ng)
-        c, cs, e = np.zeros((len(ys), 3)), np.zeros(len(ys)), np.zeros(len(ys))
-        lit = np.nonzero(pm_y.glossy | np.any(pm_y.kd > 0, axis=1))[0]  # a pure mirror reflects no light
-        r = 0
-        if len(lit):
-            c[lit], cs[lit], e[lit], r = integrate(ys.take(lit), ctx, f"glossy/{ctx.sample}/{depth}")
-        c2, cs2, e2, r2 = reflect(ys, pm_y, ctx, integrate, depth + 1, path_no[at])
+        with sharpening(ctx, depth + 1):
+            pm_y = ctx.materials.shading(ys.material, ys.N, ys.wo, ys.Ng)
+            c, cs, e = np.zeros((len(ys), 3)), np.zeros(len(ys)), np.zeros(len(ys))
+            # a pure mirror reflects no light from the lights
+            lit = np.nonzero(pm_y.glossy | pm_y.sharp | np.any(pm_y.kd > 0, axis=1))[0]
+            r = 0
+            if len(lit):
+                c[lit], cs[lit], e[lit], r = integrate(ys.take(lit), ctx, f"glossy/{ctx.sample}/{depth}")
+        c2, cs2, e2, r2 = reflect(ys, pm_y, ctx, integrate, depth + 1, path_no[at], quiet_child[at])
         L[at] = c + c2
         np.add.at(cut, owner[at], (cs + cs2) * share[at])
         w_y = (thr[at] @ LUMA) * share[at]
         np.add.at(err, owner[at], w_y * (e * (c @ LUMA) + e2))
         rays += r + r2
-    if np.any(mirror):  # what a mirror sees directly (direct light, no lobe for it at the point)
-        mi = np.nonzero(mirror)[0]
-        direct, stopped = seen_lights(ctx.scene, o[mi], d[mi], np.where(hit[mi], dist[mi], np.inf))
-        on = np.nonzero(hit[mi])[0]
-        if len(on):
-            hit_rows = np.searchsorted(np.nonzero(hit)[0], mi[on])
-            direct[on] += ctx.materials.emission[ys.material[hit_rows]]
-        w = ctx.scene.world
-        away = np.nonzero(~hit[mi] & ~stopped)[0]
-        if len(away) and w.visible_glossy and not w.is_black:
-            direct[away] += w.radiance(d[mi[away]])
-        L[mi] += direct
+    if np.any(direct):  # what a mirror or a sharp lobe sees directly: the lights it has no lobe for
+        mi = np.nonzero(direct)[0]
+        hit_rows = np.searchsorted(np.nonzero(hit)[0], mi[hit[mi]])
+        L[mi] += _seen(ctx, o[mi], d[mi], hit[mi], dist[mi], ys.material[hit_rows])
     np.add.at(rgb, owner, thr * L * share[:, None])
-    return rgb, cut, err, rays
+    return rgb + seen, cut, err, rays

@@ -50,6 +50,11 @@ class LightSet:
     ori_indirect: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))  # 1 for VPLs, 0 otherwise
     dir_dir: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))  # towards the light
     dir_E: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
+    # 1 where no glossy ray can see the source — a point light of radius 0, a sun of angle 0, Glossy
+    # ray visibility off — so sharp lobes take it from the lights, as every other lobe (glossy.py)
+    omni_unseen: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))
+    ori_unseen: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))
+    dir_unseen: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))
 
     def count(self, kind: str) -> int:
         return len({"omni": self.omni_I, "oriented": self.ori_I, "directional": self.dir_E}[kind])
@@ -62,6 +67,9 @@ class LightSet:
             self.ori_clamp = np.full(len(self.ori_I), np.inf, np.float32)
         if len(self.ori_indirect) != len(self.ori_I):  # direct light unless said otherwise
             self.ori_indirect = np.zeros(len(self.ori_I), np.float32)
+        for kind, n in (("omni", len(self.omni_I)), ("ori", len(self.ori_I)), ("dir", len(self.dir_E))):
+            if len(getattr(self, kind + "_unseen")) != n:  # seen by glossy rays unless said otherwise
+                setattr(self, kind + "_unseen", np.zeros(n, np.float32))
 
     @staticmethod
     def concat(parts: list["LightSet"]) -> "LightSet":
@@ -115,11 +123,14 @@ def _point_lights(src, n: int, gen) -> LightSet:
         nrm = sampling.square_to_sphere(sampling.r2(n, gen))
         f = np.float32
         return LightSet(ori_pos=(pos + src.radius * nrm).astype(f), ori_normal=nrm.astype(f),
-                        ori_I=np.tile(power / (np.pi * n), (n, 1)).astype(f))
+                        ori_I=np.tile(power / (np.pi * n), (n, 1)).astype(f),
+                        ori_unseen=np.full(n, float(not src.visible_glossy), f))
     f = np.float32
+    unseen = float(src.radius <= 0 or not src.visible_glossy)
     return LightSet(omni_pos=p.astype(f), omni_I=np.tile(power / (4 * np.pi * n), (n, 1)).astype(f),
                     omni_axis=np.tile(axis, (n, 1)).astype(f), omni_cos=np.full(n, cos_half, f),
-                    omni_smooth=np.full(n, smooth, f), omni_soft2=np.full(n, soft2, f))
+                    omni_smooth=np.full(n, smooth, f), omni_soft2=np.full(n, soft2, f),
+                    omni_unseen=np.full(n, unseen, f))
 
 
 def _area_lights(src, n: int, gen) -> LightSet:
@@ -136,7 +147,8 @@ def _area_lights(src, n: int, gen) -> LightSet:
     for a in range(3):  # a loop over the axes, vectorised over lights: (n,) float64 temporaries
         p[:, a] = c[a] + local[:, 0] * u[a] + local[:, 1] * v[a]
     return LightSet(ori_pos=p, ori_normal=np.tile(np.asarray(src.normal, f), (n, 1)),
-                    ori_I=np.tile((np.asarray(src.power, np.float64) / (np.pi * n)).astype(f), (n, 1)))
+                    ori_I=np.tile((np.asarray(src.power, np.float64) / (np.pi * n)).astype(f), (n, 1)),
+                    ori_unseen=np.full(n, float(not src.visible_glossy), f))
 
 
 def _sun_lights(src, n: int, gen) -> LightSet:
@@ -146,7 +158,8 @@ def _sun_lights(src, n: int, gen) -> LightSet:
         local = sampling.square_to_cone(sampling.r2(n, gen), float(np.cos(src.angle / 2)))
         d = local @ sampling.frame_from(src.direction).T
     f = np.float32
-    return LightSet(dir_dir=d.astype(f), dir_E=np.tile(np.asarray(src.strength, np.float64) / n, (n, 1)).astype(f))
+    return LightSet(dir_dir=d.astype(f), dir_E=np.tile(np.asarray(src.strength, np.float64) / n, (n, 1)).astype(f),
+                    dir_unseen=np.full(n, float(src.angle <= 0 or not src.visible_glossy), f))
 
 
 class EnvironmentDistribution:
@@ -181,7 +194,8 @@ class EnvironmentDistribution:
 def _environment_lights(world, n: int, gen) -> LightSet:
     d, L, pdf = EnvironmentDistribution(world).sample(n, gen)
     f = np.float32
-    return LightSet(dir_dir=d.astype(f), dir_E=(L / (pdf[:, None] * n)).astype(f))
+    return LightSet(dir_dir=d.astype(f), dir_E=(L / (pdf[:, None] * n)).astype(f),
+                    dir_unseen=np.full(n, float(not world.visible_glossy), f))
 
 
 def _world_lights(world, n: int, gen) -> LightSet:
@@ -196,7 +210,8 @@ def _world_lights(world, n: int, gen) -> LightSet:
     q, _ = np.linalg.qr(gen.normal(size=(3, 3)))
     d = d @ q.T
     f = np.float32
-    return LightSet(dir_dir=d.astype(f), dir_E=np.tile(np.asarray(world.color, np.float64) * 4 * np.pi / n, (n, 1)).astype(f))
+    return LightSet(dir_dir=d.astype(f), dir_E=np.tile(np.asarray(world.color, np.float64) * 4 * np.pi / n, (n, 1)).astype(f),
+                    dir_unseen=np.full(n, float(not world.visible_glossy), f))
 
 
 def _emissive_lights(scene: Scene, tris: np.ndarray, n_points: int, gen) -> LightSet:

@@ -236,6 +236,7 @@ class MaterialTable:
         self.mirror = ~lobe & ((m > 0) | self.has_dielectric)  # no lobe for lights: eye paths only
         self.layered = (m > 0) | self.has_dielectric  # materials that need the tables
         self._E_avg = None
+        self.sharp_alpha = 0.0  # lobes narrower than this are sharp at the points being shaded (glossy.py)
         # Diffuse albedo of a light path's bounce (VPLs), for Cycles with reflective caustics off
         # (the references' setting): after a diffuse bounce Cycles builds no specular closure,
         # so nothing attenuates the diffuse layer — base colour × (1 − metallic).
@@ -269,6 +270,8 @@ class MaterialTable:
         m = self.metal[i]
         base = self.base[i]
         glossy = self.glossy[i] & (cos_o > 0)
+        sharp = glossy & (self.alpha[i] < self.sharp_alpha)
+        glossy &= ~sharp
         w_m = np.zeros((K, 3), f)
         w_d = np.zeros((K, 3), f)
         below = (1 - m).astype(np.float64)  # what the dielectric layer passes to the diffuse one
@@ -290,21 +293,27 @@ class MaterialTable:
         spec_k = np.where(glossy, (w_m.max(1) + w_d.max(1)) / (4 * np.maximum(cos_o, 1e-4)), 0)
         return PointMaterial(kd, self.alpha[i], glossy, Nr, cos_o, w_m.astype(f), w_d.astype(f),
                              self.metal_f0[i], self.metal_b[i], self.f0t[i], self.eta[i], self.f0_real[i],
-                             spec_k.astype(f), self.mirror[i] & (cos_o > 0))
+                             spec_k.astype(f), self.mirror[i] & (cos_o > 0), sharp)
+
+    def may_be_sharp(self) -> bool:
+        """Whether any material has a lobe that is sharp at the current `sharp_alpha`."""
+        return bool(np.any(self.glossy & (self.alpha < self.sharp_alpha)))
 
 
 class PointMaterial:
     """The model's coefficients at K shading points (see `MaterialTable.shading`)."""
 
     FIELDS = ("kd", "alpha", "glossy", "n_spec", "cos_o", "w_metal", "w_dielectric", "metal_f0", "metal_b",
-              "f0t", "eta", "f0_real", "spec_k", "mirror")
+              "f0t", "eta", "f0_real", "spec_k", "mirror", "sharp")
 
     def __init__(self, kd, alpha, glossy, n_spec, cos_o, w_metal, w_dielectric, metal_f0, metal_b, f0t, eta,
-                 f0_real, spec_k, mirror=None):
+                 f0_real, spec_k, mirror=None, sharp=None):
         self.kd, self.alpha, self.glossy, self.n_spec, self.cos_o = kd, alpha, glossy, n_spec, cos_o
         self.w_metal, self.w_dielectric, self.metal_f0, self.metal_b = w_metal, w_dielectric, metal_f0, metal_b
         self.f0t, self.eta, self.f0_real, self.spec_k = f0t, eta, f0_real, spec_k
         self.mirror = np.zeros(len(kd), bool) if mirror is None else mirror  # a mirror lobe faces wo
+        # a lobe too sharp for the lights' samples: no lobe for lights that glossy rays can see
+        self.sharp = np.zeros(len(kd), bool) if sharp is None else sharp
         self.any_glossy = bool(np.any(glossy))
 
     def take(self, idx):

@@ -258,9 +258,10 @@ def subset(ls: LightSet, idx: np.ndarray, scale: np.ndarray) -> LightSet:
     return LightSet(
         omni_pos=ls.omni_pos[oi], omni_I=(ls.omni_I[oi] * os_[:, None]).astype(f), omni_axis=ls.omni_axis[oi],
         omni_cos=ls.omni_cos[oi], omni_smooth=ls.omni_smooth[oi], omni_soft2=ls.omni_soft2[oi],
+        omni_unseen=ls.omni_unseen[oi],
         ori_pos=ls.ori_pos[ri], ori_normal=ls.ori_normal[ri], ori_I=(ls.ori_I[ri] * rs[:, None]).astype(f),
-        ori_clamp=ls.ori_clamp[ri], ori_indirect=ls.ori_indirect[ri],
-        dir_dir=ls.dir_dir[di], dir_E=(ls.dir_E[di] * ds[:, None]).astype(f))
+        ori_clamp=ls.ori_clamp[ri], ori_indirect=ls.ori_indirect[ri], ori_unseen=ls.ori_unseen[ri],
+        dir_dir=ls.dir_dir[di], dir_E=(ls.dir_E[di] * ds[:, None]).astype(f), dir_unseen=ls.dir_unseen[di])
 
 
 def integrate(points, ctx):

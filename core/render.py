@@ -43,6 +43,8 @@ class Settings:
     bounces: int = 0  # indirect diffuse bounces (0 = direct light only)
     glossy_bounces: int = 0  # glossy bounces of eye paths (glossy.py; 0 = reflections of direct light only)
     glossy_samples: int | None = None  # paths per glossy shading point
+    sight_samples: int | None = None  # rays per glossy camera point for light seen along its lobe
+    sharp_alpha: float | None = None  # GGX α below which a lobe sees lights along its paths (glossy.py)
     indirect_fraction: float | None = None  # share of the light budget spent on indirect VPLs
     clamp: float | None = None  # VPL clamp: the most cos φ/d² (1/m²) a VPL may give, 0 = off
     compensation: int | None = None  # bias compensation samples per pixel for clamped VPLs (0 = off)
@@ -70,6 +72,8 @@ class Settings:
             raise RenderError(f"bounces must be 0 or more, got {min(self.bounces, self.glossy_bounces)}")
         if self.glossy_samples is not None and self.glossy_samples < 1:
             raise RenderError(f"glossy samples must be at least 1, got {self.glossy_samples}")
+        if self.sight_samples is not None and self.sight_samples < 0:
+            raise RenderError(f"mirror sight samples must be 0 or more, got {self.sight_samples}")
         if self.indirect_fraction is not None and not 0 <= self.indirect_fraction < 1:
             raise RenderError(f"the indirect fraction must be in [0, 1), got {self.indirect_fraction}")
         if (self.clamp or 0) < 0 or (self.compensation or 0) < 0:
@@ -192,6 +196,10 @@ def shade(pts, ctx, purpose=None):
     (None: the camera's vertex)."""
     c, cs, e, r = METHODS[ctx.settings.method](pts, ctx)
     s = ctx.settings
+    if ctx.materials.may_be_sharp() and glossy.any_unseen(ctx.lights):
+        pm = ctx.materials.shading(pts.material, pts.N, pts.wo, pts.Ng)
+        u, r3 = glossy.unseen_specular(pts, pm, ctx)
+        c, r = c + u, r + r3
     if s.compensation and s.clamp > 0 and ctx.n_vpl:
         comp, r2 = compensate(pts, ctx.tile_pixels, ctx, purpose)
         c = c + comp
@@ -263,9 +271,11 @@ def render_tile(ctx, tile):
             jm = None if jitter is None else jitter[miss]
             part[miss] += scene.world.seen(d[miss], xs[miss], ys[miss], jm)
         if len(pts):
-            c, cs, e, r = shade(pts, ctx)
+            with glossy.sharpening(ctx, 1):
+                c, cs, e, r = shade(pts, ctx)
+                if settings.glossy_bounces:
+                    pm = ctx.materials.shading(pts.material, pts.N, pts.wo, pts.Ng)
             if settings.glossy_bounces:
-                pm = ctx.materials.shading(pts.material, pts.N, pts.wo, pts.Ng)
                 g, gcut, gerr, r2 = glossy.reflect(pts, pm, ctx, shade)
                 e = (e * (c @ glossy.LUMA) + gerr) / np.maximum((c + g) @ glossy.LUMA, 1e-30)
                 c, cs, r = c + g, cs + gcut, r + r2

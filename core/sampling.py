@@ -138,6 +138,17 @@ def pixel_random(seed: int, purpose: str, pixels: np.ndarray, n: int) -> np.ndar
     return (np.stack(cols, axis=1) >> np.uint32(8)).astype(np.float64) / float(1 << 24)
 
 
+def pixel_random_pair(seed: int, purpose: str, pixels: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """(K, 2): columns 2j and 2j + 1 of `pixel_random` for each of K pixels (j (K,) ints), without
+    the other columns — the k-th of n samples in a pixel costs O(1), not O(n)."""
+    key = np.uint32(zlib.crc32(f"{seed}/{purpose}".encode()))
+    j = np.asarray(j, np.uint32)
+    with np.errstate(over="ignore"):
+        base = _mix32(np.asarray(pixels, np.uint64).astype(np.uint32) ^ key)
+        cols = [_mix32(base + np.uint32(0x9E3779B9) * (2 * j + np.uint32(c + 1))) for c in (0, 1)]
+    return (np.stack(cols, axis=1) >> np.uint32(8)).astype(np.float64) / float(1 << 24)
+
+
 def content_key(*arrays) -> int:
     """A checksum of arrays: light generation keys on the scene's content, not the frame, so a
     still scene rendered over an animation (a moving camera) reuses the same lights."""

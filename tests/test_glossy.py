@@ -174,3 +174,81 @@ def test_a_mirror_sees_area_lights_and_the_world_as_they_are():
     scene.world.visible_glossy = False
     f = ml.render(scene, ml.Settings(method="brute", lights=64, glossy_bounces=1, threads=1))
     assert np.all(f.rgb == 0)
+
+
+def _plane_under(light_kw, material, width=24, scale=1.0, **lights):
+    """A 10 m plane z = 0 of one material, seen straight down by an orthographic camera at 3 m
+    covering `scale` m, under the given lights."""
+    v = np.array([[(-5, -5, 0), (5, -5, 0), (5, 5, 0)], [(-5, -5, 0), (5, 5, 0), (-5, 5, 0)]], float)
+    cam = np.eye(4)
+    cam[2, 3] = 3.0
+    camera = ml.Camera(matrix=cam, type="ORTHO", ortho_scale=scale, clip_start=0.01)
+    return ml.Scene(v, None, np.zeros(2), ml.Materials.make([material]), camera, width, width, **lights)
+
+
+def test_a_sharp_lobe_reflects_an_area_light_as_its_radiance():
+    """A white metal plane of roughness 0.05 (α 0.0025, a sharp lobe: F = 1 and multiscatter GGX,
+    albedo 1) under a 4 m square area light 3 m above: every lobe lies inside the light (the
+    share of a GGX lobe beyond the light's 16° half-vector cone is α²/(α² + tan² 16°) < 1e-4), so
+    each pixel is the light's radiance P/(πA). Through the sight rays that is exact with 16 rays
+    (but where one of them samples the tail: ~0.7 of the 9216 rays); through the light's 4096 samples it is right on average (within 3%) but
+    noisy: the lobe covers a few samples. Counted twice it would be 2 P/(πA), lost it would be 0."""
+    light = ml.AreaLight(np.array([0, 0, 3.0]), np.array([4.0, 0, 0]), np.array([0, 4.0, 0]),
+                         np.array([0, 0, -1.0]), np.array([400.0] * 3))
+    scene = _plane_under({}, {"base_color": (1.0,) * 3, "metallic": 1.0, "roughness": 0.05}, areas=[light])
+    L = 400.0 / (np.pi * 16.0)
+    base = dict(method="brute", lights=4096, glossy_bounces=1, glossy_samples=1, threads=1)
+    f = ml.render(scene, ml.Settings(**base))
+    assert f.stats["settings"]["sharp_alpha"] > 0.0025
+    assert abs(f.rgb.mean() / L - 1) < 0.002
+    assert np.mean(np.abs(f.rgb / L - 1) < 0.005) > 0.99  # a ray in the lobe's tail may miss the light
+    nee = ml.render(scene, ml.Settings(sharp_alpha=0.0, **base))
+    assert abs(nee.rgb.mean() / L - 1) < 0.03
+    assert nee.rgb.std() > 10 * f.rgb.std()
+
+
+def test_sharp_lobes_keep_the_highlights_of_lights_no_ray_can_see():
+    """A point light of radius 0 and a sun of angle 0 (and an area light with Glossy visibility
+    off) cannot be hit by a ray, so a sharp lobe still takes them from the lights: its image is
+    the image with the line at α = 0 (every lobe through the lights), to rounding."""
+    area = ml.AreaLight(np.array([0.3, 0, 2.0]), np.array([1.0, 0, 0]), np.array([0, 1.0, 0]),
+                        np.array([0, 0, -1.0]), np.array([50.0] * 3), visible_glossy=False)
+    sun = ml.SunLight(np.array([0.05, 0.02, 1.0]) / np.linalg.norm([0.05, 0.02, 1.0]), np.array([2.0] * 3))
+    point = ml.PointLight(np.array([-0.1, 0.05, 2.0]), np.array([300.0] * 3))
+    mat = {"base_color": (0.4, 0.5, 0.6), "specular": 0.5, "roughness": 0.05}
+    scene = _plane_under({}, mat, scale=0.6, points=[point], suns=[sun], areas=[area])
+    base = dict(method="brute", lights=256, glossy_bounces=1, glossy_samples=2, threads=1)
+    f = ml.render(scene, ml.Settings(**base))
+    ref = ml.render(scene, ml.Settings(sharp_alpha=0.0, **base))
+    assert ref.rgb.max() > 20 * np.median(ref.rgb)  # the highlights are in view
+    assert np.allclose(f.rgb, ref.rgb, rtol=1e-4, atol=1e-6)
+
+
+def test_sight_rays_and_eye_paths_agree_on_a_light_seen_in_a_mirror():
+    """A polished floor (roughness 0.3, not sharp) before a mirror wall, lit only by an area
+    light facing the mirror, so the floor's highlight is the light's image (floor → mirror →
+    light: nine tenths of the floor's light here, 0.017 of 0.171 without it). The sight rays
+    (1024 per point, one eye path) and the eye paths alone (256, no sight rays) are two
+    estimators of it: their means over the floor agree within 3% (measured over two seeds
+    each: 0.1711, 0.1728 and 0.1729, 0.1703)."""
+    v = np.array([[(-5, -5, 0), (5, -5, 0), (5, 5, 0)], [(-5, -5, 0), (5, 5, 0), (-5, 5, 0)],
+                  [(-5, 2, 0), (5, 2, 0), (5, 2, 4)], [(-5, 2, 0), (5, 2, 4), (-5, 2, 4)]], float)
+    mats = ml.Materials.make([{"base_color": (0.1,) * 3, "specular": 0.5, "roughness": 0.3},
+                              {"base_color": (1.0,) * 3, "metallic": 1.0, "roughness": 0.0}])
+    light = ml.AreaLight(np.array([0, -1.0, 1.2]), np.array([2.0, 0, 0]), np.array([0, 0, 1.6]),
+                         np.array([0, 1.0, 0]), np.array([100.0] * 3))
+    cam = np.eye(4)
+    cam[:3, :3] = [[1, 0, 0], [0, 0.5, -0.866], [0, 0.866, 0.5]]  # looking along +y, 30° down
+    cam[:3, 3] = (0, -4.0, 1.8)
+    camera = ml.Camera(matrix=cam, lens=35, clip_start=0.01)
+    scene = ml.Scene(v, None, np.array([0, 0, 1, 1]), mats, camera, 32, 24, areas=[light])
+    base = dict(method="brute", lights=64, glossy_bounces=2, threads=2)
+    one = ml.render(scene, ml.Settings(glossy_samples=1, sight_samples=0, **base))
+    floor = one.cut_size < 100  # the floor's path meets the mirror (no cut); the mirror's, the floor
+    assert floor.sum() > 300
+    a = ml.render(scene, ml.Settings(glossy_samples=1, sight_samples=1024, **base)).rgb[floor].mean()
+    b = ml.render(scene, ml.Settings(glossy_samples=256, sight_samples=0, **base)).rgb[floor].mean()
+    assert abs(a / b - 1) < 0.03, (a, b)
+    base["glossy_bounces"] = 1  # no bounce off the mirror: the light's image is gone
+    no_image = ml.render(scene, ml.Settings(glossy_samples=1, **base)).rgb[floor].mean()
+    assert a - no_image > 0.2 * a
