@@ -55,7 +55,8 @@ class ManyLightsSettings(bpy.types.PropertyGroup):
                                           description="Choose the reflection paths per glossy point")
     glossy_samples: IntProperty(name="Glossy Samples", default=4, min=1, max=256,
                                 description="Reflection paths traced from each glossy shading point (a "
-                                            "mirror takes one)")
+                                            "mirror takes one), each with 16 rays for the light seen "
+                                            "through mirrors and sharp reflections")
     use_auto_indirect_fraction: BoolProperty(name="Automatic Indirect Share", default=True,
                                              description="Choose the share of VPLs from the scene")
     indirect_fraction: FloatProperty(name="Indirect Share", default=0.8, min=0.0, max=0.95, subtype="FACTOR",

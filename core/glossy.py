@@ -3,7 +3,8 @@
 Light reaches a glossy lobe two ways, and each is counted once:
 
 - **direct light** (point lights, and the samples of area lights, emitters, suns and the world)
-  through the lights, as the methods evaluate it (the full BRDF; next-event estimation);
+  through the lights, as the methods evaluate it (the full BRDF; next-event estimation), but
+  for sharp lobes (below);
 - **indirect light** (what other surfaces reflect) through eye paths: from a shading point with a
   glossy lobe, `samples` directions drawn from the lobe's distribution of visible normals (Heitz
   2018); where a path hits a surface y, y's *reflected* light — every light, by the render's
@@ -17,6 +18,18 @@ Light reaches a glossy lobe two ways, and each is counted once:
   area lights' shapes, point lights with a radius (a disk of radiance P/(4π²r²) facing the
   path), the disk of a sun with an angle, and the world — each as its glossy ray visibility
   says. A point light of radius 0 and a sun of angle 0 stay invisible, as in Cycles.
+- a **sharp** lobe (GGX α below `sharp_alpha`, automatic 0.01 = roughness 0.1; measured in
+  auto.py) is narrower than the spacing of an area light's samples: through the lights its
+  highlight is a few points, each a spike. So where its paths go on (depth ≤ glossy bounces)
+  it is treated as a mirror with a lobe: its paths add what they see directly, and the lights
+  reach it through the diffuse lobe only — except lights no ray can see (a point light of
+  radius 0, a sun of angle 0, Glossy visibility off), which reach the lobe by brute force
+  (`unseen_specular`; each is one light). At the last depth a sharp lobe is a glossy lobe.
+- **sight rays**: what a glossy camera point sees directly through mirrors and sharp lobes (a
+  polished floor seeing a light's shape in a mirror, a sharp lobe seeing an area light) is
+  the noisiest part of its paths and the cheapest: rays, no cut. `sight` estimates it with its
+  own `sight_samples` directions per point (automatic: 16 per path), following each through
+  mirrors and sharp lobes; the eye paths from that point leave that part out (`quiet`).
 
 Cost: every path vertex is one more shading point for the method (a cut, a column sum, a row
 of brute force), so a glossy pixel costs about 1 + samples pixels. Path sampling noise is not in

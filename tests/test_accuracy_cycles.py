@@ -242,3 +242,41 @@ def test_glossy_reflections_of_lit_surfaces_agree_with_cycles(bpy):
     print({k: round(float(v), 4) for k, v in c.items()})
     assert abs(c["mean_ratio"] - 1) <= 0.02, c
     assert c["rel_rmse"] <= 0.06, c
+
+
+def _box_blur(im, k=8):
+    """Means over k × k pixel blocks of an image's RGB mean (its noise averaged, its shapes kept)."""
+    y = im[..., :3].astype(np.float64).mean(-1)
+    h, w = (y.shape[0] // k) * k, (y.shape[1] // k) * k
+    return y[:h, :w].reshape(h // k, k, w // k, k).mean(axis=(1, 3))
+
+
+def test_a_polished_floor_shows_a_light_in_a_mirror_as_cycles_does(bpy):
+    """A metal floor (roughness 0.25, not sharp) before a mirror wall, lit by an area light out of
+    view that faces the mirror, direct light only and two glossy bounces: the floor's highlight
+    is the light's image in the mirror (floor → mirror → light, which no light sample can take:
+    the sight rays find it), and the mirror shows the lit floor. Mean within 2%. Per pixel both
+    renders are noisy where the lobe's tail meets the light's image (Cycles' own noise at 2048
+    spp is 7% of the mean; ours at 1024 sight rays: 46% relative RMSE), so where the image lies
+    is compared on 8 × 8 blocks: relative RMSE ≤ 5%, the issue's tolerance (measured: mean
+    0.997, blocks 3.6%; 4 × 4 blocks 5.8%, still our noise)."""
+    scene = bs.stage()
+    metal = bs.shader_material("Metal", "ShaderNodeBsdfPrincipled",
+                               **{"Base Color": (0.9, 0.8, 0.7, 1), "Metallic": 1.0, "Roughness": 0.25})
+    mirror = bs.shader_material("Mirror", "ShaderNodeBsdfPrincipled",
+                                **{"Base Color": (1, 1, 1, 1), "Metallic": 1.0, "Roughness": 0.0})
+    bpy.data.objects["Floor"].data.materials[0] = metal
+    bpy.data.objects["Wall"].data.materials[0] = mirror
+    bpy.data.objects.remove(bpy.data.objects["Box"])
+    bs.light("AREA", location=(0.3, -1.5, 2.5), rotation_deg=(80, 0, 0), energy=100.0, size=0.6)
+    a, b = bs.cycles_pair(scene, 2048, glossy=2)
+    scene.manylights.use_auto_glossy_samples, scene.manylights.glossy_samples = False, 64
+    ours = bs.render_manylights(scene, lights=4096, glossy=2)["Combined"]
+    assert np.all(np.isfinite(ours))
+    c = bs.compare(ours, a, b)
+    x, ra, rb = _box_blur(ours), _box_blur(a), _box_blur(b)
+    ref = (ra + rb) / 2
+    blocks = np.sqrt(max(np.mean((x - ref) ** 2) - np.mean((ra - rb) ** 2) / 4, 0)) / ref.mean()
+    print({k: round(float(v), 4) for k, v in c.items()}, "8x8 blocks", round(float(blocks), 4))
+    assert abs(c["mean_ratio"] - 1) <= 0.02, c
+    assert blocks <= 0.05, blocks
