@@ -87,7 +87,7 @@ def sample_lobe(pm, wo: np.ndarray, u: np.ndarray, Ng: np.ndarray | None = None,
     nh = p1[..., None] * t1[:, None] + p2[..., None] * t2[:, None] + p3[..., None] * vh[:, None]
     m = np.stack([a[:, None] * nh[..., 0], a[:, None] * nh[..., 1], np.maximum(nh[..., 2], 0)], -1)
     m /= np.maximum(np.linalg.norm(m, axis=-1, keepdims=True), 1e-30)
-    m = np.where(pm.mirror[:, None, None], np.array([0, 0, 1], m.dtype), m)  # a mirror reflects about N itself
+    m = np.where(pm.mirror[:, None, None], np.array([0, 0, 1], m.dtype), m)  # a mirror: about N itself
     c = np.sum(lo[:, None] * m, -1)
     wi_l = 2 * c[..., None] * m - lo[:, None]
     wi = wi_l[..., :1] * t[:, None] + wi_l[..., 1:2] * b[:, None] + wi_l[..., 2:] * N[:, None]
@@ -99,7 +99,8 @@ def sample_lobe(pm, wo: np.ndarray, u: np.ndarray, Ng: np.ndarray | None = None,
         return (wi[:, 0], ok[:, 0]) if flat else (wi, ok)
     a2 = (a * a)[:, None]
     lam_o = smith_lambda(lo[:, None, 2], a2)
-    g = np.where(pm.mirror[:, None], 1.0, (1 + lam_o) / (1 + lam_o + smith_lambda(np.maximum(wi_l[..., 2], 1e-12), a2)))
+    lam_i = smith_lambda(np.maximum(wi_l[..., 2], 1e-12), a2)
+    g = np.where(pm.mirror[:, None], 1.0, (1 + lam_o) / (1 + lam_o + lam_i))
     F = lobe_fresnel(pm, np.clip(c, 0, 1))
     thr = np.where(ok[..., None], F * g[..., None], 0.0)
     return (wi[:, 0], thr[:, 0]) if flat else (wi, thr)
@@ -185,7 +186,8 @@ def sharpening(ctx, depth: int):
 
 def any_unseen(ls) -> bool:
     """Whether any light is one no glossy ray can see (`unseen_specular`)."""
-    return bool(np.any(ls.omni_unseen) or np.any(ls.dir_unseen) or np.any((ls.ori_unseen > 0) & (ls.ori_indirect == 0)))
+    return bool(np.any(ls.omni_unseen) or np.any(ls.dir_unseen)
+                or np.any((ls.ori_unseen > 0) & (ls.ori_indirect == 0)))
 
 
 def unseen_specular(pts, pm, ctx):
@@ -199,7 +201,8 @@ def unseen_specular(pts, pm, ctx):
     ls, rays = ctx.lights, 0
     ps = pm.take(sharp)
     ps.glossy = np.ones(len(sharp), bool)
-    for kind, unseen in (("omni", ls.omni_unseen), ("oriented", ls.ori_unseen), ("directional", ls.dir_unseen)):
+    kinds = (("omni", ls.omni_unseen), ("oriented", ls.ori_unseen), ("directional", ls.dir_unseen))
+    for kind, unseen in kinds:
         lights = np.nonzero(unseen > 0)[0]
         if kind == "oriented":
             lights = lights[ls.ori_indirect[lights] == 0]

@@ -158,7 +158,8 @@ def _sun_lights(src, n: int, gen) -> LightSet:
         local = sampling.square_to_cone(sampling.r2(n, gen), float(np.cos(src.angle / 2)))
         d = local @ sampling.frame_from(src.direction).T
     f = np.float32
-    return LightSet(dir_dir=d.astype(f), dir_E=np.tile(np.asarray(src.strength, np.float64) / n, (n, 1)).astype(f),
+    E = np.tile(np.asarray(src.strength, np.float64) / n, (n, 1)).astype(f)
+    return LightSet(dir_dir=d.astype(f), dir_E=E,
                     dir_unseen=np.full(n, float(src.angle <= 0 or not src.visible_glossy), f))
 
 
@@ -210,7 +211,8 @@ def _world_lights(world, n: int, gen) -> LightSet:
     q, _ = np.linalg.qr(gen.normal(size=(3, 3)))
     d = d @ q.T
     f = np.float32
-    return LightSet(dir_dir=d.astype(f), dir_E=np.tile(np.asarray(world.color, np.float64) * 4 * np.pi / n, (n, 1)).astype(f),
+    E = np.tile(np.asarray(world.color, np.float64) * 4 * np.pi / n, (n, 1)).astype(f)
+    return LightSet(dir_dir=d.astype(f), dir_E=E,
                     dir_unseen=np.full(n, float(not world.visible_glossy), f))
 
 

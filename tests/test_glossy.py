@@ -176,7 +176,7 @@ def test_a_mirror_sees_area_lights_and_the_world_as_they_are():
     assert np.all(f.rgb == 0)
 
 
-def _plane_under(light_kw, material, width=24, scale=1.0, **lights):
+def _plane_under(material, width=24, scale=1.0, **lights):
     """A 10 m plane z = 0 of one material, seen straight down by an orthographic camera at 3 m
     covering `scale` m, under the given lights."""
     v = np.array([[(-5, -5, 0), (5, -5, 0), (5, 5, 0)], [(-5, -5, 0), (5, 5, 0), (-5, 5, 0)]], float)
@@ -191,11 +191,12 @@ def test_a_sharp_lobe_reflects_an_area_light_as_its_radiance():
     albedo 1) under a 4 m square area light 3 m above: every lobe lies inside the light (the
     share of a GGX lobe beyond the light's 16° half-vector cone is α²/(α² + tan² 16°) < 1e-4), so
     each pixel is the light's radiance P/(πA). Through the sight rays that is exact with 16 rays
-    (but where one of them samples the tail: ~0.7 of the 9216 rays); through the light's 4096 samples it is right on average (within 3%) but
-    noisy: the lobe covers a few samples. Counted twice it would be 2 P/(πA), lost it would be 0."""
+    (but where one of them samples the tail: ~0.7 of the 9216 rays); through the light's 4096
+    samples it is right on average (within 3%) but noisy: the lobe covers a few samples.
+    Counted twice it would be 2 P/(πA), lost it would be 0."""
     light = ml.AreaLight(np.array([0, 0, 3.0]), np.array([4.0, 0, 0]), np.array([0, 4.0, 0]),
                          np.array([0, 0, -1.0]), np.array([400.0] * 3))
-    scene = _plane_under({}, {"base_color": (1.0,) * 3, "metallic": 1.0, "roughness": 0.05}, areas=[light])
+    scene = _plane_under({"base_color": (1.0,) * 3, "metallic": 1.0, "roughness": 0.05}, areas=[light])
     L = 400.0 / (np.pi * 16.0)
     base = dict(method="brute", lights=4096, glossy_bounces=1, glossy_samples=1, threads=1)
     f = ml.render(scene, ml.Settings(**base))
@@ -216,7 +217,7 @@ def test_sharp_lobes_keep_the_highlights_of_lights_no_ray_can_see():
     sun = ml.SunLight(np.array([0.05, 0.02, 1.0]) / np.linalg.norm([0.05, 0.02, 1.0]), np.array([2.0] * 3))
     point = ml.PointLight(np.array([-0.1, 0.05, 2.0]), np.array([300.0] * 3))
     mat = {"base_color": (0.4, 0.5, 0.6), "specular": 0.5, "roughness": 0.05}
-    scene = _plane_under({}, mat, scale=0.6, points=[point], suns=[sun], areas=[area])
+    scene = _plane_under(mat, scale=0.6, points=[point], suns=[sun], areas=[area])
     base = dict(method="brute", lights=256, glossy_bounces=1, glossy_samples=2, threads=1)
     f = ml.render(scene, ml.Settings(**base))
     ref = ml.render(scene, ml.Settings(sharp_alpha=0.0, **base))
