@@ -24,7 +24,9 @@ Light reaches a glossy lobe two ways, and each is counted once:
   it is treated as a mirror with a lobe: its paths add what they see directly, and the lights
   reach it through the diffuse lobe only — except lights no ray can see (a point light of
   radius 0, a sun of angle 0, Glossy visibility off), which reach the lobe by brute force
-  (`unseen_specular`; each is one light). At the last depth a sharp lobe is a glossy lobe.
+  (`unseen_specular`; each is one light — with more than UNSEEN_MAX of them, as under a world
+  hidden from glossy rays, the render has no sharp lobes). At the last depth a sharp lobe is a
+  glossy lobe.
 - **sight rays**: what a glossy camera point sees directly through mirrors and sharp lobes (a
   polished floor seeing a light's shape in a mirror, a sharp lobe seeing an area light) is
   the noisiest part of its paths and the cheapest: rays, no cut. `sight` estimates it with its
@@ -184,6 +186,16 @@ def sharpening(ctx, depth: int):
         table.sharp_alpha = before
 
 
+UNSEEN_MAX = 1024  # more lights that no ray sees (a world hidden from glossy rays): no sharp lobes
+UNSEEN_PAIRS = 1 << 18  # (sharp point, unseen light) pairs evaluated together
+
+
+def count_unseen(ls) -> int:
+    """How many lights no glossy ray can see (`unseen_specular`)."""
+    return int(np.sum(ls.omni_unseen > 0) + np.sum(ls.dir_unseen > 0)
+               + np.sum((ls.ori_unseen > 0) & (ls.ori_indirect == 0)))
+
+
 def any_unseen(ls) -> bool:
     """Whether any light is one no glossy ray can see (`unseen_specular`)."""
     return bool(np.any(ls.omni_unseen) or np.any(ls.dir_unseen)
@@ -206,21 +218,29 @@ def unseen_specular(pts, pm, ctx):
         lights = np.nonzero(unseen > 0)[0]
         if kind == "oriented":
             lights = lights[ls.ori_indirect[lights] == 0]
-        if not len(lights):
-            continue
-        k = np.repeat(np.arange(len(sharp)), len(lights))
-        li = np.tile(lights, len(sharp))
-        wi, dist, G = incident_pairs(ls, kind, li, pts.P[sharp[k]], ctx.far)
-        f = glossy_term(ps.take(k), pts.wo[sharp[k]], wi[:, None, :])[:, 0] * G[:, None]
-        live = np.nonzero(np.any(f > 0, axis=1))[0]
-        if not len(live):
-            continue
-        nl = ls.ori_normal[li[live]] if kind == "oriented" else None
-        vis = visible_pairs(ctx, pts, sharp[k[live]], wi[live], dist[live], light_normal=nl)
-        rays += len(live)
-        I = intensities(ls, kind, slice(None))[li[live]].astype(np.float64)
-        np.add.at(rgb, sharp[k[live]], f[live] * I * vis[:, None])
+        step = max(1, UNSEEN_PAIRS // len(lights))
+        for a in range(0, len(sharp), step):  # batches of about UNSEEN_PAIRS pairs
+            rows = np.arange(a, min(a + step, len(sharp)))
+            rays += _unseen_batch(pts, ps, sharp, rows, kind, lights, ctx, rgb)
     return rgb, rays
+
+
+def _unseen_batch(pts, ps, sharp, rows, kind, lights, ctx, rgb):
+    """`unseen_specular` for the sharp points `sharp[rows]` (ps: their materials) and `lights` of
+    one kind, added into rgb; returns the shadow rays cast."""
+    ls = ctx.lights
+    k = np.repeat(rows, len(lights))
+    li = np.tile(lights, len(rows))
+    wi, dist, G = incident_pairs(ls, kind, li, pts.P[sharp[k]], ctx.far)
+    f = glossy_term(ps.take(k), pts.wo[sharp[k]], wi[:, None, :])[:, 0] * G[:, None]
+    live = np.nonzero(np.any(f > 0, axis=1))[0]
+    if not len(live):
+        return 0
+    nl = ls.ori_normal[li[live]] if kind == "oriented" else None
+    vis = visible_pairs(ctx, pts, sharp[k[live]], wi[live], dist[live], light_normal=nl)
+    I = intensities(ls, kind, slice(None))[li[live]].astype(np.float64)
+    np.add.at(rgb, sharp[k[live]], f[live] * I * vis[:, None])
+    return len(live)
 
 
 def _seeing_materials(ctx):

@@ -133,6 +133,9 @@ def make_lights(scene, settings, tracer, table, chosen=None):
     budget = settings.lights
     n_ind = int(round(budget * settings.indirect_fraction)) if settings.bounces > 0 else 0
     direct = build_light_set(scene, max(1, budget - n_ind), settings.seed)
+    if settings.sharp_alpha and glossy.count_unseen(direct) > glossy.UNSEEN_MAX:
+        settings = replace(settings, sharp_alpha=0.0)  # brute force over them would cost more
+        chosen["sharp_alpha"] = 0.0
     if n_ind and "indirect_fraction" in chosen and len(direct) < budget - n_ind:
         n_ind = budget - len(direct)
     vpls = LightSet()

@@ -253,3 +253,13 @@ def test_sight_rays_and_eye_paths_agree_on_a_light_seen_in_a_mirror():
     base["glossy_bounces"] = 1  # no bounce off the mirror: the light's image is gone
     no_image = ml.render(scene, ml.Settings(glossy_samples=1, **base)).rgb[floor].mean()
     assert a - no_image > 0.2 * a
+
+
+def test_a_world_hidden_from_glossy_rays_turns_sharp_lobes_off():
+    """Thousands of world lights that no ray may see would cost a brute-force sum at every sharp
+    point: the render says it keeps every lobe on the lights instead (sharp_alpha 0)."""
+    world = ml.World(color=np.array([0.2, 0.3, 0.4], np.float32), visible_glossy=False)
+    scene = _plane_under({"base_color": (0.5,) * 3, "specular": 0.5, "roughness": 0.05}, width=8, world=world)
+    f = ml.render(scene, ml.Settings(method="brute", lights=4096, glossy_bounces=1, threads=1))
+    assert f.stats["settings"]["sharp_alpha"] == 0.0 and f.stats["automatic"]["sharp_alpha"] == 0.0
+    assert np.all(np.isfinite(f.rgb)) and f.rgb.mean() > 0
