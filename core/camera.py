@@ -34,8 +34,11 @@ class ShadingPoints:
     lift: np.ndarray | None = None  # (K, 3)
     lift_back: np.ndarray | None = None  # (K, 3)
     cutoff: np.ndarray | None = None  # (K,)
+    # (K,) float64, or None: the luminance the point's light is judged against when larger than
+    # its own (a glossy path vertex: its pixel's light over the path's weight; glossy.py)
+    scale: np.ndarray | None = None
 
-    FIELDS = ("P", "Ng", "N", "wo", "material", "pixel", "weight", "lift", "lift_back", "cutoff")
+    FIELDS = ("P", "Ng", "N", "wo", "material", "pixel", "weight", "lift", "lift_back", "cutoff", "scale")
 
     def __len__(self) -> int:
         return len(self.P)

@@ -201,6 +201,7 @@ def cut_points(ctx, pts, forest, strict=False, tally=None):
     R = reflect(pts.wo.astype(np.float64), pm.n_spec.astype(np.float64))
     point_table = point_rows(pts.P, pts.N, R, pm.kd * np.float32(1 / np.pi), pm.alpha, pm.spec_k, pm.n_spec)
     roots = np.array(forest.roots, np.int64)
+    scale = pts.scale  # a path vertex: ε of its pixel's light, not of its own (glossy.py)
     pt = np.repeat(np.arange(K), len(roots))
     node = np.tile(roots, K)
     vis = np.full(len(pt), -1, np.int8)
@@ -231,7 +232,8 @@ def cut_points(ctx, pts, forest, strict=False, tally=None):
     for _ in range(4 * forest.depth + 8 if not strict else s.max_cut + 8):  # rounds, not nodes
         if ctx.cancelled():
             raise Cancelled()
-        want = (bound > s.threshold * total[pt]) & ~forest.leaf[node]
+        judge = total if scale is None else np.maximum(total, scale)
+        want = (bound > s.threshold * judge[pt]) & ~forest.leaf[node]
         # A point is finished when none of its nodes needs refining or its cut is full; its
         # entries leave the wavefront, so later rounds cost only what is still being refined.
         busy = np.zeros(K, bool)

@@ -279,7 +279,7 @@ def render_tile(ctx, tile):
                 if settings.glossy_bounces:
                     pm = ctx.materials.shading(pts.material, pts.N, pts.wo, pts.Ng)
             if settings.glossy_bounces:
-                g, gcut, gerr, r2 = glossy.reflect(pts, pm, ctx, shade)
+                g, gcut, gerr, r2 = glossy.reflect(pts, pm, ctx, shade, light=c @ glossy.LUMA)
                 e = (e * (c @ glossy.LUMA) + gerr) / np.maximum((c + g) @ glossy.LUMA, 1e-30)
                 c, cs, r = c + g, cs + gcut, r + r2
             np.add.at(part, pts.pixel, c * pts.weight[:, None])

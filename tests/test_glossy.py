@@ -263,3 +263,24 @@ def test_a_world_hidden_from_glossy_rays_turns_sharp_lobes_off():
     f = ml.render(scene, ml.Settings(method="brute", lights=4096, glossy_bounces=1, threads=1))
     assert f.stats["settings"]["sharp_alpha"] == 0.0 and f.stats["automatic"]["sharp_alpha"] == 0.0
     assert np.all(np.isfinite(f.rgb)) and f.rgb.mean() > 0
+
+
+def test_path_vertices_refine_their_cuts_for_their_pixels_light(monkeypatch):
+    """A polished dielectric floor (F ≈ 0.04–0.2: its paths carry a few % of what they meet)
+    reflecting a lit wall and cube: a vertex's cut is judged by ε of its pixel's light over the
+    path's throughput, not of its own light, so its cuts are smaller (measured: 0.51 of the
+    path vertices' cut nodes) while the image moves by well under ε (0.05% mean |difference|)."""
+    scene = gloss(40, 30)
+    scene.materials.metallic[0], scene.materials.specular[0], scene.materials.roughness[0] = 0.0, 0.5, 0.3
+    s = dict(method="lightcuts", lights=3000, bounces=1, indirect_fraction=0.5, glossy_bounces=1,
+             glossy_samples=4, threads=1)
+    judged = ml.render(scene, ml.Settings(**s))
+    reflect = glossy.reflect
+    monkeypatch.setattr(glossy, "reflect", lambda *a, light=None, **k: reflect(*a, **k))  # each by its own
+    own = ml.render(scene, ml.Settings(**s))
+    s["glossy_bounces"] = 0
+    camera = ml.render(scene, ml.Settings(**s)).cut_size.sum()  # the camera points' own cuts
+    y1, y0 = judged.rgb.mean(-1), own.rgb.mean(-1)
+    ratio = (judged.cut_size.sum() - camera) / (own.cut_size.sum() - camera)
+    assert ratio < 0.8
+    assert np.mean(np.abs(y1 - y0)) < 0.01 * y0.mean()
