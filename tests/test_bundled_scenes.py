@@ -68,14 +68,15 @@ def test_scene_renders_with_the_scalable_methods_and_only_its_expected_warnings(
 # of headroom: kitchen 24.6% — 2 compensation rays per pixel and 8 000 lights leave speckle and
 # VPL noise; hall — 2 000 exact point lights, one bounce of unclamped VPLs, whose rare splotches
 # make one draw's RMSE heavy-tailed (seeds 0-3: 5.7/4.6/3.1/8.5%; with the streams before light
-# sources drew their own, 3.6/3.4/3.5/21.5%), so there the median of three seeds, 4.6%; glossy 15.3% with
-# its 4 glossy bounces (14.7% with none) — highlights of area lights split into points, the reflection
-# paths' noise and the clamped corner. What the noise costs against Cycles
+# sources drew their own, 3.6/3.4/3.5/21.5%), so there the median of three seeds, 4.6%; glossy, on
+# the red sphere and its highlights, with its 4 glossy bounces: 3.36% (mean 1.0023; this window
+# replaced a larger one with the clamped corner, 15.3%, to keep the test at a minute instead of three).
+# What the noise costs against Cycles
 # per second is the chart's business (bench/chart.py).
 WINDOWS = {  # border (min x, max x, min y, max y), relative RMSE and mean tolerances, seeds
     "kitchen": ((0.3, 0.6, 0.3, 0.6), 0.31, 0.02, (0,)),
     "hall": ((0.3, 0.6, 0.3, 0.6), 0.058, 0.02, (0, 1, 2)),
-    "glossy": ((0.15, 0.45, 0.3, 0.6), 0.185, 0.02, (0,)),
+    "glossy": ((0.2, 0.4, 0.42, 0.6), 0.042, 0.02, (0,)),
 }
 
 
