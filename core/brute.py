@@ -143,7 +143,7 @@ def integrate(points, ctx, square_weights=None):
     if K == 0 or n_lights == 0:
         return rgb, np.full(K, n_lights, np.float32), sq if square_weights is not None else np.zeros(K, np.float32), 0
     offset = {k: a for k, (a, _) in kind_offsets(ctx.lights).items()}
-    pm_all = ctx.materials.shading(points.material, points.N, points.wo, points.Ng)
+    pm_all = ctx.materials.shade(points)
     kb = max(1, PAIRS_PER_BLOCK // LIGHTS_PER_BLOCK)
     jobs = ctx.chunks(K, kb, least=16)
 

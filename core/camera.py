@@ -37,8 +37,11 @@ class ShadingPoints:
     # (K,) float64, or None: the luminance the point's light is judged against when larger than
     # its own (a glossy path vertex: its pixel's light over the path's weight; glossy.py)
     scale: np.ndarray | None = None
+    prim: np.ndarray | None = None  # (K,) int32 the triangle, where textures are read
+    bary: np.ndarray | None = None  # (K, 2) float32 Embree's barycentrics on it
 
-    FIELDS = ("P", "Ng", "N", "wo", "material", "pixel", "weight", "lift", "lift_back", "cutoff", "scale")
+    FIELDS = ("P", "Ng", "N", "wo", "material", "pixel", "weight", "lift", "lift_back", "cutoff", "scale",
+              "prim", "bary")
 
     def __len__(self) -> int:
         return len(self.P)
@@ -136,5 +139,6 @@ def shade_hits(scene, prim, u, v, origins, directions, dist) -> tuple[np.ndarray
         P=P.astype(np.float32), Ng=Ng.astype(np.float32), N=N.astype(np.float32), wo=wo.astype(np.float32),
         material=scene.material[t].astype(np.int32), pixel=idx.astype(np.int64),
         weight=np.ones(len(idx), np.float32), lift=lift, lift_back=lift_back,
-        cutoff=np.where(smooth, cutoff, 0).astype(np.float32))
+        cutoff=np.where(smooth, cutoff, 0).astype(np.float32), prim=t.astype(np.int32),
+        bary=np.stack([u[idx], v[idx]], 1).astype(np.float32))
     return hit, pts

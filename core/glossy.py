@@ -319,7 +319,7 @@ def _sight_batch(pts, pm, idx, ctx, out):
             break
         _, ys = shade_hits(ctx.scene, prim[at], bu[at], bv[at], ro[at], rd[at], dist[at])
         with sharpening(ctx, bounce + 1):
-            pm_y = ctx.materials.shading(ys.material, ys.N, ys.wo, ys.Ng)
+            pm_y = ctx.materials.shade(ys)
         Ng = ys.Ng.astype(np.float64)
         owner, k = owner[at], k[at]
         uy = sampling.pixel_random_pair(s.seed, f"glossy-sight/{ctx.sample}/{bounce}",
@@ -386,7 +386,7 @@ def reflect(pts, pm, ctx, integrate, depth: int = 1, path=None, quiet=None, ligh
         if light is not None:
             ys.scale = light[owner[at]] / np.maximum(thr[at] @ LUMA, 1e-30)
         with sharpening(ctx, depth + 1):
-            pm_y = ctx.materials.shading(ys.material, ys.N, ys.wo, ys.Ng)
+            pm_y = ctx.materials.shade(ys)
             c, cs, e = np.zeros((len(ys), 3)), np.zeros(len(ys)), np.zeros(len(ys))
             # a pure mirror reflects no light from the lights
             lit = np.nonzero(pm_y.glossy | pm_y.sharp | np.any(pm_y.kd > 0, axis=1))[0]

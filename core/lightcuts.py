@@ -197,7 +197,7 @@ def cut_points(ctx, pts, forest, strict=False, tally=None):
     the automatic mode's pilot (auto.py)."""
     s = ctx.settings
     K = len(pts)
-    pm = ctx.materials.shading(pts.material, pts.N, pts.wo, pts.Ng)
+    pm = ctx.materials.shade(pts)
     R = reflect(pts.wo.astype(np.float64), pm.n_spec.astype(np.float64))
     point_table = point_rows(pts.P, pts.N, R, pm.kd * np.float32(1 / np.pi), pm.alpha, pm.spec_k, pm.n_spec)
     roots = np.array(forest.roots, np.int64)

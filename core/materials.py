@@ -204,37 +204,66 @@ def valid_specular_normal(Ng, wo, N):
     return out.astype(np.float32)
 
 
-class MaterialTable:
-    """Per-material constants of the layered model, gathered per shading point by index."""
+def _metal_fresnel(base, tint):
+    """The metal layer's F82-tint constants: (F0, b, mean Fresnel F_ss), b from Specular Tint so
+    that F(cos 82°) is Schlick's value times the tint."""
+    f0 = np.minimum(base, 1).astype(np.float32)
+    k = 6 / 7
+    k5 = k ** 5
+    schlick82 = f0 * (1 - k5) + k5
+    b = (schlick82 * (7 / (k5 * k)) * (1 - np.minimum(tint, 1))).astype(np.float32)
+    return f0, b, (f0 + (1 - f0) / 21 - b / 126).astype(np.float32)
 
-    def __init__(self, materials):
+
+def _layers(m, alpha, has_f0):
+    """(glossy, mirror, layered): a specular layer with a lobe, one without (a mirror: eye paths
+    only), and any specular layer — metal, or a dielectric with F0 > 0 below metallic 1."""
+    spec = (m > 0) | ((m < 1) & has_f0)
+    lobe = alpha * alpha > ALPHA2_MIRROR
+    return lobe & spec, ~lobe & spec, spec
+
+
+class MaterialTable:
+    """Per-material constants of the layered model, gathered per shading point by index; where
+    a texture drives an input (textures.py), the model is built per point from its values."""
+
+    def __init__(self, materials, coords=None):
         f = np.float32
         base = np.maximum(np.asarray(materials.base_color, f), 0)
         m = np.clip(np.asarray(materials.metallic, f), 0, 1)
         f0 = np.clip(np.asarray(materials.specular, f), 0, 1)  # dielectric F0 after the level
         tint = np.maximum(np.asarray(materials.specular_tint, f), 0)
+        self.tint = tint
         self.multi = np.asarray(materials.multiscatter, bool)
         self.base, self.metal = base, m
         self.roughness = np.clip(np.asarray(materials.roughness, f), 0, 1)
         self.alpha = ggx_alpha(self.roughness)
-        lobe = self.alpha * self.alpha > ALPHA2_MIRROR
         self.eta = eta_from_f0(f0).astype(f)
         self.f0_real = f0_from_eta(self.eta).astype(f)
-        self.has_dielectric = (m < 1) & (f0 > 0)  # IOR 1 (or Specular IOR Level 0): no layer
+        self.has_f0 = f0 > 0  # IOR 1 (or Specular IOR Level 0): no dielectric layer
         self.f0t = np.clip(f0[:, None] * tint, 0, 1).astype(f)  # the remapped Fresnel's start
         self.z = np.sqrt((self.eta - 1) / (self.eta + 1)).astype(f)  # the s table's IOR axis
         s_ss = np.clip((fresnel_dielectric_fss(self.eta) - self.f0_real) / np.maximum(1 - self.f0_real, 1e-6), 0, 1)
         self.fss_d = (self.f0t + (1 - self.f0t) * s_ss[:, None]).astype(f)
-        self.metal_f0 = np.minimum(base, 1).astype(f)
-        # F82-tint: b from Specular Tint so that F(cos 82°) is Schlick's value times the tint
-        k = 6 / 7
-        k5 = k ** 5
-        schlick82 = self.metal_f0 * (1 - k5) + k5
-        self.metal_b = (schlick82 * (7 / (k5 * k)) * (1 - np.minimum(tint, 1))).astype(f)
-        self.fss_m = (self.metal_f0 + (1 - self.metal_f0) / 21 - self.metal_b / 126).astype(f)
-        self.glossy = lobe & ((m > 0) | self.has_dielectric)
-        self.mirror = ~lobe & ((m > 0) | self.has_dielectric)  # no lobe for lights: eye paths only
-        self.layered = (m > 0) | self.has_dielectric  # materials that need the tables
+        self.metal_f0, self.metal_b, self.fss_m = _metal_fresnel(base, tint)
+        self.textures = list(getattr(materials, "textures", None) or [])
+        self.inputs = list(getattr(materials, "inputs", None) or [])
+        self.coords = list(coords or [])
+        self.textured = np.zeros(len(base), bool)
+        self.textured[[b.material for b in self.inputs]] = True
+        # Per material, what any of its points may be: textured inputs span their textures' ranges
+        m_lo, m_hi, r_lo, r_hi = m.copy(), m.copy(), self.roughness.copy(), self.roughness.copy()
+        for b in self.inputs:
+            if b.target in ("metallic", "roughness"):
+                lo, hi = np.clip(self.textures[b.texture].value_range(b.output, b.channel), 0, 1)
+                for arr_lo, arr_hi in ([(m_lo, m_hi)] if b.target == "metallic" else [(r_lo, r_hi)]):
+                    arr_lo[b.material], arr_hi[b.material] = lo, hi
+        g_hi, _, spec_hi = _layers(m_hi, ggx_alpha(r_hi), self.has_f0)
+        g_lo, mirror_lo, spec_lo = _layers(m_lo, ggx_alpha(r_lo), self.has_f0)
+        self.glossy = (g_hi | g_lo) & (spec_hi | spec_lo)
+        self.mirror = mirror_lo & (spec_hi | spec_lo)
+        self.layered = spec_hi | spec_lo  # materials that need the tables
+        self.alpha = np.minimum(self.alpha, ggx_alpha(r_lo))  # the narrowest lobe a point may have
         self._E_avg = None
         self.sharp_alpha = 0.0  # lobes narrower than this are sharp at the points being shaded (glossy.py)
         # Diffuse albedo of a light path's bounce (VPLs), for Cycles with reflective caustics off
@@ -242,6 +271,29 @@ class MaterialTable:
         # so nothing attenuates the diffuse layer — base colour × (1 − metallic).
         self.kd = (base * (1 - m)[:, None]).astype(f)
         self.emission = np.asarray(materials.emission, f)
+
+    @property
+    def texture_bytes(self) -> int:
+        return sum(t.nbytes for t in self.textures)
+
+    def _inputs_at(self, i, prim, bary):
+        """(base (K, 3), metallic, roughness) at K points of materials i: the materials' own
+        values, or their textures' where a texture drives them (prim/bary None: no textures)."""
+        base, m, rough = self.base[i], self.metal[i], self.roughness[i]
+        if prim is None or not self.inputs or not np.any(self.textured[i]):
+            return base, m, rough, False
+        from .textures import evaluate
+        t = np.nonzero(self.textured[i])[0]
+        b, mm, r = evaluate(self.inputs, self.textures, self.coords, i[t], prim[t], bary[t],
+                            base[t], m[t], rough[t])
+        base, m, rough = base.copy(), m.copy(), rough.copy()
+        base[t], m[t], rough[t] = b, mm, r
+        return base, m, rough, True
+
+    def diffuse_albedo(self, i, prim=None, bary=None) -> np.ndarray:
+        """(K, 3) base colour × (1 − metallic) at K points: a light path's diffuse bounce."""
+        base, m, _, textured = self._inputs_at(i, prim, bary)
+        return (base * (1 - m)[:, None]).astype(np.float32) if textured else self.kd[i]
 
     @property
     def E_avg(self):
@@ -258,42 +310,53 @@ class MaterialTable:
         scale = 1 + fms * missing
         return scale, scale / (1 + missing)
 
-    def shading(self, mat_idx: np.ndarray, N: np.ndarray, wo: np.ndarray, Ng: np.ndarray | None = None
-                ) -> "PointMaterial":
+    def shade(self, pts) -> "PointMaterial":
+        """The model at shading points `pts` (camera.ShadingPoints), textures read there."""
+        return self.shading(pts.material, pts.N, pts.wo, pts.Ng, pts.prim, pts.bary)
+
+    def shading(self, mat_idx: np.ndarray, N: np.ndarray, wo: np.ndarray, Ng: np.ndarray | None = None,
+                prim: np.ndarray | None = None, bary: np.ndarray | None = None) -> "PointMaterial":
         """The model at K shading points: shading normals N, view directions wo and geometric
-        normals Ng (facing the viewer; None: N is the geometric normal)."""
+        normals Ng (facing the viewer; None: N is the geometric normal), on triangles prim at
+        barycentrics bary (K, 2) where textures are read (None: the materials' own values)."""
         i = mat_idx
         K = len(i)
         f = np.float32
         Nr = np.asarray(N, f) if Ng is None else valid_specular_normal(Ng, wo, N)
         cos_o = np.sum(Nr * wo, 1).astype(f)
-        m = self.metal[i]
-        base = self.base[i]
-        glossy = self.glossy[i] & (cos_o > 0)
-        sharp = glossy & (self.alpha[i] < self.sharp_alpha)
+        base, m, rough, textured = self._inputs_at(i, prim, bary)
+        if textured:
+            alpha = ggx_alpha(rough)
+            glossy, mirror, layered = _layers(m, alpha, self.has_f0[i])
+            metal_f0, metal_b, fss_m = _metal_fresnel(base, self.tint[i])
+            E_avg = _lut(tables()[1], rough).astype(f) if np.any(layered) else None
+        else:
+            alpha, glossy, mirror, layered = self.alpha[i], self.glossy[i], self.mirror[i], self.layered[i]
+            metal_f0, metal_b, fss_m = self.metal_f0[i], self.metal_b[i], self.fss_m[i]
+            E_avg = self.E_avg[i] if np.any(layered) else None
+        glossy = glossy & (cos_o > 0)
+        sharp = glossy & (alpha < self.sharp_alpha)
         glossy &= ~sharp
         w_m = np.zeros((K, 3), f)
         w_d = np.zeros((K, 3), f)
         below = (1 - m).astype(np.float64)  # what the dielectric layer passes to the diffuse one
-        if np.any(self.layered[i]):  # a mirror's layer attenuates the diffuse too
-            rough = self.roughness[i]
+        if np.any(layered):  # a mirror's layer attenuates the diffuse too
             mu = np.clip(cos_o, 0, 1)
             E = _lut(tables()[0], rough, mu)
             multi = self.multi[i][:, None]
-            E_avg = self.E_avg[i]
-            sm, _ = self._scale(self.fss_m[i], E, E_avg)
+            sm, _ = self._scale(fss_m, E, E_avg)
             w_m = np.where(multi, sm, 1) * m[:, None]
             sd, dark = self._scale(self.fss_d[i], E, E_avg)
             s = _lut(tables()[2], rough, mu, self.z[i])
             albedo = np.where(multi, dark, 1) * (self.f0t[i] + (1 - self.f0t[i]) * s[:, None])
-            diel = self.has_dielectric[i]
+            diel = self.has_f0[i] & (m < 1)
             below = np.where(diel, below * np.clip(1 - albedo.max(1), 0, 1), below)
             w_d = np.where(multi, sd, 1) * np.where(diel, 1 - m, 0)[:, None]
         kd = (base * below[:, None]).astype(f)
         spec_k = np.where(glossy, (w_m.max(1) + w_d.max(1)) / (4 * np.maximum(cos_o, 1e-4)), 0)
-        return PointMaterial(kd, self.alpha[i], glossy, Nr, cos_o, w_m.astype(f), w_d.astype(f),
-                             self.metal_f0[i], self.metal_b[i], self.f0t[i], self.eta[i], self.f0_real[i],
-                             spec_k.astype(f), self.mirror[i] & (cos_o > 0), sharp)
+        return PointMaterial(kd, alpha, glossy, Nr, cos_o, w_m.astype(f), w_d.astype(f),
+                             metal_f0, metal_b, self.f0t[i], self.eta[i], self.f0_real[i],
+                             spec_k.astype(f), mirror & (cos_o > 0), sharp)
 
     def may_be_sharp(self) -> bool:
         """Whether any material has a lobe that is sharp at the current `sharp_alpha`."""

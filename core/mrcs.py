@@ -74,7 +74,7 @@ def sample_rows(ctx, r, gen, full_frame=False):
 def row_matrix(ctx, pts):
     """Luminance of every light at the row points, with visibility: (r, m) float32, rays, and
     which rows are glossy (r,) bool."""
-    pm = ctx.materials.shading(pts.material, pts.N, pts.wo, pts.Ng)
+    pm = ctx.materials.shade(pts)
     offsets = kind_offsets(ctx.lights)
     m = len(ctx.lights)
     R = np.zeros((len(pts), m), np.float32)

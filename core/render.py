@@ -188,7 +188,7 @@ def compensate(points, pixel_ids, ctx, purpose=None):
         L, _, _, rays = gather(sub, ctx)
         L += ctx.materials.emission[sub.material]
         owner = rep[sub.pixel]
-        kd = ctx.materials.shading(points.material, points.N, points.wo, points.Ng).kd.astype(np.float64)
+        kd = ctx.materials.shade(points).kd.astype(np.float64)
         np.add.at(out, owner, kd[owner] * L * (share[sel] / S)[:, None])
     return out, rays + len(d)
 
@@ -200,7 +200,7 @@ def shade(pts, ctx, purpose=None):
     c, cs, e, r = METHODS[ctx.settings.method](pts, ctx)
     s = ctx.settings
     if ctx.materials.may_be_sharp() and glossy.any_unseen(ctx.lights):
-        pm = ctx.materials.shading(pts.material, pts.N, pts.wo, pts.Ng)
+        pm = ctx.materials.shade(pts)
         u, r3 = glossy.unseen_specular(pts, pm, ctx)
         c, r = c + u, r + r3
     if s.compensation and s.clamp > 0 and ctx.n_vpl:
@@ -277,7 +277,7 @@ def render_tile(ctx, tile):
             with glossy.sharpening(ctx, 1):
                 c, cs, e, r = shade(pts, ctx)
                 if settings.glossy_bounces:
-                    pm = ctx.materials.shading(pts.material, pts.N, pts.wo, pts.Ng)
+                    pm = ctx.materials.shade(pts)
             if settings.glossy_bounces:
                 g, gcut, gerr, r2 = glossy.reflect(pts, pm, ctx, shade, light=c @ glossy.LUMA)
                 e = (e * (c @ glossy.LUMA) + gerr) / np.maximum((c + g) @ glossy.LUMA, 1e-30)
@@ -347,7 +347,7 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
                        pool=pool, threads=threads, n_vpl=n_vpl)
     try:
         t_lights = time.perf_counter()
-        table = MaterialTable(scene.materials)
+        table = MaterialTable(scene.materials, scene.tex_coords)
         ctx = light_context(settings)
         if chosen.get("method") == "lightcuts" and len(ctx.lights):
             tally = {}

@@ -23,6 +23,9 @@ class Materials:
     names: list[str] = field(default_factory=list)
     specular_tint: np.ndarray | None = None  # (M, 3) Principled Specular Tint (white: none)
     multiscatter: np.ndarray | None = None  # (M,) bool: Multiscatter GGX (Blender's default)
+    # Images (textures.Texture) and what they drive (textures.TextureInput, by material index)
+    textures: list = field(default_factory=list)
+    inputs: list = field(default_factory=list)
 
     def __post_init__(self):
         n = len(self.base_color)
@@ -32,9 +35,11 @@ class Materials:
             self.multiscatter = np.ones(n, bool)
 
     @staticmethod
-    def make(rows: list[dict]) -> "Materials":
+    def make(rows: list[dict], textures: list | None = None) -> "Materials":
         """Build from dicts with keys name, base_color, metallic, roughness, specular, emission,
-        specular_tint, multiscatter."""
+        specular_tint, multiscatter, and "textures": a list of `textures.TextureInput` keyword
+        dicts without the material (their `texture` indexes `textures`)."""
+        from .textures import TextureInput
         if not rows:
             rows = [default_material()]
         f = np.float32
@@ -47,6 +52,8 @@ class Materials:
             names=[str(r.get("name", f"material{i}")) for i, r in enumerate(rows)],
             specular_tint=np.array([r.get("specular_tint", (1.0, 1.0, 1.0)) for r in rows], f).reshape(-1, 3),
             multiscatter=np.array([bool(r.get("multiscatter", True)) for r in rows], bool),
+            textures=list(textures or []),
+            inputs=[TextureInput(material=i, **b) for i, r in enumerate(rows) for b in r.get("textures", ())],
         )
 
     def __len__(self) -> int:
@@ -218,6 +225,9 @@ class Scene:
     warnings: list[str] = field(default_factory=list)
     # (T,) per triangle: its object's Shadow Terminator Geometry Offset (terminator.py)
     terminator: np.ndarray | None = None
+    # Texture coordinates per triangle corner, (T, 3, 3) float32 each (a UV map has z = 0):
+    # what the materials' TextureInput.coords index
+    tex_coords: list = field(default_factory=list)
 
     def __post_init__(self):
         self.vertices = np.ascontiguousarray(self.vertices, np.float32).reshape(-1, 3, 3)
@@ -227,6 +237,7 @@ class Scene:
         self.material = np.ascontiguousarray(self.material, np.int32).reshape(-1)
         if self.terminator is not None:
             self.terminator = np.ascontiguousarray(self.terminator, np.float32).reshape(-1)
+        self.tex_coords = [np.ascontiguousarray(c, np.float32).reshape(-1, 3, 3) for c in self.tex_coords]
 
     def terminator_offsets(self) -> np.ndarray:
         """(T,) per-triangle geometry offsets; Blender's default, 0.1, where none were given
@@ -296,5 +307,5 @@ def clean_geometry(vertices, normals, material, *extra):
         n[bad] = np.repeat(fn[:, None, :], 3, axis=1)[bad]
         nlen = np.linalg.norm(n, axis=2)
     n = n / nlen[..., None]
-    kept = tuple(np.asarray(e).reshape(-1)[keep] for e in extra)
+    kept = tuple(np.asarray(e).reshape(len(keep), *np.shape(e)[1:])[keep] for e in extra)
     return (v, n.astype(np.float32), m, *kept, int(np.count_nonzero(~keep)))

@@ -165,15 +165,16 @@ def trace_plan(scene, tracer, table, plan, bounces: int, seed: int, purpose: str
             break
         U = np.concatenate([sampling.rng(seed, key, f"{purpose}/{kind}/{b}").random((n, 3))
                             for kind, _, n, key in plan])
-        prim, dist, _, _ = tracer.intersect(o.astype(f), d.astype(f))
+        prim, dist, bu, bv = tracer.intersect(o.astype(f), d.astype(f))
         hit = prim >= 0
         o, d, flux, prim, dist, path = o[hit], d[hit], flux[hit], prim[hit], dist[hit], path[hit]
+        bary = np.stack([bu[hit], bv[hit]], 1)
         p = o + d * dist[:, None].astype(np.float64)
         tri = scene.vertices[prim].astype(np.float64)
         n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
         n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
         n[np.sum(n * d, axis=1) > 0] *= -1  # face the arriving path
-        kd = table.kd[scene.material[prim]].astype(np.float64)
+        kd = table.diffuse_albedo(scene.material[prim], prim, bary).astype(np.float64)
         keep = np.any(kd > 0, axis=1) & np.any(flux > 0, axis=1)
         pos.append(p[keep])
         left.append(source[path[keep]])

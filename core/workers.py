@@ -157,7 +157,7 @@ def serve():
         kind, p = pickle.load(inp)
         scene, settings, lights = p["scene"], p["settings"], p["lights"]
         tracer = Tracer(scene.vertices, scene.size, 1)
-        ctx = R.Context(scene, settings, tracer, lights, MaterialTable(scene.materials), far=4 * scene.size,
+        ctx = R.Context(scene, settings, tracer, lights, MaterialTable(scene.materials, scene.tex_coords), far=4 * scene.size,
                         cancelled=lambda: False, pool=None, threads=1, n_vpl=p["n_vpl"])
         ctx._cache.update(p["cache"])
         if p["forest"]:  # the light trees lightcuts would build on first use, built now

@@ -1,0 +1,148 @@
+"""Image textures: Cycles' lookup (interpolation, extension, sRGB after interpolation), their
+bounds, and textured materials at camera points and at VPL bounces."""
+import numpy as np
+import pytest
+
+import manylights as ml
+from manylights.materials import MaterialTable
+from manylights.render import Settings, render
+from manylights.textures import Texture, TextureInput, srgb_to_linear
+
+from scenes import pixel_positions, plane_scene
+
+
+def ramp(w=4, h=2, dtype=np.float32):
+    """(h, w, 1): value x + 10 y at texel (x, y), row 0 at v = 0."""
+    y, x = np.mgrid[0:h, 0:w]
+    return (x + 10 * y).astype(dtype)[..., None]
+
+
+def test_linear_is_bilinear_between_texel_centres():
+    t = Texture(ramp())
+    # texel centres at ((i + ½)/W, (j + ½)/H); halfway between (0,0) and (1,1) is (1/4, 2/4)
+    xy = np.array([[0.125, 0.25], [0.25, 0.5], [0.375, 0.75]])
+    assert np.allclose(t.raw(xy)[:, 0], [0, 5.5, 11])
+
+
+def test_closest_takes_the_texel_it_falls_in():
+    t = Texture(ramp(), interpolation="Closest")
+    assert np.allclose(t.raw(np.array([[0.26, 0.1], [0.99, 0.51]]))[:, 0], [1, 13])
+
+
+@pytest.mark.parametrize("ext, expect", [("REPEAT", 3 * 0.5 + 0 * 0.5), ("EXTEND", 0.0), ("CLIP", 0.0),
+                                         ("MIRROR", 0.0)])
+def test_extension_at_the_left_edge(ext, expect):
+    """Halfway between texel 0 and the one left of it (x = 0, y at row 0's centre): Repeat
+    blends with texel 3, Extend and Mirror with texel 0 again, Clip with transparent black."""
+    t = Texture(ramp(), extension=ext)
+    v = t.raw(np.array([[0.0, 0.25]]))[0, 0]
+    assert v == pytest.approx(expect)
+    inside = t.raw(np.array([[0.125, 0.25]]))[0, 0]
+    assert inside == 0.0
+
+
+def test_clip_fades_to_black_outside_and_repeat_wraps():
+    px = np.full((2, 2, 3), 200, np.uint8)
+    clip = Texture(px, extension="CLIP")
+    assert np.allclose(clip.sample(np.array([[1.5, 0.5]]))[0], 0)
+    rep = Texture(px, extension="REPEAT")
+    assert np.allclose(rep.sample(np.array([[7.3, -2.2]]))[0, :3], 200 / 255)
+
+
+def test_srgb_bytes_are_linearised_after_interpolation():
+    px = np.array([[[0], [255]]], np.uint8)  # one row: black, white
+    t = Texture(px, srgb=True)
+    v = t.sample(np.array([[0.5, 0.5]]))[0]
+    assert v[0] == pytest.approx(float(srgb_to_linear(0.5)), rel=1e-5)  # not 0.5 (linear first)
+    assert v[3] == 1.0  # a grey image is opaque
+
+
+def test_value_range_bounds_every_lookup():
+    rng = np.random.default_rng(3)
+    for ext in ("REPEAT", "CLIP", "EXTEND"):
+        px = rng.integers(20, 230, (5, 7, 4), dtype=np.uint8)
+        t = Texture(px, srgb=True, extension=ext)
+        xy = rng.uniform(-2, 3, (4000, 2))
+        for output, channel in (("color", -1), ("color", 1), ("alpha", -1)):
+            lo, hi = t.value_range(output, channel)
+            from manylights.textures import scalar
+            v = scalar(t.sample(xy), output, channel)
+            assert lo - 1e-6 <= v.min() and v.max() <= hi + 1e-6
+
+
+def checker_scene(mapping=None, srgb=False, closest=True):
+    """The diffuse plane (10 m, UV 0–1 across it) under a sun straight above, base colour from
+    a 2×2 texture: red, green / blue, white."""
+    sc = plane_scene(size=10.0, width=32, height=32, ortho_scale=10.0,
+                     suns=[ml.SunLight(direction=np.array([0, 0, 1.0]), strength=np.full(3, np.pi))])
+    uv = (sc.vertices[..., :2] + 5) / 10  # (T, 3, 2)
+    sc.tex_coords = [np.concatenate([uv, np.zeros(uv.shape[:2] + (1,))], axis=2)]
+    px = np.array([[[255, 0, 0], [0, 255, 0]], [[0, 0, 255], [255, 255, 255]]], np.uint8)
+    tex = Texture(px, srgb=srgb, interpolation="Closest" if closest else "Linear")
+    b = {"target": "base_color", "texture": 0, "coords": 0}
+    if mapping is not None:
+        b["affine"] = mapping
+    sc.materials = ml.Materials.make([{"base_color": (0.5, 0.5, 0.5), "textures": [b]}], textures=[tex])
+    sc.__post_init__()
+    return sc
+
+
+def test_checker_plane_under_a_sun_shows_each_texel_where_it_lies():
+    """Irradiance π under a sun straight above: each pixel is its texel's colour exactly (brute
+    force, direct light only); v = 0 is the bottom of the image (−y), as in Blender."""
+    sc = checker_scene()
+    f = render(sc, Settings(method="brute", threads=1, processes=False))
+    X, Y = pixel_positions(sc)
+    want = np.where((X < 0)[..., None], np.where((Y < 0)[..., None], [1, 0, 0], [0, 0, 1]),
+                    np.where((Y < 0)[..., None], [0, 1, 0], [1, 1, 1]))
+    assert np.allclose(f.rgb, want, atol=1e-5)
+
+
+def test_mapping_scales_the_coordinates():
+    """A Mapping that scales UV by 2 repeats the checker twice across the plane."""
+    sc = checker_scene(mapping=np.diag([2.0, 2.0, 1.0, 0.0])[:3])
+    f = render(sc, Settings(method="brute", threads=1, processes=False))
+    X, Y = pixel_positions(sc)
+    red = ((np.mod(X + 5, 5) < 2.5) & (np.mod(Y + 5, 5) < 2.5))
+    assert np.allclose(f.rgb[red], [1, 0, 0], atol=1e-5) and red.sum() == 4 * 8 * 8
+
+
+def test_constant_textures_match_constant_inputs():
+    """A metal whose roughness, metallic and base colour come from one-texel textures renders as
+    the same metal with those values typed in (to float32 round-off)."""
+    from scenes import cornell_scene
+    sc = cornell_scene(40, 40)
+    sc.materials.metallic[0] = 0.8
+    sc.materials.roughness[0] = 0.3
+    sc.materials.base_color[0] = (0.6, 0.5, 0.4)
+    plain = render(sc, Settings(method="brute", lights=2000, bounces=1, threads=1, processes=False)).rgb
+    rows = [dict(base_color=tuple(sc.materials.base_color[i]), metallic=float(sc.materials.metallic[i]),
+                 roughness=float(sc.materials.roughness[i]), specular=float(sc.materials.specular[i]),
+                 emission=tuple(sc.materials.emission[i])) for i in range(len(sc.materials))]
+    rows[0] = dict(rows[0], base_color=(0.1, 0.1, 0.1), metallic=0.0, roughness=0.9, textures=[
+        {"target": "base_color", "texture": 0}, {"target": "metallic", "texture": 1},
+        {"target": "roughness", "texture": 1, "output": "alpha"}])
+    tex = [Texture(np.array([[[0.6, 0.5, 0.4]]], np.float32)),
+           Texture(np.array([[[0.8, 0.8, 0.8, 0.3]]], np.float32))]
+    sc.materials = ml.Materials.make(rows, textures=tex)
+    sc.tex_coords = [np.zeros((len(sc.vertices), 3, 3), np.float32)]
+    got = render(sc, Settings(method="brute", lights=2000, bounces=1, threads=1, processes=False)).rgb
+    assert np.abs(got - plain).max() < 1e-4 * max(plain.max(), 1)
+
+
+def test_vpl_bounce_takes_the_texture_colour():
+    """A VPL's colour is the texture's where its path bounced: a textured red floor under a
+    white one's albedo gives red VPLs."""
+    sc = checker_scene()
+    sc.tex_coords = [np.zeros((len(sc.vertices), 3, 3), np.float32)]  # every point reads texel (0, 0)
+    t = MaterialTable(sc.materials, sc.tex_coords)
+    kd = t.diffuse_albedo(np.zeros(3, np.int32), np.zeros(3, np.int32), np.full((3, 2), 0.2, np.float32))
+    assert np.allclose(kd, [1, 0, 0])
+    assert np.allclose(t.diffuse_albedo(np.zeros(1, np.int32)), 0.5)  # no points given: its own value
+
+
+def test_texture_input_checks_its_target():
+    with pytest.raises(ValueError):
+        TextureInput(material=0, target="normal", texture=0)
+    with pytest.raises(ValueError):
+        Texture(np.zeros((2, 2, 5)))
