@@ -66,6 +66,13 @@ class ManyLightsRenderEngine(bpy.types.RenderEngine):
             self.report({"ERROR"}, f"Many Lights: {exc}")
             self.update_stats("", f"Many Lights | {exc}")
             return
+        except Exception as exc:  # a bug, not the user's mistake: said in Blender, traced in the console
+            import traceback
+            traceback.print_exc()
+            Hooks.last_error = f"internal error: {type(exc).__name__}: {exc}"
+            self.report({"ERROR"}, f"Many Lights: {Hooks.last_error} (please report it; details in the console)")
+            self.update_stats("", "Many Lights | internal error")
+            return
         for text in frame.stats["warnings"]:
             self.report({"WARNING"}, f"Many Lights: {text}")
         Hooks.last_warnings = list(frame.stats["warnings"])

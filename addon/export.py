@@ -15,6 +15,8 @@ from manylights.scene import AreaLight, Camera, PointLight, SunLight, World, cle
 from manylights import pixel_filter
 
 from .shaders import convert_material
+from .shaders.textures import euler_matrix
+from .texture_export import TextureExport
 
 GEOMETRY_TYPES = {"MESH", "CURVE", "SURFACE", "META", "FONT"}
 # Coordinates beyond this (metres) lose too much float32 precision for ray offsets to work.
@@ -110,8 +112,9 @@ def _depth_of_field(ob, data, m, warn) -> tuple[float, float]:
     return float(data.lens) * 1e-3 / (2.0 * max(float(dof.aperture_fstop), 1e-6)), max(focus, 1e-5)
 
 
-def _mesh_arrays(ob):
-    """(vertices (T,3,3), corner normals (T,3,3), slot index (T,)) in object space, or None."""
+def _mesh_arrays(ob, coord_keys=(), warn=None):
+    """(vertices (T,3,3), corner normals (T,3,3), slot index (T,), {key: coordinates (T,3,3)})
+    in object space, or None; the coordinates are those `coord_keys` name (shaders.textures)."""
     mesh = ob.to_mesh()
     try:
         if mesh is None or len(mesh.polygons) == 0:
@@ -130,9 +133,35 @@ def _mesh_arrays(ob):
         mesh.loop_triangles.foreach_get("material_index", mi)
         cn = np.empty(len(mesh.loops) * 3, np.float32)
         mesh.corner_normals.foreach_get("vector", cn)
-        return co.reshape(-1, 3)[tv].reshape(nt, 3, 3), cn.reshape(-1, 3)[tl].reshape(nt, 3, 3), mi
+        v = co.reshape(-1, 3)[tv].reshape(nt, 3, 3)
+        coords = {key: _corner_coordinates(ob, mesh, key, v, tl, warn) for key in coord_keys}
+        return v, cn.reshape(-1, 3)[tl].reshape(nt, 3, 3), mi, coords
     finally:
         ob.to_mesh_clear()
+
+
+def _corner_coordinates(ob, mesh, key, v, tl, warn) -> np.ndarray:
+    """Texture coordinates (T, 3, 3) at each triangle corner, as Cycles derives them: a UV map
+    (z = 0; the named one, else the active render map), Generated ((co − L)/2S + ½ over the
+    texture space L ± S) or Object (object space)."""
+    if key[0] == "OBJECT":
+        return v.astype(np.float32)
+    if key[0] == "GENERATED":
+        loc = np.array(mesh.texspace_location[:3], np.float64)
+        size = np.array(mesh.texspace_size[:3], np.float64)
+        size = np.where(size == 0, 1.0, size)
+        return ((v - loc) / (2 * size) + 0.5).astype(np.float32)
+    name = key[1]
+    layer = mesh.uv_layers.get(name) if name else next((u for u in mesh.uv_layers if u.active_render), None)
+    if layer is None:
+        which = f"UV map '{name}'" if name else "UV map"
+        warn(f"object '{ob.name}' has no {which}; its textures read the image at UV (0, 0)")
+        return np.zeros(v.shape, np.float32)
+    uv = np.empty(len(mesh.loops) * 2, np.float32)
+    layer.uv.foreach_get("vector", uv)
+    out = np.zeros(v.shape, np.float32)
+    out[..., :2] = uv.reshape(-1, 2)[tl].reshape(-1, 3, 2)
+    return out
 
 
 def _terminator_offset(ob, warn) -> float:
@@ -212,16 +241,6 @@ def export_light(ob, matrix, scene_out, warn):
                                          visible_glossy=glossy))
 
 
-def _euler_matrix(rot) -> np.ndarray:
-    """Blender's XYZ Euler rotation as a matrix: R = Rz · Ry · Rx."""
-    x, y, z = (float(a) for a in rot)
-    cx, sx, cy, sy, cz, sz = math.cos(x), math.sin(x), math.cos(y), math.sin(y), math.cos(z), math.sin(z)
-    rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
-    ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
-    rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
-    return rz @ ry @ rx
-
-
 def _image_pixels(img, warn) -> np.ndarray:
     """An image's linear RGB pixels (H, W, 3) float32, row 0 at the top."""
     w, h = img.size
@@ -262,7 +281,7 @@ def _direct_environment(node):
     if inner.is_linked and not (inner.links[0].from_node.bl_idname == "ShaderNodeTexCoord"
                                 and inner.links[0].from_socket.identifier == "Generated"):
         return None
-    rot = _euler_matrix(src.inputs["Rotation"].default_value)
+    rot = euler_matrix(src.inputs["Rotation"].default_value)
     return node, (rot.T if src.vector_type == "TEXTURE" else rot)
 
 
@@ -352,7 +371,8 @@ def export(depsgraph) -> manylights.Scene:
     camera = export_camera(scene, depsgraph, warn)
     materials: list[dict] = []
     mat_index: dict = {}
-    verts, norms, mats, terms = [], [], [], []
+    textures = TextureExport(warn)
+    verts, norms, mats, terms, coords = [], [], [], [], []
     out = manylights.Scene(np.zeros((0, 3, 3)), np.zeros((0, 3, 3)), np.zeros(0), manylights.Materials.make([]),
                            camera, width, height, border=border(scene, width, height), frame=scene.frame_current)
 
@@ -360,7 +380,7 @@ def export(depsgraph) -> manylights.Scene:
         key = mat.name_full if mat is not None else None
         if key not in mat_index:
             mat_index[key] = len(materials)
-            materials.append(convert_material(mat, warn))
+            materials.append(textures.bind(convert_material(mat, warn)))
         return mat_index[key]
 
     for inst in depsgraph.object_instances:
@@ -376,12 +396,12 @@ def export(depsgraph) -> manylights.Scene:
             continue
         if not (getattr(ob, "visible_camera", True) and getattr(ob, "visible_shadow", True)):
             warn(f"object '{ob.name}': per-object ray visibility is not modelled; it is fully visible")
-        arrays = _mesh_arrays(ob)
-        if arrays is None:
-            continue
-        v, n, slot = arrays
         slots = [s.material for s in ob.material_slots] or [None]
         lut = np.array([material_id(mat) for mat in slots], np.int32)
+        arrays = _mesh_arrays(ob, textures.keys_of(materials[i] for i in lut), warn)
+        if arrays is None:
+            continue
+        v, n, slot, co = arrays
         v = v.astype(np.float64) @ m[:3, :3].T + m[:3, 3]
         if np.any(np.abs(v) > MAX_COORD):
             warn(f"object '{ob.name}' reaches beyond {MAX_COORD:g} m, too far to render in float32; skipped")
@@ -391,14 +411,17 @@ def export(depsgraph) -> manylights.Scene:
         norms.append((n.astype(np.float64) @ nm.T).astype(np.float32))
         mats.append(lut[np.clip(slot, 0, len(lut) - 1)])
         terms.append(np.full(len(v), _terminator_offset(ob, warn), np.float32))
+        coords.append(co)
+    channels = textures.channels(coords, [len(x) for x in verts])
     if verts:
-        v, n, mt, tm, _dropped = clean_geometry(np.concatenate(verts), np.concatenate(norms), np.concatenate(mats),
-                                                np.concatenate(terms))
+        v, n, mt, tm, *channels, _dropped = clean_geometry(np.concatenate(verts), np.concatenate(norms),
+                                                           np.concatenate(mats), np.concatenate(terms), *channels)
     else:
         v, n, mt = np.zeros((0, 3, 3), np.float32), np.zeros((0, 3, 3), np.float32), np.zeros(0, np.int32)
         tm = np.zeros(0, np.float32)
     out.vertices, out.normals, out.material, out.terminator = v, n, mt, tm
-    out.materials = manylights.Materials.make(materials)
+    out.tex_coords = list(channels)
+    out.materials = manylights.Materials.make(materials, textures=textures.textures)
     _light_path_warnings(scene, out.materials, warn)
     out.world = export_world(scene, warn, camera, (width, height))
     out.warnings = warn.items

@@ -221,6 +221,8 @@ def unseen_specular(pts, pm, ctx):
         lights = np.nonzero(unseen > 0)[0]
         if kind == "oriented":
             lights = lights[ls.ori_indirect[lights] == 0]
+        if not len(lights):
+            continue
         step = max(1, UNSEEN_PAIRS // len(lights))
         for a in range(0, len(sharp), step):  # batches of about UNSEEN_PAIRS pairs
             rows = np.arange(a, min(a + step, len(sharp)))

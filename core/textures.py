@@ -98,17 +98,21 @@ class Texture:
         top = self._taps(x0, y0 + 1) * (1 - fx) + self._taps(x0 + 1, y0 + 1) * fx
         return bottom * (1 - fy) + top * fy
 
-    def rgba(self, values: np.ndarray) -> np.ndarray:
-        """Values from `raw` (K, 2 or 4) → linear RGBA (K, 4)."""
+    def rgba(self, values: np.ndarray, unassociate: bool = False) -> np.ndarray:
+        """Values from `raw` (K, 2 or 4) → linear RGBA (K, 4); `unassociate` divides the colour
+        by alpha where it is strictly between 0 and 1 (Cycles, when the Alpha output is used)."""
         rgb = np.repeat(values[:, :1], 3, axis=1) if values.shape[1] == 2 else values[:, :3]
+        if unassociate:
+            a = values[:, -1:]
+            rgb = np.where((a > 0) & (a < 1), rgb / np.where(a > 0, a, 1), rgb)
         if self.srgb:
             rgb = srgb_to_linear(rgb)
         return np.concatenate([rgb, values[:, -1:]], axis=1).astype(np.float32)
 
-    def sample(self, xy: np.ndarray) -> np.ndarray:
+    def sample(self, xy: np.ndarray, unassociate: bool = False) -> np.ndarray:
         """Linear RGBA (K, 4) at image coordinates xy (K, 2): the Image Texture node's Color and
         Alpha outputs."""
-        return self.rgba(self.raw(xy))
+        return self.rgba(self.raw(xy), unassociate)
 
     def value_range(self, output: str, channel: int) -> tuple[float, float]:
         """Bounds on what `scalar` can return anywhere: interpolation is convex and the sRGB
@@ -151,6 +155,7 @@ class TextureInput:
     affine: np.ndarray = field(default_factory=lambda: np.eye(3, 4))  # the Mapping node (3, 4)
     output: str = "color"  # 'color' or 'alpha'
     channel: int = -1  # for a number: -1 the luminance, 0–2 a channel (Separate Color)
+    unassociate: bool = False  # colour divided by alpha after lookup (see Texture.rgba)
 
     def __post_init__(self):
         if self.target not in TARGETS:
@@ -181,7 +186,7 @@ def evaluate(inputs, textures, coords, mat, prim, bary, base, metallic, roughnes
         if not len(at):
             continue
         co = interpolate(coords[b.coords], prim[at], bary[at])
-        rgba = textures[b.texture].sample(b.image_xy(co))
+        rgba = textures[b.texture].sample(b.image_xy(co), b.unassociate)
         if b.target == "base_color":
             base[at] = np.maximum(rgba[:, 3:4] if b.output == "alpha" else rgba[:, :3], 0)
         else:

@@ -225,6 +225,18 @@ def test_sharp_lobes_keep_the_highlights_of_lights_no_ray_can_see():
     assert np.allclose(f.rgb, ref.rgb, rtol=1e-4, atol=1e-6)
 
 
+def test_a_sharp_lobe_under_a_sun_alone_takes_it_from_the_light():
+    """Lights no ray can see of one kind only (a sun; no point light, no area light): the other
+    kinds are empty and skipped (they divided by zero once), and the image is the one with the
+    line at α = 0."""
+    sun = ml.SunLight(np.array([0.05, 0.02, 1.0]) / np.linalg.norm([0.05, 0.02, 1.0]), np.array([2.0] * 3))
+    scene = _plane_under({"base_color": (0.9,) * 3, "metallic": 1.0, "roughness": 0.05}, scale=0.6, suns=[sun])
+    base = dict(method="brute", lights=16, glossy_bounces=1, glossy_samples=2, threads=1)
+    f = ml.render(scene, ml.Settings(**base))
+    ref = ml.render(scene, ml.Settings(sharp_alpha=0.0, **base))
+    assert f.rgb.max() > 0 and np.allclose(f.rgb, ref.rgb, rtol=1e-4, atol=1e-6)
+
+
 def test_sight_rays_and_eye_paths_agree_on_a_light_seen_in_a_mirror():
     """A polished floor (roughness 0.3, not sharp) before a mirror wall, lit only by an area
     light facing the mirror, so the floor's highlight is the light's image (floor → mirror →

@@ -7,6 +7,8 @@ diffuse. Adding a node type is adding one module here.
 """
 from manylights.scene import default_material
 
+from . import textures
+
 CONVERTERS = {}
 
 
@@ -17,15 +19,27 @@ def converter(bl_idname):
     return wrap
 
 
-def input_value(node, name, warn, default=None):
-    """An input's own value; a linked input (a texture, a math node) is not modelled."""
+def input_value(node, name, warn, default=None, target=None, found=None):
+    """An input's own value. A linked input is modelled when it is an image texture and the
+    caller names the core's `target` (base_color, roughness, metallic): its description is
+    appended to `found` (see textures.texture_input); anything else linked is not modelled."""
     sock = node.inputs.get(name)
     if sock is None:
         return default
     if sock.is_linked:
-        src = sock.links[0].from_node
-        warn(f"input '{name}' of '{node.name}' is driven by node '{src.name}' ({src.bl_idname}), "
-             f"which Many Lights does not model; using the input's own value")
+        reasons = []
+        spec = None
+        if target is not None and found is not None:
+            spec = textures.texture_input(sock, target != "base_color", reasons.append)
+        if spec is not None:
+            for r in reasons:
+                warn(f"{r} is not modelled")
+            found.append(dict(spec, target=target))
+        else:
+            src = sock.links[0].from_node
+            extra = f" ({'; '.join(reasons)})" if reasons else ""
+            warn(f"input '{name}' of '{node.name}' is driven by node '{src.name}' ({src.bl_idname}){extra}, "
+                 f"which Many Lights does not model; using the input's own value")
     value = sock.default_value
     try:
         return tuple(value)

@@ -9,5 +9,7 @@ def convert(node, warn):
         warn(f"'{node.name}': Oren–Nayar roughness {rough:g} is not modelled; rendered as Lambert")
     if node.inputs.get("Normal") is not None and node.inputs["Normal"].is_linked:
         warn(f"'{node.name}': the Normal input (bump or normal map) is not modelled")
-    color = input_value(node, "Color", warn, (0.8, 0.8, 0.8, 1.0))
-    return {"base_color": tuple(color[:3]), "metallic": 0.0, "specular": 0.0, "roughness": 1.0}
+    found = []  # an image texture behind the colour (textures.py)
+    color = input_value(node, "Color", warn, (0.8, 0.8, 0.8, 1.0), "base_color", found)
+    return {"base_color": tuple(color[:3]), "metallic": 0.0, "specular": 0.0, "roughness": 1.0,
+            "textures": found}

@@ -16,9 +16,10 @@ _UNMODELLED = {"Subsurface Weight": 0.0, "Transmission Weight": 0.0, "Coat Weigh
 
 @converter("ShaderNodeBsdfPrincipled")
 def convert(node, warn):
-    base = input_value(node, "Base Color", warn, (0.8, 0.8, 0.8, 1.0))
-    metallic = input_value(node, "Metallic", warn, 0.0)
-    roughness = input_value(node, "Roughness", warn, 0.5)
+    found = []  # image textures behind the inputs (textures.py)
+    base = input_value(node, "Base Color", warn, (0.8, 0.8, 0.8, 1.0), "base_color", found)
+    metallic = input_value(node, "Metallic", warn, 0.0, "metallic", found)
+    roughness = input_value(node, "Roughness", warn, 0.5, "roughness", found)
     ior = input_value(node, "IOR", warn, 1.5)
     level = input_value(node, "Specular IOR Level", warn, 0.5)
     tint = input_value(node, "Specular Tint", warn, (1.0, 1.0, 1.0, 1.0))
@@ -44,5 +45,5 @@ def convert(node, warn):
             "metallic": float(min(max(metallic, 0), 1)),
             "roughness": float(min(max(roughness, 0), 1)), "specular": float(min(max(f0, 0), 1)),
             "specular_tint": tuple(max(float(c), 0.0) for c in tint[:3]),
-            "multiscatter": distribution != "GGX",
+            "multiscatter": distribution != "GGX", "textures": found,
             "emission": tuple(float(c) * e_strength for c in e_color[:3])}

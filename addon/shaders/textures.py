@@ -1,0 +1,124 @@
+"""Image Texture nodes behind a shader input → a description the exporter turns into the core's
+`Texture` and `TextureInput` (manylights.textures).
+
+Followed from the input back: an optional Separate Color (RGB: one channel), the Image Texture
+(Color or Alpha output; Flat projection), an optional Mapping (Point, Texture or Vector, its
+inputs unlinked), and the coordinates: a Texture Coordinate node's UV, Generated or Object
+output, a UV Map node, or nothing (the active render UV map, as Cycles does). Anything else
+returns None and the caller says what is not modelled.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+MISSING = (1.0, 0.0, 1.0)  # Cycles' colour for an image it cannot load (TEX_IMAGE_MISSING)
+
+
+def euler_matrix(rot) -> np.ndarray:
+    """Blender's XYZ Euler rotation as a matrix: R = Rz · Ry · Rx."""
+    x, y, z = (float(a) for a in rot)
+    cx, sx, cy, sy, cz, sz = math.cos(x), math.sin(x), math.cos(y), math.sin(y), math.cos(z), math.sin(z)
+    rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
+    ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+    rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
+    return rz @ ry @ rx
+
+
+def _source(socket):
+    """(link's from_socket, from_node) through reroutes, or (None, None)."""
+    while socket is not None and socket.is_linked:
+        link = socket.links[0]
+        if link.is_muted:
+            return None, None
+        node = link.from_node
+        if node.bl_idname == "NodeReroute":
+            socket = node.inputs[0]
+            continue
+        return link.from_socket, node
+    return None, None
+
+
+def mapping_affine(node, why) -> np.ndarray | None:
+    """A Mapping node as a (3, 4) affine map, or None (with `why(reason)`)."""
+    if node.vector_type not in {"POINT", "TEXTURE", "VECTOR"}:
+        why(f"a {node.vector_type.lower()} Mapping")
+        return None
+    if any(s.is_linked for s in node.inputs if s.identifier != "Vector"):
+        why("a Mapping with linked location, rotation or scale")
+        return None
+    sock = node.inputs.get("Location")
+    loc = np.array(sock.default_value[:3] if sock is not None else (0, 0, 0), np.float64)
+    rot = euler_matrix(node.inputs["Rotation"].default_value)
+    scale = np.array(node.inputs["Scale"].default_value[:3], np.float64)
+    a = np.zeros((3, 4))
+    if node.vector_type == "TEXTURE":  # the inverse: (Rᵀ (v − L)) / S, Blender's safe divide
+        inv = np.divide(1.0, scale, out=np.zeros(3), where=scale != 0)
+        a[:, :3] = inv[:, None] * rot.T
+        a[:, 3] = -a[:, :3] @ loc
+    else:
+        a[:, :3] = rot * scale[None, :]
+        a[:, 3] = loc if node.vector_type == "POINT" else 0
+    return a
+
+
+def coordinates(socket, why):
+    """(coordinate key, affine (3, 4)) for an Image Texture's Vector input, or None. Keys:
+    ("UV", name) ("" = the active render map), ("GENERATED",), ("OBJECT",)."""
+    affine = np.eye(3, 4)
+    out, node = _source(socket)
+    if node is not None and node.bl_idname == "ShaderNodeMapping":
+        affine = mapping_affine(node, why)
+        if affine is None:
+            return None
+        out, node = _source(node.inputs["Vector"])
+    if node is None:
+        return ("UV", ""), affine
+    if node.bl_idname == "ShaderNodeUVMap":
+        return ("UV", node.uv_map), affine
+    if node.bl_idname == "ShaderNodeTexCoord":
+        kind = out.identifier
+        if kind == "Object" and node.object is not None:
+            why(f"Object coordinates of another object ('{node.object.name}')")
+            return None
+        if kind in {"UV", "Generated", "Object"}:
+            return (("UV", "") if kind == "UV" else (kind.upper(),)), affine
+        why(f"{kind} coordinates")
+        return None
+    why(f"coordinates from '{node.name}' ({node.bl_idname})")
+    return None
+
+
+def texture_input(socket, scalar: bool, why):
+    """What drives `socket` when it is an image texture, as a dict: image (a bpy Image or None
+    when missing), output 'color'/'alpha', channel (-1 or 0–2), coords key, affine, extension,
+    interpolation. None (with `why(reason)`) when it is anything else."""
+    out, node = _source(socket)
+    channel = -1
+    if node is not None and node.bl_idname in {"ShaderNodeSeparateColor", "ShaderNodeSeparateRGB"}:
+        if not scalar:
+            why("a Separate Color into a colour input")
+            return None
+        if getattr(node, "mode", "RGB") != "RGB":
+            why(f"Separate Color in {node.mode} mode")
+            return None
+        channel = {"Red": 0, "Green": 1, "Blue": 2, "R": 0, "G": 1, "B": 2}[out.identifier]
+        out, node = _source(node.inputs[0])
+    if node is None or node.bl_idname != "ShaderNodeTexImage" or node.mute:
+        return None
+    output = "alpha" if out.identifier == "Alpha" else "color"
+    if output == "alpha" and channel >= 0:
+        return None
+    if node.projection != "FLAT":
+        why(f"'{node.name}': {node.projection.lower()} projection")
+        return None
+    coords = coordinates(node.inputs["Vector"], why)
+    if coords is None:
+        return None
+    interp = node.interpolation if node.interpolation in {"Linear", "Closest"} else "Linear"
+    if interp != node.interpolation:
+        why(f"'{node.name}': {node.interpolation} interpolation (read as Linear)")  # a note, not a refusal
+    return {"image": node.image, "node": node.name, "output": output, "channel": channel,
+            "coords": coords[0], "affine": coords[1], "extension": node.extension, "interpolation": interp,
+            "alpha_used": node.outputs["Alpha"].is_linked}

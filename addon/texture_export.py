@@ -1,0 +1,126 @@
+"""Blender images and texture coordinates → the core's `Texture`s, `TextureInput`s and
+`Scene.tex_coords` (manylights.textures).
+
+Each image is read once per (extension, interpolation) and kept as Blender stores it: 8-bit
+images as bytes (sRGB ones linearised after lookup, as Cycles does), float images as half
+floats where they fit. A missing image is Cycles' magenta, with a warning naming it.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from manylights.textures import LUMA, Texture
+
+from .shaders.textures import MISSING
+
+LINEAR_SPACES = {"Non-Color", "Linear", "Linear Rec.709", "Linear CIE-XYZ E", "Raw", "Utility - Raw"}
+HALF_MAX = 65504.0
+
+
+def image_texture(img, extension, interpolation, warn) -> Texture | None:
+    """The core's texture of a Blender image, or None when it has no pixels."""
+    w, h = img.size
+    if w == 0 or h == 0:
+        return None
+    if img.source not in {"FILE", "GENERATED"}:
+        warn(f"image '{img.name}': a {img.source.lower()} image is read at its current frame or first tile")
+    c = img.channels
+    buf = np.empty(w * h * c, np.float32)
+    img.pixels.foreach_get(buf)
+    px = buf.reshape(h, w, c)  # row 0 at the bottom, as the core keeps it
+    space = img.colorspace_settings.name
+    srgb = False
+    if img.is_float:
+        px = px.astype(np.float16) if np.all(np.abs(px) < HALF_MAX) else px
+    else:
+        srgb = space == "sRGB"
+        if not srgb and space not in LINEAR_SPACES:
+            warn(f"image '{img.name}': colour space '{space}' is not modelled; read as linear")
+        px = np.round(np.clip(px, 0, 1) * 255).astype(np.uint8)
+    if px.shape[2] == 4 and np.all(px[..., 3] == (255 if px.dtype == np.uint8 else 1)):
+        px = px[..., :3]  # opaque: no alpha to keep
+    elif px.shape[2] == 4 and associates_alpha(img):  # Cycles keeps colour times alpha, as stored
+        a = px[..., 3:].astype(np.float32) / (255 if px.dtype == np.uint8 else 1)
+        px = np.concatenate([np.floor(px[..., :3] * a + 1e-4).astype(px.dtype) if px.dtype == np.uint8
+                             else (px[..., :3] * a).astype(px.dtype), px[..., 3:]], axis=2)
+    ext = extension if extension in {"REPEAT", "EXTEND", "CLIP", "MIRROR"} else "REPEAT"
+    return Texture(px, srgb=srgb, extension=ext, interpolation=interpolation, name=img.name)
+
+
+def associates_alpha(img) -> bool:
+    """Whether Cycles premultiplies the image's colour by its alpha when it loads it: straight
+    or premultiplied colour images, not data (Non-Color) nor channel-packed ones. The Color
+    output then stays premultiplied unless the node's Alpha output is used."""
+    return (getattr(img, "alpha_mode", "STRAIGHT") not in {"CHANNEL_PACKED", "NONE"}
+            and not img.colorspace_settings.is_data)
+
+
+class TextureExport:
+    """Collects textures and coordinate kinds over one export."""
+
+    def __init__(self, warn):
+        self.warn = warn
+        self.textures: list[Texture] = []
+        self._index: dict = {}
+        self.keys: list[tuple] = []  # coordinate kinds, in the order of Scene.tex_coords
+
+    def _texture(self, spec, warn):
+        img = spec["image"]
+        if img is None:
+            return None
+        key = (img.name_full, spec["extension"], spec["interpolation"])
+        if key not in self._index:
+            tex = image_texture(img, spec["extension"], spec["interpolation"], warn)
+            self._index[key] = None if tex is None else len(self.textures)
+            if tex is not None:
+                self.textures.append(tex)
+        return self._index[key]
+
+    def bind(self, row: dict) -> dict:
+        """A converted material row with its textures resolved into the core's bindings; an
+        input whose image is missing becomes Cycles' magenta."""
+        row = dict(row)
+        bound = []
+        for spec in row.pop("textures", None) or []:
+            name = row.get("name", "?")
+            def w(text):
+                self.warn(f"material '{name}': {text}")
+            t = self._texture(spec, w)
+            if t is None:
+                img = spec["image"]
+                what = f"image '{img.name}' has no pixels (missing file?)" if img is not None else "has no image"
+                w(f"'{spec['node']}' {what}; rendered magenta, as Blender does")
+                if spec["target"] == "base_color":
+                    row["base_color"] = (1.0, 1.0, 1.0) if spec["output"] == "alpha" else MISSING
+                else:
+                    rgb = np.array(MISSING, np.float32)
+                    v = 1.0 if spec["output"] == "alpha" else float(
+                        rgb[spec["channel"]] if spec["channel"] >= 0 else rgb @ LUMA)
+                    row[spec["target"]] = v
+                continue
+            if spec["coords"] not in self.keys:
+                self.keys.append(spec["coords"])
+            unassociate = spec["alpha_used"] and associates_alpha(spec["image"])
+            bound.append({"target": spec["target"], "texture": t, "coords": self.keys.index(spec["coords"]),
+                          "affine": spec["affine"], "output": spec["output"], "channel": spec["channel"],
+                          "unassociate": unassociate})
+        row["textures"] = bound
+        row["_coord_keys"] = [self.keys[b["coords"]] for b in bound]
+        return row
+
+    def keys_of(self, rows) -> list[tuple]:
+        """The coordinate kinds the materials `rows` read."""
+        need = {k for r in rows for k in r.get("_coord_keys", ())}
+        return [k for k in self.keys if k in need]
+
+    def channels(self, per_object: list[dict], counts: list[int]) -> list[np.ndarray]:
+        """Scene.tex_coords: per kind, every object's corners (zeros where it reads none)."""
+        out = []
+        for key in self.keys:
+            parts = [co[key] if key in co else np.zeros((n, 3, 3), np.float32) for co, n in zip(per_object, counts)]
+            out.append(np.concatenate(parts) if parts else np.zeros((0, 3, 3), np.float32))
+        return out
+
+    @property
+    def nbytes(self) -> int:
+        return sum(t.nbytes for t in self.textures)

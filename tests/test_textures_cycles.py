@@ -1,0 +1,140 @@
+"""Image textures through the add-on against Cycles, per node and option.
+
+A 4 m plane with a UV map 0–1 fills an orthographic view (48² pixels); a sun straight above
+(direct light only) makes each pixel its material's response to the texture at the pixel's
+centre, which Cycles (pixel filter 0.01 px: the centre too) shows with no noise on a diffuse
+surface. The image is an 8×8 PNG of random colours on disk (or packed), so every texel, both
+interpolations, the extensions, the colour spaces and the alpha handling show up in the pixels.
+
+Measured (bpy 5.0.1): every case within 0.13% relative RMSE of Cycles (the worst: Mapping +
+Mirror). The tolerance, 0.5%, leaves room for float round-off and no more: rounding where
+Cycles truncates in its alpha association was 1.2–1.4% off, a missing association 190%.
+"""
+import math
+
+import numpy as np
+import pytest
+
+import blender_scenes as bs
+
+pytestmark = pytest.mark.blender
+
+TOL = 0.005
+SIZE = 48
+
+
+def textured_plane(bpy, tmp_path, wire, space="sRGB", pack=False, interpolation="Linear", extension="REPEAT",
+                   metal=False, alpha=False):
+    """The plane with a Principled material; `wire(tree, image_node, bsdf)` links the texture."""
+    scene = bpy.context.scene
+    bs.black_world()
+    scene.render.resolution_x = scene.render.resolution_y = SIZE
+    scene.render.resolution_percentage = 100
+    rng = np.random.default_rng(7)
+    img = bpy.data.images.new("Random", 8, 8, alpha=True)
+    px = np.concatenate([rng.uniform(0.05, 1, (8, 8, 3)), rng.uniform(0.2, 1, (8, 8, 1)) if alpha else np.ones((8, 8, 1))],
+                        axis=2)
+    img.pixels.foreach_set(px.astype(np.float32).ravel())
+    path = str(tmp_path / "random.png")
+    img.filepath_raw, img.file_format = path, "PNG"
+    img.save()
+    img = bpy.data.images.load(path)
+    img.colorspace_settings.name = space
+    if pack:
+        img.pack()
+    mat = bpy.data.materials.new("Textured")
+    if mat.node_tree is None:  # Blender < 5 makes node trees on request
+        mat.use_nodes = True
+    tree = mat.node_tree
+    bsdf = tree.nodes["Principled BSDF"]
+    bsdf.inputs["Metallic"].default_value = 1.0 if metal else 0.0
+    bsdf.inputs["Specular IOR Level"].default_value = 0.0  # a plain diffuse unless metal
+    tex = tree.nodes.new("ShaderNodeTexImage")
+    tex.image, tex.interpolation, tex.extension = img, interpolation, extension
+    wire(tree, tex, bsdf)
+    ob = bs.mesh("Plane", [(-2, -2, 0), (2, -2, 0), (2, 2, 0), (-2, 2, 0)], [(0, 1, 2, 3)], mat)
+    uv = ob.data.uv_layers.new(name="UVMap")
+    uv.uv.foreach_set("vector", np.array([(0, 0), (1, 0), (1, 1), (0, 1)], np.float32).ravel())
+    cam = bs.camera((0.011, 0.004, 5), (0, 0, 0))  # no pixel centre on the diagonal: Cycles misses some
+    cam.data.type, cam.data.ortho_scale = "ORTHO", 4.0
+    if metal:  # a sun 30° off the view: the lobe's shape matters, not only its albedo
+        bs.light("SUN", rotation_deg=(30, 0, 0), energy=3.0, angle=0.0)
+    else:
+        bs.light("SUN", rotation_deg=(0, 0, 0), energy=3.0, angle=0.0)
+    return scene
+
+
+def check(scene):
+    ours = bs.render_manylights(scene, method="brute", lights=16)["Combined"]
+    a, _ = bs.cycles_reference.render_cycles(scene, 4, 0, 0)
+    lum = lambda im: im[..., :3].astype(np.float64).mean(-1)  # noqa: E731
+    x, ref = lum(ours), lum(a)
+    assert ref.mean() > 0.05, "the reference is dark: the scene is not set up"
+    return float(np.sqrt(np.mean((x - ref) ** 2)) / ref.mean()), ours, a
+
+
+def base_colour(tree, tex, bsdf):
+    tree.links.new(tex.outputs["Color"], bsdf.inputs["Base Color"])
+
+
+def mapped(kind, coords="UV", scale=(2.0, 1.5, 1.0), rot=30.0, loc=(0.1, -0.2, 0.0)):
+    def wire(tree, tex, bsdf):
+        tc = tree.nodes.new("ShaderNodeTexCoord")
+        m = tree.nodes.new("ShaderNodeMapping")
+        m.vector_type = kind
+        m.inputs["Scale"].default_value = scale
+        m.inputs["Rotation"].default_value = (0, 0, math.radians(rot))
+        if "Location" in m.inputs:
+            m.inputs["Location"].default_value = loc
+        tree.links.new(tc.outputs[coords], m.inputs["Vector"])
+        tree.links.new(m.outputs["Vector"], tex.inputs["Vector"])
+        base_colour(tree, tex, bsdf)
+    return wire
+
+
+CASES = {
+    "srgb_linear_repeat": dict(wire=base_colour),
+    "packed_noncolor_closest": dict(wire=base_colour, space="Non-Color", pack=True, interpolation="Closest"),
+    "mapping_point_mirror": dict(wire=mapped("POINT"), extension="MIRROR"),
+    "mapping_texture_extend": dict(wire=mapped("TEXTURE"), extension="EXTEND"),
+    "generated_clip": dict(wire=mapped("POINT", "Generated", (1.4, 1.4, 1.0), 0.0, (-0.2, -0.2, 0)),
+                           extension="CLIP"),
+    "object_vector": dict(wire=mapped("VECTOR", "Object", (0.3, 0.3, 1.0), 10.0)),
+    "straight_alpha_colour": dict(wire=base_colour, alpha=True),  # premultiplied: Alpha unused
+    "unassociated_colour": dict(wire=lambda t, x, b: (base_colour(t, x, b), t.links.new(
+        x.outputs["Alpha"], b.inputs["Roughness"])), alpha=True),  # used, to no effect
+    "alpha_to_colour": dict(wire=lambda t, x, b: t.links.new(x.outputs["Alpha"], b.inputs["Base Color"]),
+                            alpha=True),
+}
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_base_colour_texture_matches_cycles(bpy, tmp_path, case):
+    err, _, _ = check(textured_plane(bpy, tmp_path, **CASES[case]))
+    assert err < TOL, f"{case}: relative RMSE {err:.2%}"
+
+
+def test_roughness_and_metallic_maps_match_cycles(bpy, tmp_path):
+    """Metal with its roughness from the texture's green channel (Separate Color) and its
+    metallic from the colour's luminance (Color → Float), base colour from the colour."""
+    def wire(tree, tex, bsdf):
+        sep = tree.nodes.new("ShaderNodeSeparateColor")
+        tree.links.new(tex.outputs["Color"], sep.inputs["Color"])
+        tree.links.new(sep.outputs["Green"], bsdf.inputs["Roughness"])
+        tree.links.new(tex.outputs["Color"], bsdf.inputs["Metallic"])
+        base_colour(tree, tex, bsdf)
+    err, _, _ = check(textured_plane(bpy, tmp_path, wire, space="Non-Color", metal=True))
+    assert err < TOL, f"relative RMSE {err:.2%}"
+
+
+def test_missing_image_is_magenta_with_a_warning(bpy, tmp_path):
+    scene = textured_plane(bpy, tmp_path, base_colour)
+    img = bpy.data.images["random.png"]
+    img.filepath = str(tmp_path / "gone.png")
+    img.reload()
+    import manylights_addon.export as ex
+    out = ex.export(bpy.context.evaluated_depsgraph_get())
+    assert any("random.png" in w and "magenta" in w for w in out.warnings), out.warnings
+    assert np.allclose(out.materials.base_color[0], (1, 0, 1)) and not out.materials.inputs
+    err, _, _ = check(scene)
+    assert err < TOL, f"relative RMSE {err:.2%}"
