@@ -140,12 +140,38 @@ def _mesh_arrays(ob, coord_keys=(), warn=None):
         ob.to_mesh_clear()
 
 
+def _tangents(ob, mesh, name, tl, warn) -> np.ndarray:
+    """MikkTSpace tangents (T, 3, 4) of a UV map (its name, else the active render map) at each
+    triangle corner, object space, with the bitangent sign; zeros (the normal map then leaves
+    the normal as it is) where Blender cannot make them."""
+    out = np.zeros((len(tl) // 3, 3, 4), np.float32)
+    if not name:
+        name = next((u.name for u in mesh.uv_layers if u.active_render), "")
+    if not name or mesh.uv_layers.get(name) is None:
+        warn(f"object '{ob.name}' has no UV map {name!r} for its normal map's tangents; the map is not applied")
+        return out
+    try:
+        mesh.calc_tangents(uvmap=name)
+    except RuntimeError as e:  # e.g. n-gons in older Blenders
+        warn(f"object '{ob.name}': Blender made no tangents for its normal map ({e}); the map is not applied")
+        return out
+    t = np.empty(len(mesh.loops) * 3, np.float32)
+    mesh.loops.foreach_get("tangent", t)
+    sign = np.empty(len(mesh.loops), np.float32)
+    mesh.loops.foreach_get("bitangent_sign", sign)
+    out[..., :3] = t.reshape(-1, 3)[tl].reshape(-1, 3, 3)
+    out[..., 3] = sign[tl].reshape(-1, 3)
+    return out
+
+
 def _corner_coordinates(ob, mesh, key, v, tl, warn) -> np.ndarray:
     """Texture coordinates (T, 3, 3) at each triangle corner, as Cycles derives them: a UV map
     (z = 0; the named one, else the active render map), Generated ((co − L)/2S + ½ over the
     texture space L ± S) or Object (object space)."""
     if key[0] == "OBJECT":
         return v.astype(np.float32)
+    if key[0] == "TANGENT":
+        return _tangents(ob, mesh, key[1], tl, warn)
     if key[0] == "GENERATED":
         loc = np.array(mesh.texspace_location[:3], np.float64)
         size = np.array(mesh.texspace_size[:3], np.float64)
@@ -411,8 +437,12 @@ def export(depsgraph) -> manylights.Scene:
         norms.append((n.astype(np.float64) @ nm.T).astype(np.float32))
         mats.append(lut[np.clip(slot, 0, len(lut) - 1)])
         terms.append(np.full(len(v), _terminator_offset(ob, warn), np.float32))
+        for key in co:
+            if key[0] == "TANGENT":  # a direction: turns with the object
+                co[key][..., :3] = co[key][..., :3].astype(np.float64) @ m[:3, :3].T
         coords.append(co)
-    channels = textures.channels(coords, [len(x) for x in verts])
+    tex_coords, tangents = textures.channels(coords, [len(x) for x in verts])
+    channels = tex_coords + tangents
     if verts:
         v, n, mt, tm, *channels, _dropped = clean_geometry(np.concatenate(verts), np.concatenate(norms),
                                                            np.concatenate(mats), np.concatenate(terms), *channels)
@@ -420,7 +450,7 @@ def export(depsgraph) -> manylights.Scene:
         v, n, mt = np.zeros((0, 3, 3), np.float32), np.zeros((0, 3, 3), np.float32), np.zeros(0, np.int32)
         tm = np.zeros(0, np.float32)
     out.vertices, out.normals, out.material, out.terminator = v, n, mt, tm
-    out.tex_coords = list(channels)
+    out.tex_coords, out.tangents = list(channels[:len(tex_coords)]), list(channels[len(tex_coords):])
     out.materials = manylights.Materials.make(materials, textures=textures.textures)
     _light_path_warnings(scene, out.materials, warn)
     out.world = export_world(scene, warn, camera, (width, height))

@@ -63,6 +63,7 @@ class TextureExport:
         self.textures: list[Texture] = []
         self._index: dict = {}
         self.keys: list[tuple] = []  # coordinate kinds, in the order of Scene.tex_coords
+        self.tangent_keys: list[tuple] = []  # ("TANGENT", UV map), in the order of Scene.tangents
 
     def _texture(self, spec, warn):
         img = spec["image"]
@@ -101,25 +102,34 @@ class TextureExport:
             if spec["coords"] not in self.keys:
                 self.keys.append(spec["coords"])
             unassociate = spec["alpha_used"] and associates_alpha(spec["image"])
-            bound.append({"target": spec["target"], "texture": t, "coords": self.keys.index(spec["coords"]),
-                          "affine": spec["affine"], "output": spec["output"], "channel": spec["channel"],
-                          "unassociate": unassociate})
+            b = {"target": spec["target"], "texture": t, "coords": self.keys.index(spec["coords"]),
+                 "affine": spec["affine"], "output": spec["output"], "channel": spec["channel"],
+                 "unassociate": unassociate}
+            if spec["target"] == "normal":
+                if spec["tangent_key"] not in self.tangent_keys:
+                    self.tangent_keys.append(spec["tangent_key"])
+                b.update(strength=spec["strength"], space=spec["space"],
+                         tangents=self.tangent_keys.index(spec["tangent_key"]))
+            bound.append(b)
         row["textures"] = bound
         row["_coord_keys"] = [self.keys[b["coords"]] for b in bound]
+        row["_coord_keys"] += [self.tangent_keys[b["tangents"]] for b in bound
+                               if b["target"] == "normal" and b["space"] == "TANGENT"]
         return row
 
     def keys_of(self, rows) -> list[tuple]:
-        """The coordinate kinds the materials `rows` read."""
+        """The coordinate kinds (and tangents) the materials `rows` read."""
         need = {k for r in rows for k in r.get("_coord_keys", ())}
-        return [k for k in self.keys if k in need]
+        return [k for k in self.keys + self.tangent_keys if k in need]
 
-    def channels(self, per_object: list[dict], counts: list[int]) -> list[np.ndarray]:
-        """Scene.tex_coords: per kind, every object's corners (zeros where it reads none)."""
-        out = []
-        for key in self.keys:
-            parts = [co[key] if key in co else np.zeros((n, 3, 3), np.float32) for co, n in zip(per_object, counts)]
-            out.append(np.concatenate(parts) if parts else np.zeros((0, 3, 3), np.float32))
-        return out
+    def channels(self, per_object: list[dict], counts: list[int]) -> tuple[list, list]:
+        """(Scene.tex_coords, Scene.tangents): per kind, every object's corners (zeros where
+        it reads none)."""
+        def stack(key, width):
+            parts = [co[key] if key in co else np.zeros((n, 3, width), np.float32)
+                     for co, n in zip(per_object, counts)]
+            return np.concatenate(parts) if parts else np.zeros((0, 3, width), np.float32)
+        return [stack(k, 3) for k in self.keys], [stack(k, 4) for k in self.tangent_keys]
 
     @property
     def nbytes(self) -> int:

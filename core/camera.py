@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import terminator
+from . import normal_map, terminator
 from .scene import Camera
 
 
@@ -117,9 +117,12 @@ def shade_hits(scene, prim, u, v, origins, directions, dist) -> tuple[np.ndarray
     Ng = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     Ng /= np.maximum(np.linalg.norm(Ng, axis=1, keepdims=True), 1e-30)
     nrm = scene.normals[t].astype(np.float64)
-    N = (1 - bu - bv) * nrm[:, 0] + bu * nrm[:, 1] + bv * nrm[:, 2]
-    ln = np.linalg.norm(N, axis=1, keepdims=True)
-    N = np.where(ln > 1e-12, N / np.maximum(ln, 1e-30), Ng)  # Cycles: a zero normal is Ng
+    Ns = (1 - bu - bv) * nrm[:, 0] + bu * nrm[:, 1] + bv * nrm[:, 2]
+    ln = np.linalg.norm(Ns, axis=1, keepdims=True)
+    N = np.where(ln > 1e-12, Ns / np.maximum(ln, 1e-30), Ng)  # Cycles: a zero normal is Ng
+    material = scene.material[t]
+    if scene.tangents or scene.materials.inputs:
+        N = normal_map.bend(scene, material, t, np.concatenate([bu, bv], 1), N, Ns)
     wo = -directions[idx].astype(np.float64)
     # Surfaces are two-sided, as in Cycles: a back face flips both normals, so the shading
     # normal keeps its side of the face (a custom normal may point into it).
@@ -137,7 +140,7 @@ def shade_hits(scene, prim, u, v, origins, directions, dist) -> tuple[np.ndarray
         lift_back[s] = terminator.lift(*args, -Ng[s])
     pts = ShadingPoints(
         P=P.astype(np.float32), Ng=Ng.astype(np.float32), N=N.astype(np.float32), wo=wo.astype(np.float32),
-        material=scene.material[t].astype(np.int32), pixel=idx.astype(np.int64),
+        material=material.astype(np.int32), pixel=idx.astype(np.int64),
         weight=np.ones(len(idx), np.float32), lift=lift, lift_back=lift_back,
         cutoff=np.where(smooth, cutoff, 0).astype(np.float32), prim=t.astype(np.int32),
         bary=np.stack([u[idx], v[idx]], 1).astype(np.float32))

@@ -228,6 +228,9 @@ class Scene:
     # Texture coordinates per triangle corner, (T, 3, 3) float32 each (a UV map has z = 0):
     # what the materials' TextureInput.coords index
     tex_coords: list = field(default_factory=list)
+    # MikkTSpace tangents per corner, (T, 3, 4) float32 each: world xyz and the bitangent sign
+    # (what a Normal Map's TextureInput.tangents indexes)
+    tangents: list = field(default_factory=list)
 
     def __post_init__(self):
         self.vertices = np.ascontiguousarray(self.vertices, np.float32).reshape(-1, 3, 3)
@@ -238,6 +241,7 @@ class Scene:
         if self.terminator is not None:
             self.terminator = np.ascontiguousarray(self.terminator, np.float32).reshape(-1)
         self.tex_coords = [np.ascontiguousarray(c, np.float32).reshape(-1, 3, 3) for c in self.tex_coords]
+        self.tangents = [np.ascontiguousarray(c, np.float32).reshape(-1, 3, 4) for c in self.tangents]
 
     def terminator_offsets(self) -> np.ndarray:
         """(T,) per-triangle geometry offsets; Blender's default, 0.1, where none were given

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 LUMA = np.array([0.2126, 0.7152, 0.0722], np.float32)  # Blender's default scene-linear luminance
-TARGETS = ("base_color", "roughness", "metallic")  # the inputs a texture can drive
+TARGETS = ("base_color", "roughness", "metallic", "normal")  # the inputs a texture can drive
 EXTENSIONS = ("REPEAT", "EXTEND", "CLIP", "MIRROR")
 INTERPOLATIONS = ("Linear", "Closest")
 
@@ -156,6 +156,11 @@ class TextureInput:
     output: str = "color"  # 'color' or 'alpha'
     channel: int = -1  # for a number: -1 the luminance, 0–2 a channel (Separate Color)
     unassociate: bool = False  # colour divided by alpha after lookup (see Texture.rgba)
+    # target "normal" (a Normal Map node, normal_map.py): its strength, its space (TANGENT or
+    # WORLD) and, in tangent space, the index into Scene.tangents of its UV map's tangents
+    strength: float = 1.0
+    space: str = "TANGENT"
+    tangents: int = 0
 
     def __post_init__(self):
         if self.target not in TARGETS:
@@ -182,6 +187,8 @@ def evaluate(inputs, textures, coords, mat, prim, bary, base, metallic, roughnes
     (K,) with each bound input replaced where its material is the point's. Copies."""
     base, metallic, roughness = base.copy(), metallic.copy(), roughness.copy()
     for b in inputs:  # a loop over the scene's texture bindings, vectorised over the points
+        if b.target == "normal":  # applied where the points are made (normal_map.py)
+            continue
         at = np.nonzero(mat == b.material)[0]
         if not len(at):
             continue

@@ -143,6 +143,27 @@ def test_vpl_bounce_takes_the_texture_colour():
 
 def test_texture_input_checks_its_target():
     with pytest.raises(ValueError):
-        TextureInput(material=0, target="normal", texture=0)
+        TextureInput(material=0, target="bump", texture=0)
     with pytest.raises(ValueError):
         Texture(np.zeros((2, 2, 5)))
+
+
+@pytest.mark.parametrize("space, strength", [("TANGENT", 1.0), ("WORLD", 1.0), ("TANGENT", 0.0)])
+def test_normal_map_tilts_the_shading_normal(space, strength):
+    """A one-texel normal map tilting the normal 40° towards the tangent (+y here: the UVs are
+    turned) on a plane under a sun straight above: irradiance π cos 40°, so each pixel is
+    albedo · cos 40° in tangent space; in world space the same colour is the world direction
+    (40° towards +x: the same cosine); strength 0 leaves the plane flat."""
+    sc = checker_scene()
+    t = np.radians(40)
+    n = np.array([np.sin(t), 0, np.cos(t)])
+    tex = Texture(((n + 1) / 2).reshape(1, 1, 3).astype(np.float32))
+    sc.materials = ml.Materials.make([{"base_color": (0.5, 0.5, 0.5), "textures": [
+        {"target": "normal", "texture": 0, "space": space, "strength": strength}]}], textures=[tex])
+    tan = np.zeros((len(sc.vertices), 3, 4), np.float32)
+    tan[..., 1], tan[..., 3] = 1.0, 1.0  # T = +y, sign +1: B = N × T = −x
+    sc.tangents = [tan]
+    sc.__post_init__()
+    f = render(sc, Settings(method="brute", threads=1, processes=False))
+    want = 0.5 * (np.cos(t) if strength else 1.0)
+    assert np.allclose(f.rgb, want, rtol=1e-4)

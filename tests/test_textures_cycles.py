@@ -24,7 +24,7 @@ SIZE = 48
 
 
 def textured_plane(bpy, tmp_path, wire, space="sRGB", pack=False, interpolation="Linear", extension="REPEAT",
-                   metal=False, alpha=False):
+                   metal=False, alpha=False, pixels=None, sun=None, uv_turn=False):
     """The plane with a Principled material; `wire(tree, image_node, bsdf)` links the texture."""
     scene = bpy.context.scene
     bs.black_world()
@@ -34,7 +34,7 @@ def textured_plane(bpy, tmp_path, wire, space="sRGB", pack=False, interpolation=
     img = bpy.data.images.new("Random", 8, 8, alpha=True)
     px = np.concatenate([rng.uniform(0.05, 1, (8, 8, 3)), rng.uniform(0.2, 1, (8, 8, 1)) if alpha else np.ones((8, 8, 1))],
                         axis=2)
-    img.pixels.foreach_set(px.astype(np.float32).ravel())
+    img.pixels.foreach_set((px if pixels is None else pixels).astype(np.float32).ravel())
     path = str(tmp_path / "random.png")
     img.filepath_raw, img.file_format = path, "PNG"
     img.save()
@@ -54,10 +54,15 @@ def textured_plane(bpy, tmp_path, wire, space="sRGB", pack=False, interpolation=
     wire(tree, tex, bsdf)
     ob = bs.mesh("Plane", [(-2, -2, 0), (2, -2, 0), (2, 2, 0), (-2, 2, 0)], [(0, 1, 2, 3)], mat)
     uv = ob.data.uv_layers.new(name="UVMap")
-    uv.uv.foreach_set("vector", np.array([(0, 0), (1, 0), (1, 1), (0, 1)], np.float32).ravel())
+    corners = [(0, 0), (1, 0), (1, 1), (0, 1)]
+    if uv_turn:  # the image turned a quarter on the plane: tangents along y
+        corners = corners[1:] + corners[:1]
+    uv.uv.foreach_set("vector", np.array(corners, np.float32).ravel())
     cam = bs.camera((0.011, 0.004, 5), (0, 0, 0))  # no pixel centre on the diagonal: Cycles misses some
     cam.data.type, cam.data.ortho_scale = "ORTHO", 4.0
-    if metal:  # a sun 30° off the view: the lobe's shape matters, not only its albedo
+    if sun is not None:
+        bs.light("SUN", rotation_deg=sun, energy=3.0, angle=0.0)
+    elif metal:  # a sun 30° off the view: the lobe's shape matters, not only its albedo
         bs.light("SUN", rotation_deg=(30, 0, 0), energy=3.0, angle=0.0)
     else:
         bs.light("SUN", rotation_deg=(0, 0, 0), energy=3.0, angle=0.0)
@@ -137,4 +142,36 @@ def test_missing_image_is_magenta_with_a_warning(bpy, tmp_path):
     assert any("random.png" in w and "magenta" in w for w in out.warnings), out.warnings
     assert np.allclose(out.materials.base_color[0], (1, 0, 1)) and not out.materials.inputs
     err, _, _ = check(scene)
+    assert err < TOL, f"relative RMSE {err:.2%}"
+
+
+def normal_pixels():
+    """An 8×8 normal map: each texel's normal tilted up to 35° in a random direction."""
+    rng = np.random.default_rng(11)
+    t = np.radians(rng.uniform(0, 35, (8, 8)))
+    p = rng.uniform(0, 2 * np.pi, (8, 8))
+    n = np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], -1)
+    return np.concatenate([(n + 1) / 2, np.ones((8, 8, 1))], axis=2)
+
+
+def normal_mapped(space, strength):
+    def wire(tree, tex, bsdf):
+        nm = tree.nodes.new("ShaderNodeNormalMap")
+        nm.space = space
+        nm.inputs["Strength"].default_value = strength
+        tree.links.new(tex.outputs["Color"], nm.inputs["Color"])
+        tree.links.new(nm.outputs["Normal"], bsdf.inputs["Normal"])
+    return wire
+
+
+@pytest.mark.parametrize("space, strength, turn", [("TANGENT", 1.0, False), ("TANGENT", 0.6, True),
+                                                    ("WORLD", 1.0, False)])
+def test_normal_map_matches_cycles(bpy, tmp_path, space, strength, turn):
+    """A grey diffuse plane whose normals a normal map tilts, under a sun 40° from overhead:
+    each texel's tilt shows as its shade. Turning the UVs turns the tangents (B = sign N × T).
+    Measured: within 0.18% of Cycles, where the shades spread 8–12% about their mean (the
+    plane without its map would be that far off)."""
+    scene = textured_plane(bpy, tmp_path, normal_mapped(space, strength), space="Non-Color",
+                           pixels=normal_pixels(), sun=(40, 0, 25), uv_turn=turn)
+    err, ours, a = check(scene)
     assert err < TOL, f"relative RMSE {err:.2%}"

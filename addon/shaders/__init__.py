@@ -47,6 +47,20 @@ def input_value(node, name, warn, default=None, target=None, found=None):
         return float(value)
 
 
+def normal_value(node, warn, found, name="Normal"):
+    """A shader's Normal input: a Normal Map of an image texture is appended to `found`;
+    anything else linked is not modelled (the surface keeps its own normals)."""
+    sock = node.inputs.get(name)
+    if sock is None or not sock.is_linked:
+        return
+    reasons = []
+    spec = textures.normal_input(sock, reasons.append)
+    if spec is None:
+        warn(f"'{node.name}': the Normal input is not modelled ({'; '.join(reasons)}); its own normals are used")
+    else:
+        found.append(spec)
+
+
 def _follow(socket):
     """The node feeding a socket, through reroutes."""
     while socket is not None and socket.is_linked:

@@ -1,5 +1,5 @@
 """Diffuse BSDF → Lambert."""
-from . import converter, input_value
+from . import converter, input_value, normal_value
 
 
 @converter("ShaderNodeBsdfDiffuse")
@@ -7,9 +7,8 @@ def convert(node, warn):
     rough = input_value(node, "Roughness", warn, 0.0)
     if rough and rough > 0:
         warn(f"'{node.name}': Oren–Nayar roughness {rough:g} is not modelled; rendered as Lambert")
-    if node.inputs.get("Normal") is not None and node.inputs["Normal"].is_linked:
-        warn(f"'{node.name}': the Normal input (bump or normal map) is not modelled")
-    found = []  # an image texture behind the colour (textures.py)
+    found = []  # image textures behind the colour and the normal (textures.py)
+    normal_value(node, warn, found)
     color = input_value(node, "Color", warn, (0.8, 0.8, 0.8, 1.0), "base_color", found)
     return {"base_color": tuple(color[:3]), "metallic": 0.0, "specular": 0.0, "roughness": 1.0,
             "textures": found}

@@ -6,7 +6,7 @@ The dielectric layer's reflectance at normal incidence is F0 = ((IOR − 1)/(IOR
 back from F0, as Cycles does); Specular Tint colours the dielectric's F0 and the metal's F82 edge;
 the node's distribution chooses Multiscatter GGX (energy compensation) or GGX.
 """
-from . import converter, input_value
+from . import converter, input_value, normal_value
 
 # Inputs whose effect is not modelled, with the value at which they do nothing.
 _UNMODELLED = {"Subsurface Weight": 0.0, "Transmission Weight": 0.0, "Coat Weight": 0.0,
@@ -31,8 +31,7 @@ def convert(node, warn):
         sock = node.inputs.get(name)
         if sock is not None and (sock.is_linked or abs(float(sock.default_value) - neutral) > 1e-6):
             warn(f"'{node.name}': '{name}' is not modelled")
-    if node.inputs.get("Normal") is not None and node.inputs["Normal"].is_linked:
-        warn(f"'{node.name}': the Normal input (bump or normal map) is not modelled")
+    normal_value(node, warn, found)
     distribution = getattr(node, "distribution", "MULTI_GGX")
     if distribution not in {"GGX", "MULTI_GGX"}:
         warn(f"'{node.name}': distribution '{distribution}' is not modelled; using Multiscatter GGX")

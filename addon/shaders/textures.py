@@ -122,3 +122,30 @@ def texture_input(socket, scalar: bool, why):
     return {"image": node.image, "node": node.name, "output": output, "channel": channel,
             "coords": coords[0], "affine": coords[1], "extension": node.extension, "interpolation": interp,
             "alpha_used": node.outputs["Alpha"].is_linked}
+
+
+def normal_input(socket, why):
+    """A Normal Map node (tangent or world space, its Color an image texture) behind a shader's
+    Normal input, as texture_input's dict with target 'normal', strength, space and the UV map
+    key of its tangents; None (with `why(reason)`) for anything else."""
+    out, node = _source(socket)
+    if node is None:
+        return None
+    if node.bl_idname == "ShaderNodeBump":
+        why("a Bump node")
+        return None
+    if node.bl_idname != "ShaderNodeNormalMap":
+        why(f"'{node.name}' ({node.bl_idname}) into a Normal input")
+        return None
+    if node.space not in {"TANGENT", "WORLD"}:
+        why(f"'{node.name}': a normal map in {node.space.lower().replace('_', ' ')} space")
+        return None
+    if node.inputs["Strength"].is_linked:
+        why(f"'{node.name}': a linked Strength")
+        return None
+    spec = texture_input(node.inputs["Color"], False, why)
+    if spec is None:
+        why(f"'{node.name}': a Color that is not an image texture")
+        return None
+    return dict(spec, target="normal", strength=float(node.inputs["Strength"].default_value), space=node.space,
+                tangent_key=("TANGENT", node.uv_map))

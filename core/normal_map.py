@@ -1,0 +1,50 @@
+"""Cycles' Normal Map node at shading points: the shading normal bent by a texture.
+
+Tangent space (Cycles' `svm_node_normal_map`): the colour c becomes n = 2c − 1 and the new
+normal is normalize(n_x T + n_y B + n_z N) with N the interpolated (unnormalised) smooth
+normal, T the interpolated MikkTSpace tangent of the node's UV map and B = sign · N × T; world
+space takes n itself. Strength s ≠ 1 mixes: normalize(N + (N' − N) s). Cycles builds the frame
+in object space and transforms the result; here T and N are already in world space, which is
+the same for rotations and uniform scales (non-uniform scales bend the result slightly).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .textures import interpolate
+
+
+def bend(scene, mat, prim, bary, N, Ns):
+    """Shading normals (K, 3) for points of materials `mat` on triangles `prim` at `bary`:
+    `N` (unit, front-face side, float64) where no Normal Map applies, the mapped normal where
+    one does; Ns (K, 3) is the unnormalised interpolated smooth normal."""
+    inputs = [b for b in scene.materials.inputs if b.target == "normal"]
+    if not inputs:
+        return N
+    N = N.copy()
+    for b in inputs:  # a loop over the scene's normal maps, vectorised over the points
+        at = np.nonzero(mat == b.material)[0]
+        if not len(at):
+            continue
+        co = interpolate(scene.tex_coords[b.coords], prim[at], bary[at])
+        c = scene.materials.textures[b.texture].sample(b.image_xy(co), b.unassociate)[:, :3].astype(np.float64)
+        n = 2 * c - 1
+        base = N[at]
+        if b.space == "TANGENT":
+            tan = scene.tangents[b.tangents][prim[at]].astype(np.float64)  # (k, 3, 4)
+            u, v = bary[at, 0:1].astype(np.float64), bary[at, 1:2].astype(np.float64)
+            t4 = (1 - u - v) * tan[:, 0] + u * tan[:, 1] + v * tan[:, 2]
+            T, sign = t4[:, :3], t4[:, 3:4]
+            nrm = Ns[at]
+            B = sign * np.cross(nrm, T)
+            new = n[:, 0:1] * T + n[:, 1:2] * B + n[:, 2:3] * nrm
+        else:
+            new = n
+        ln = np.linalg.norm(new, axis=1, keepdims=True)
+        new = np.where(ln > 1e-12, new / np.maximum(ln, 1e-30), base)
+        if b.strength != 1:
+            mixed = base + (new - base) * max(b.strength, 0.0)
+            lm = np.linalg.norm(mixed, axis=1, keepdims=True)
+            new = np.where(lm > 1e-12, mixed / np.maximum(lm, 1e-30), base)
+        N[at] = new
+    return N
