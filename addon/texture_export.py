@@ -105,6 +105,8 @@ class TextureExport:
             b = {"target": spec["target"], "texture": t, "coords": self.keys.index(spec["coords"]),
                  "affine": spec["affine"], "output": spec["output"], "channel": spec["channel"],
                  "unassociate": unassociate}
+            if spec["target"] == "alpha":
+                self._check_cutout(self.textures[t], b, w)
             if spec["target"] == "normal":
                 if spec["tangent_key"] not in self.tangent_keys:
                     self.tangent_keys.append(spec["tangent_key"])
@@ -116,6 +118,20 @@ class TextureExport:
         row["_coord_keys"] += [self.tangent_keys[b["tangents"]] for b in bound
                                if b["target"] == "normal" and b["space"] == "TANGENT"]
         return row
+
+    @staticmethod
+    def _check_cutout(tex, b, warn):
+        """Warn when an alpha texture holds much fractional alpha, which cut-outs round."""
+        from manylights.textures import scalar
+        flat = tex.pixels.reshape(-1, tex.pixels.shape[2])[::max(1, tex.pixels.size // 4_000_000)]
+        vals = flat.astype(np.float32) * (np.float32(1 / 255) if flat.dtype == np.uint8 else 1)
+        if vals.shape[1] in (1, 3):
+            vals = np.concatenate([vals, np.ones((len(vals), 1), np.float32)], axis=1)
+        a = scalar(tex.rgba(vals), b["output"], b["channel"])
+        share = float(np.mean((a > 0.05) & (a < 0.95)))
+        if share > 0.02:
+            warn(f"alpha of '{tex.name}' is between 0 and 1 on {100 * share:.0f}% of its texels; "
+                 f"Many Lights renders alpha as a cut-out (transparent below 0.5), Cycles blends it")
 
     def keys_of(self, rows) -> list[tuple]:
         """The coordinate kinds (and tangents) the materials `rows` read."""

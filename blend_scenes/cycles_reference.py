@@ -52,7 +52,7 @@ def configure(scene, samples: int, seed: int, bounces: int, threads: int = 0, gl
     c.glossy_bounces = glossy
     c.transmission_bounces = 0
     c.volume_bounces = 0
-    c.transparent_max_bounces = 0
+    c.transparent_max_bounces = 8  # Cycles' default: alpha cut-outs let rays through
     c.sample_clamp_direct = 0.0
     c.sample_clamp_indirect = 0.0
     c.blur_glossy = 0.0
@@ -63,7 +63,7 @@ def configure(scene, samples: int, seed: int, bounces: int, threads: int = 0, gl
         scene.render.threads = threads
     return {"engine": "CYCLES", "device": "CPU", "samples": samples, "seed": seed, "adaptive_sampling": False,
             "denoising": False, "pixel_filter": "GAUSSIAN", "filter_width": 0.01,
-            "max_bounces": bounces + glossy,
+            "max_bounces": bounces + glossy, "transparent_max_bounces": 8,
             "diffuse_bounces": bounces, "glossy_bounces": glossy, "clamp_direct": 0, "clamp_indirect": 0,
             "blender": bpy.app.version_string}
 

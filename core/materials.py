@@ -250,7 +250,7 @@ class MaterialTable:
         self.inputs = list(getattr(materials, "inputs", None) or [])
         self.coords = list(coords or [])
         self.textured = np.zeros(len(base), bool)
-        self.textured[[b.material for b in self.inputs if b.target != "normal"]] = True
+        self.textured[[b.material for b in self.inputs if b.target not in ("normal", "alpha")]] = True
         # Per material, what any of its points may be: textured inputs span their textures' ranges
         m_lo, m_hi, r_lo, r_hi = m.copy(), m.copy(), self.roughness.copy(), self.roughness.copy()
         for b in self.inputs:

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field, asdict, replace
 
 import numpy as np
 
-from . import auto, brute, diagnose, glossy, lightcuts, memory, mrcs, pixel_filter, sampling, vpl, workers
+from . import auto, brute, cutout, diagnose, glossy, lightcuts, memory, mrcs, pixel_filter, sampling, vpl, workers
 from .camera import eye_rays, shade_hits
 from .frame import Frame
 from .lights import build_light_set, LightSet
@@ -338,7 +338,7 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
             procs = workers.Pool(min(threads, len(tiles)))
         except OSError as exc:
             warnings.append(f"worker processes could not start ({exc}): rendering on threads")
-    tracer = Tracer(scene.vertices, scene.size, threads)
+    tracer = Tracer(scene.vertices, scene.size, threads, cutout.of_scene(scene))
     pool = ThreadPoolExecutor(threads) if threads > 1 else None
 
     def light_context(settings):

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 LUMA = np.array([0.2126, 0.7152, 0.0722], np.float32)  # Blender's default scene-linear luminance
-TARGETS = ("base_color", "roughness", "metallic", "normal")  # the inputs a texture can drive
+TARGETS = ("base_color", "roughness", "metallic", "normal", "alpha")  # the inputs a texture can drive
 EXTENSIONS = ("REPEAT", "EXTEND", "CLIP", "MIRROR")
 INTERPOLATIONS = ("Linear", "Closest")
 
@@ -187,7 +187,7 @@ def evaluate(inputs, textures, coords, mat, prim, bary, base, metallic, roughnes
     (K,) with each bound input replaced where its material is the point's. Copies."""
     base, metallic, roughness = base.copy(), metallic.copy(), roughness.copy()
     for b in inputs:  # a loop over the scene's texture bindings, vectorised over the points
-        if b.target == "normal":  # applied where the points are made (normal_map.py)
+        if b.target in ("normal", "alpha"):  # applied where points are made and rays cast
             continue
         at = np.nonzero(mat == b.material)[0]
         if not len(at):

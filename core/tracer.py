@@ -19,6 +19,9 @@ except ImportError as exc:  # pragma: no cover - a broken install, reported clea
 # Rays per Embree call per worker: big enough that Python overhead vanishes, small enough that
 # memory stays bounded (a chunk costs ~60 bytes per ray in and out).
 CHUNK = 1 << 18
+# Layers of cut-outs a ray passes at most (Cycles' Transparent bounces default to 8; more here,
+# so a ray through foliage is not stopped where Cycles would go on).
+CUTOUT_LAYERS = 32
 
 
 def default_threads() -> int:
@@ -28,8 +31,11 @@ def default_threads() -> int:
 class Tracer:
     """Closest-hit and occlusion queries. `epsilon` is the ray offset, scaled to the scene size."""
 
-    def __init__(self, vertices: np.ndarray, scene_size: float, threads: int | None = None):
+    def __init__(self, vertices: np.ndarray, scene_size: float, threads: int | None = None, cutout=None):
+        """`cutout`: None, or (transparent(prim, u, v) → bool per hit, (T,) bool of the triangles
+        that may be cut out): rays pass through such hits (alpha cut-outs, cutout.py)."""
         self.triangle_count = int(len(vertices))
+        self.cutout = cutout
         self.epsilon = float(max(scene_size, 1e-3) * 1e-5)
         self.threads = max(1, int(threads or default_threads()))
         self._pool = ThreadPoolExecutor(self.threads) if self.threads > 1 else None
@@ -76,10 +82,38 @@ class Tracer:
             out[s] = self._scene.run(o[s], d[s], dists=t[s].copy(), query="OCCLUDED") != -1
 
         self._map(run, n, parallel)
+        if self.cutout is not None and np.any(out):  # a blocker may be cut out: look closer
+            idx = np.nonzero(out)[0]
+            prim = self.intersect(o[idx], d[idx], t[idx], parallel)[0]
+            out[idx] = prim >= 0
         return out
 
-    def intersect(self, origins: np.ndarray, directions: np.ndarray, tmax: np.ndarray | float = 1e30):
-        """Closest hits: (triangle index or -1, distance, barycentric u, v)."""
+    def intersect(self, origins: np.ndarray, directions: np.ndarray, tmax: np.ndarray | float = 1e30,
+                  parallel: bool = True):
+        """Closest hits: (triangle index or -1, distance, barycentric u, v); through cut-outs."""
+        prim, dist, u, v = self._closest(origins, directions, tmax, parallel)
+        if self.cutout is None:
+            return prim, dist, u, v
+        transparent, may = self.cutout
+        o = np.asarray(origins, np.float64)
+        d = np.asarray(directions, np.float64)
+        t = np.broadcast_to(np.asarray(tmax, np.float64), (len(o),))
+        for _ in range(CUTOUT_LAYERS):  # a loop over layers of cut-outs, vectorised over the rays
+            cand = np.nonzero(prim >= 0)[0]
+            cand = cand[may[prim[cand]]]
+            if len(cand):
+                cand = cand[transparent(prim[cand], u[cand], v[cand])]
+            if not len(cand):
+                break
+            start = dist[cand].astype(np.float64) + self.epsilon
+            p2, d2, u2, v2 = self._closest((o[cand] + d[cand] * start[:, None]).astype(np.float32),
+                                           d[cand].astype(np.float32), (t[cand] - start).astype(np.float32),
+                                           parallel)
+            prim[cand], u[cand], v[cand] = p2, u2, v2
+            dist[cand] = np.where(p2 >= 0, start + d2, np.inf)
+        return prim, dist, u, v
+
+    def _closest(self, origins, directions, tmax, parallel=True):
         n = len(origins)
         prim = np.full(n, -1, np.int32)
         dist = np.full(n, np.inf, np.float32)
@@ -100,5 +134,5 @@ class Tracer:
             u[s] = r["u"]
             v[s] = r["v"]
 
-        self._map(run, n)
+        self._map(run, n, parallel)
         return prim, dist, u, v

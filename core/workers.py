@@ -156,7 +156,8 @@ def serve():
         from .tracer import Tracer
         kind, p = pickle.load(inp)
         scene, settings, lights = p["scene"], p["settings"], p["lights"]
-        tracer = Tracer(scene.vertices, scene.size, 1)
+        from . import cutout
+        tracer = Tracer(scene.vertices, scene.size, 1, cutout.of_scene(scene))
         ctx = R.Context(scene, settings, tracer, lights, MaterialTable(scene.materials, scene.tex_coords), far=4 * scene.size,
                         cancelled=lambda: False, pool=None, threads=1, n_vpl=p["n_vpl"])
         ctx._cache.update(p["cache"])

@@ -167,3 +167,30 @@ def test_normal_map_tilts_the_shading_normal(space, strength):
     f = render(sc, Settings(method="brute", threads=1, processes=False))
     want = 0.5 * (np.cos(t) if strength else 1.0)
     assert np.allclose(f.rgb, want, rtol=1e-4)
+
+
+def test_alpha_cutout_lets_camera_and_shadow_rays_through():
+    """A floor under a sun 45° towards +x, and 1 m above it a 4 m screen whose alpha texture is 0
+    on its left half: the camera sees the floor through the left half and the screen on the
+    right; the right half's shadow falls 1 m towards −x, so through the hole the floor is dark
+    for x in (−1, 0) and lit for x in (−2, −1), and the left half casts no shadow."""
+    from scenes import quad
+    sun = ml.SunLight(direction=np.array([1.0, 0, 1.0]) / np.sqrt(2), strength=np.full(3, np.pi))
+    base = plane_scene(size=10.0, width=40, height=40, ortho_scale=10.0)
+    screen = np.array(quad((-2, -2, 1), (2, -2, 1), (2, 2, 1), (-2, 2, 1)), np.float32)
+    v = np.concatenate([base.vertices, screen])
+    uv = np.zeros((4, 3, 3), np.float32)
+    uv[2:, :, :2] = (screen[..., :2] + 2) / 4
+    alpha = Texture(np.array([[[0.0], [1.0]]], np.float32), interpolation="Closest")  # left 0, right 1
+    mats = ml.Materials.make([{"base_color": (0.5,) * 3},
+                              {"base_color": (0.2,) * 3, "textures": [{"target": "alpha", "texture": 0}]}],
+                             textures=[alpha])
+    sc = ml.Scene(v, None, np.array([0, 0, 1, 1]), mats, base.camera, 40, 40, suns=[sun], tex_coords=[uv])
+    X, Y = pixel_positions(sc)
+    f = render(sc, Settings(method="brute", threads=1, processes=False)).rgb[..., 0]
+    lit, c = 0.5 * np.cos(np.pi / 4), 0.2 * np.cos(np.pi / 4)
+    band = np.abs(Y) < 1.9
+    assert np.allclose(f[band & (X > 0.1) & (X < 1.9)], c, atol=1e-5)  # the screen
+    assert np.allclose(f[band & (X > -0.9) & (X < -0.1)], 0, atol=1e-5)  # its shadow, through the hole
+    assert np.allclose(f[band & (X > -1.9) & (X < -1.1)], lit, atol=1e-5)  # lit, through the hole
+    assert np.allclose(f[band & (X > -3.9) & (X < -2.1)], lit, atol=1e-5)  # no shadow of the hole

@@ -175,3 +175,23 @@ def test_normal_map_matches_cycles(bpy, tmp_path, space, strength, turn):
                            pixels=normal_pixels(), sun=(40, 0, 25), uv_turn=turn)
     err, ours, a = check(scene)
     assert err < TOL, f"relative RMSE {err:.2%}"
+
+
+def test_alpha_cutout_matches_cycles(bpy, tmp_path):
+    """The textured plane as a card 0.8 m above a grey floor, its Alpha from the image's alpha
+    (0 or 1 per texel, Closest: no fractional alpha, where Cycles would blend): the camera sees
+    the floor through the holes, and the sun (35° off overhead) throws the card's patterned
+    shadow onto the floor beside it."""
+    rng = np.random.default_rng(5)
+    px = np.concatenate([rng.uniform(0.1, 1, (8, 8, 3)), (rng.uniform(0, 1, (8, 8, 1)) > 0.5)], axis=2)
+
+    def wire(tree, tex, bsdf):
+        base_colour(tree, tex, bsdf)
+        tree.links.new(tex.outputs["Alpha"], bsdf.inputs["Alpha"])
+    scene = textured_plane(bpy, tmp_path, wire, pixels=px, interpolation="Closest", sun=(35, 0, 20))
+    bpy.data.objects["Plane"].location.z = 0.8
+    bpy.data.objects["Plane"].scale = (0.6, 0.6, 1)
+    bs.mesh("Floor", [(-3, -3, 0), (3, -3, 0), (3, 3, 0), (-3, 3, 0)], [(0, 1, 2, 3)],
+            bs.diffuse_material("Floor", (0.7, 0.7, 0.7)))
+    err, ours, a = check(scene)
+    assert err < TOL, f"relative RMSE {err:.2%}"

@@ -27,7 +27,12 @@ def convert(node, warn):
         tint = (1.0, 1.0, 1.0)
     e_color = input_value(node, "Emission Color", warn, (1.0, 1.0, 1.0, 1.0))
     e_strength = input_value(node, "Emission Strength", warn, 0.0)
+    n_before = len(found)
+    input_value(node, "Alpha", warn, 1.0, "alpha", found)  # a cut-out texture (manylights.cutout)
+    cut_out = len(found) > n_before
     for name, neutral in _UNMODELLED.items():
+        if name == "Alpha" and (cut_out or node.inputs["Alpha"].is_linked):  # said once, above
+            continue
         sock = node.inputs.get(name)
         if sock is not None and (sock.is_linked or abs(float(sock.default_value) - neutral) > 1e-6):
             warn(f"'{node.name}': '{name}' is not modelled")
