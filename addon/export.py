@@ -164,6 +164,32 @@ def _tangents(ob, mesh, name, tl, warn) -> np.ndarray:
     return out
 
 
+def _corner_colors(ob, mesh, name, tl, warn) -> np.ndarray:
+    """A colour attribute (its name, else the active render one) at each triangle corner,
+    scene-linear RGBA (T, 3, 4); black where the mesh has none, as Cycles reads it (warned)."""
+    attrs = mesh.color_attributes
+    attr = attrs.get(name) if name else None
+    if attr is None and not name:
+        i = getattr(attrs, "render_color_index", -1)
+        attr = attrs[i] if 0 <= i < len(attrs) else (attrs[0] if len(attrs) else None)
+    out = np.zeros((len(tl) // 3, 3, 4), np.float32)
+    if attr is None:
+        warn(f"object '{ob.name}' has no colour attribute {name!r}; it reads black, as in Cycles")
+        return out
+    buf = np.empty(len(attr.data) * 4, np.float32)
+    attr.data.foreach_get("color", buf)
+    buf = buf.reshape(-1, 4)
+    if attr.domain == "POINT":
+        tv = np.empty(len(mesh.loops), np.int32)
+        mesh.loops.foreach_get("vertex_index", tv)
+        buf = buf[tv]
+    elif attr.domain != "CORNER":
+        warn(f"object '{ob.name}': colour attribute '{attr.name}' on the {attr.domain.lower()} domain is not "
+             f"modelled; it reads black")
+        return out
+    return buf[tl].reshape(-1, 3, 4)
+
+
 def _corner_coordinates(ob, mesh, key, v, tl, warn) -> np.ndarray:
     """Texture coordinates (T, 3, 3) at each triangle corner, as Cycles derives them: a UV map
     (z = 0; the named one, else the active render map), Generated ((co − L)/2S + ½ over the
@@ -172,6 +198,8 @@ def _corner_coordinates(ob, mesh, key, v, tl, warn) -> np.ndarray:
         return v.astype(np.float32)
     if key[0] == "TANGENT":
         return _tangents(ob, mesh, key[1], tl, warn)
+    if key[0] == "COLOR":
+        return _corner_colors(ob, mesh, key[1], tl, warn)
     if key[0] == "GENERATED":
         loc = np.array(mesh.texspace_location[:3], np.float64)
         size = np.array(mesh.texspace_size[:3], np.float64)
@@ -441,8 +469,8 @@ def export(depsgraph) -> manylights.Scene:
             if key[0] == "TANGENT":  # a direction: turns with the object
                 co[key][..., :3] = co[key][..., :3].astype(np.float64) @ m[:3, :3].T
         coords.append(co)
-    tex_coords, tangents = textures.channels(coords, [len(x) for x in verts])
-    channels = tex_coords + tangents
+    tex_coords, tangents, colors = textures.channels(coords, [len(x) for x in verts])
+    channels = tex_coords + tangents + colors
     if verts:
         v, n, mt, tm, *channels, _dropped = clean_geometry(np.concatenate(verts), np.concatenate(norms),
                                                            np.concatenate(mats), np.concatenate(terms), *channels)
@@ -450,7 +478,8 @@ def export(depsgraph) -> manylights.Scene:
         v, n, mt = np.zeros((0, 3, 3), np.float32), np.zeros((0, 3, 3), np.float32), np.zeros(0, np.int32)
         tm = np.zeros(0, np.float32)
     out.vertices, out.normals, out.material, out.terminator = v, n, mt, tm
-    out.tex_coords, out.tangents = list(channels[:len(tex_coords)]), list(channels[len(tex_coords):])
+    nc, nt = len(tex_coords), len(tangents)
+    out.tex_coords, out.tangents, out.colors = channels[:nc], channels[nc:nc + nt], channels[nc + nt:]
     out.materials = manylights.Materials.make(materials, textures=textures.textures)
     _light_path_warnings(scene, out.materials, warn)
     out.world = export_world(scene, warn, camera, (width, height))

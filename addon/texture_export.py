@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from manylights.textures import LUMA, Texture
+from manylights import shader_nodes as sn
+from manylights.textures import Texture
 
-from .shaders.textures import MISSING
 
 LINEAR_SPACES = {"Non-Color", "Linear", "Linear Rec.709", "Linear CIE-XYZ E", "Raw", "Utility - Raw"}
 HALF_MAX = 65504.0
@@ -64,6 +64,7 @@ class TextureExport:
         self._index: dict = {}
         self.keys: list[tuple] = []  # coordinate kinds, in the order of Scene.tex_coords
         self.tangent_keys: list[tuple] = []  # ("TANGENT", UV map), in the order of Scene.tangents
+        self.color_keys: list[tuple] = []  # ("COLOR", attribute), in the order of Scene.colors
 
     def _texture(self, spec, warn):
         img = spec["image"]
@@ -78,56 +79,59 @@ class TextureExport:
         return self._index[key]
 
     def bind(self, row: dict) -> dict:
-        """A converted material row with its textures resolved into the core's bindings; an
-        input whose image is missing becomes Cycles' magenta."""
+        """A converted material row with its node trees resolved into the core's bindings: each
+        image read once (a missing one: Cycles' magenta, with a warning), coordinate kinds,
+        tangents and colour attributes numbered as the scene will hold them."""
         row = dict(row)
-        bound = []
+        name = row.get("name", "?")
+
+        def w(text):
+            self.warn(f"material '{name}': {text}")
+        bound, used = [], []
         for spec in row.pop("textures", None) or []:
-            name = row.get("name", "?")
-            def w(text):
-                self.warn(f"material '{name}': {text}")
-            t = self._texture(spec, w)
-            if t is None:
-                img = spec["image"]
-                what = f"image '{img.name}' has no pixels (missing file?)" if img is not None else "has no image"
-                w(f"'{spec['node']}' {what}; rendered magenta, as Blender does")
-                if spec["target"] == "base_color":
-                    row["base_color"] = (1.0, 1.0, 1.0) if spec["output"] == "alpha" else MISSING
-                else:
-                    rgb = np.array(MISSING, np.float32)
-                    v = 1.0 if spec["output"] == "alpha" else float(
-                        rgb[spec["channel"]] if spec["channel"] >= 0 else rgb @ LUMA)
-                    row[spec["target"]] = v
-                continue
-            if spec["coords"] not in self.keys:
-                self.keys.append(spec["coords"])
-            unassociate = spec["alpha_used"] and associates_alpha(spec["image"])
-            b = {"target": spec["target"], "texture": t, "coords": self.keys.index(spec["coords"]),
-                 "affine": spec["affine"], "output": spec["output"], "channel": spec["channel"],
-                 "unassociate": unassociate}
-            if spec["target"] == "alpha":
-                self._check_cutout(self.textures[t], b, w)
+            expr = spec["expr"]
+            for node in sn.leaves(expr):
+                if isinstance(node, sn.Image) and isinstance(node.texture, dict):
+                    tex = node.texture
+                    t = self._texture(tex, w)
+                    if t is None:
+                        img = tex["image"]
+                        what = f"image '{img.name}' has no pixels (missing file?)" if img is not None else "has no image"
+                        w(f"'{tex['node']}' {what}; rendered magenta, as Blender does")
+                        t = -1
+                    node.unassociate = bool(t >= 0 and tex["alpha_used"] and associates_alpha(tex["image"]))
+                    node.texture = t
+                    node.coords = self._number(self.keys, node.coords, used)
+                elif isinstance(node, sn.Attribute) and isinstance(node.index, tuple):
+                    node.index = self._number(self.color_keys, node.index, used)
+            b = {"target": spec["target"], "expr": expr}
+            if spec["target"] == "alpha" and isinstance(expr, sn.Image) and expr.texture >= 0:
+                self._check_cutout(self.textures[expr.texture], expr, w)
             if spec["target"] == "normal":
-                if spec["tangent_key"] not in self.tangent_keys:
-                    self.tangent_keys.append(spec["tangent_key"])
-                b.update(strength=spec["strength"], space=spec["space"],
-                         tangents=self.tangent_keys.index(spec["tangent_key"]))
+                b.update(strength=spec["strength"], space=spec["space"])
+                if spec["space"] == "TANGENT":
+                    b["tangents"] = self._number(self.tangent_keys, spec["tangent_key"], used)
             bound.append(b)
         row["textures"] = bound
-        row["_coord_keys"] = [self.keys[b["coords"]] for b in bound]
-        row["_coord_keys"] += [self.tangent_keys[b["tangents"]] for b in bound
-                               if b["target"] == "normal" and b["space"] == "TANGENT"]
+        row["_coord_keys"] = used
         return row
 
     @staticmethod
-    def _check_cutout(tex, b, warn):
+    def _number(keys, key, used):
+        if key not in keys:
+            keys.append(key)
+        used.append(key)
+        return keys.index(key)
+
+    @staticmethod
+    def _check_cutout(tex, node, warn):
         """Warn when an alpha texture holds much fractional alpha, which cut-outs round."""
         from manylights.textures import scalar
         flat = tex.pixels.reshape(-1, tex.pixels.shape[2])[::max(1, tex.pixels.size // 4_000_000)]
         vals = flat.astype(np.float32) * (np.float32(1 / 255) if flat.dtype == np.uint8 else 1)
         if vals.shape[1] in (1, 3):
             vals = np.concatenate([vals, np.ones((len(vals), 1), np.float32)], axis=1)
-        a = scalar(tex.rgba(vals), b["output"], b["channel"])
+        a = scalar(tex.rgba(vals), node.output, -1)
         share = float(np.mean((a > 0.05) & (a < 0.95)))
         if share > 0.02:
             warn(f"alpha of '{tex.name}' is between 0 and 1 on {100 * share:.0f}% of its texels; "
@@ -136,16 +140,17 @@ class TextureExport:
     def keys_of(self, rows) -> list[tuple]:
         """The coordinate kinds (and tangents) the materials `rows` read."""
         need = {k for r in rows for k in r.get("_coord_keys", ())}
-        return [k for k in self.keys + self.tangent_keys if k in need]
+        return [k for k in self.keys + self.tangent_keys + self.color_keys if k in need]
 
-    def channels(self, per_object: list[dict], counts: list[int]) -> tuple[list, list]:
-        """(Scene.tex_coords, Scene.tangents): per kind, every object's corners (zeros where
-        it reads none)."""
+    def channels(self, per_object: list[dict], counts: list[int]) -> tuple[list, list, list]:
+        """(Scene.tex_coords, Scene.tangents, Scene.colors): per kind, every object's corners
+        (zeros where it reads none)."""
         def stack(key, width):
             parts = [co[key] if key in co else np.zeros((n, 3, width), np.float32)
                      for co, n in zip(per_object, counts)]
             return np.concatenate(parts) if parts else np.zeros((0, 3, width), np.float32)
-        return [stack(k, 3) for k in self.keys], [stack(k, 4) for k in self.tangent_keys]
+        return ([stack(k, 3) for k in self.keys], [stack(k, 4) for k in self.tangent_keys],
+                [stack(k, 4) for k in self.color_keys])
 
     @property
     def nbytes(self) -> int:

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .textures import interpolate, scalar
+from .textures import points
 
 THRESHOLD = 0.5
 
@@ -25,7 +25,7 @@ def of_scene(scene):
         return None
     mats = np.zeros(len(scene.materials), bool)
     mats[[b.material for b in inputs]] = True
-    textures, coords, material = scene.materials.textures, scene.tex_coords, scene.material
+    data, material = (scene.tex_coords, scene.colors, scene.materials.textures), scene.material
 
     def transparent(prim, u, v):
         mat = material[prim]
@@ -33,9 +33,7 @@ def of_scene(scene):
         for b in inputs:  # a loop over the cut-out materials, vectorised over the hits
             at = np.nonzero(mat == b.material)[0]
             if len(at):
-                bary = np.stack([u[at], v[at]], 1)
-                co = interpolate(coords[b.coords], prim[at], bary)
-                alpha[at] = scalar(textures[b.texture].sample(b.image_xy(co), b.unassociate), b.output, b.channel)
+                alpha[at] = b.value(points(data, prim[at], np.stack([u[at], v[at]], 1)))
         return alpha < THRESHOLD
 
     return transparent, mats[material]

@@ -43,6 +43,8 @@ import functools
 
 import numpy as np
 
+from .shader_nodes import value_range
+
 ALPHA2_MIRROR = 1e-7  # Cycles evaluates no lobe with α_x α_y at or below this (a mirror)
 _QUAD = 32  # quadrature points per axis of the visible-normal sample square
 
@@ -227,7 +229,7 @@ class MaterialTable:
     """Per-material constants of the layered model, gathered per shading point by index; where
     a texture drives an input (textures.py), the model is built per point from its values."""
 
-    def __init__(self, materials, coords=None):
+    def __init__(self, materials, coords=None, colors=None):
         f = np.float32
         base = np.maximum(np.asarray(materials.base_color, f), 0)
         m = np.clip(np.asarray(materials.metallic, f), 0, 1)
@@ -249,13 +251,14 @@ class MaterialTable:
         self.textures = list(getattr(materials, "textures", None) or [])
         self.inputs = list(getattr(materials, "inputs", None) or [])
         self.coords = list(coords or [])
+        self.scene_data = (self.coords, list(colors or []), self.textures)  # what expressions read
         self.textured = np.zeros(len(base), bool)
         self.textured[[b.material for b in self.inputs if b.target not in ("normal", "alpha")]] = True
         # Per material, what any of its points may be: textured inputs span their textures' ranges
         m_lo, m_hi, r_lo, r_hi = m.copy(), m.copy(), self.roughness.copy(), self.roughness.copy()
         for b in self.inputs:
             if b.target in ("metallic", "roughness"):
-                lo, hi = np.clip(self.textures[b.texture].value_range(b.output, b.channel), 0, 1)
+                lo, hi = np.clip(value_range(b.expr, self.textures), 0, 1)
                 for arr_lo, arr_hi in ([(m_lo, m_hi)] if b.target == "metallic" else [(r_lo, r_hi)]):
                     arr_lo[b.material], arr_hi[b.material] = lo, hi
         g_hi, _, spec_hi = _layers(m_hi, ggx_alpha(r_hi), self.has_f0)
@@ -284,8 +287,7 @@ class MaterialTable:
             return base, m, rough, False
         from .textures import evaluate
         t = np.nonzero(self.textured[i])[0]
-        b, mm, r = evaluate(self.inputs, self.textures, self.coords, i[t], prim[t], bary[t],
-                            base[t], m[t], rough[t])
+        b, mm, r = evaluate(self.inputs, self.scene_data, i[t], prim[t], bary[t], base[t], m[t], rough[t])
         base, m, rough = base.copy(), m.copy(), rough.copy()
         base[t], m[t], rough[t] = b, mm, r
         return base, m, rough, True

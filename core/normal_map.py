@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .textures import interpolate
+from .textures import points
 
 
 def bend(scene, mat, prim, bary, N, Ns):
@@ -26,9 +26,8 @@ def bend(scene, mat, prim, bary, N, Ns):
         at = np.nonzero(mat == b.material)[0]
         if not len(at):
             continue
-        co = interpolate(scene.tex_coords[b.coords], prim[at], bary[at])
-        c = scene.materials.textures[b.texture].sample(b.image_xy(co), b.unassociate)[:, :3].astype(np.float64)
-        n = 2 * c - 1
+        data = (scene.tex_coords, scene.colors, scene.materials.textures)
+        n = 2 * b.color(points(data, prim[at], bary[at])) - 1
         base = N[at]
         if b.space == "TANGENT":
             tan = scene.tangents[b.tangents][prim[at]].astype(np.float64)  # (k, 3, 4)

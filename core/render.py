@@ -347,7 +347,7 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
                        pool=pool, threads=threads, n_vpl=n_vpl)
     try:
         t_lights = time.perf_counter()
-        table = MaterialTable(scene.materials, scene.tex_coords)
+        table = MaterialTable(scene.materials, scene.tex_coords, scene.colors)
         ctx = light_context(settings)
         if chosen.get("method") == "lightcuts" and len(ctx.lights):
             tally = {}

@@ -231,6 +231,8 @@ class Scene:
     # MikkTSpace tangents per corner, (T, 3, 4) float32 each: world xyz and the bitangent sign
     # (what a Normal Map's TextureInput.tangents indexes)
     tangents: list = field(default_factory=list)
+    # Colour attributes (vertex colours) per corner, (T, 3, 4) float32 linear RGBA each
+    colors: list = field(default_factory=list)
 
     def __post_init__(self):
         self.vertices = np.ascontiguousarray(self.vertices, np.float32).reshape(-1, 3, 3)
@@ -242,6 +244,7 @@ class Scene:
             self.terminator = np.ascontiguousarray(self.terminator, np.float32).reshape(-1)
         self.tex_coords = [np.ascontiguousarray(c, np.float32).reshape(-1, 3, 3) for c in self.tex_coords]
         self.tangents = [np.ascontiguousarray(c, np.float32).reshape(-1, 3, 4) for c in self.tangents]
+        self.colors = [np.ascontiguousarray(c, np.float32).reshape(-1, 3, 4) for c in self.colors]
 
     def terminator_offsets(self) -> np.ndarray:
         """(T,) per-triangle geometry offsets; Blender's default, 0.1, where none were given

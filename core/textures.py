@@ -146,11 +146,12 @@ def scalar(rgba: np.ndarray, output: str, channel: int) -> np.ndarray:
 
 @dataclass
 class TextureInput:
-    """A texture driving one material input (see the module docstring)."""
+    """A texture (or an expression of shader nodes, shader_nodes.py) driving one material input
+    (see the module docstring). Without `expr`, the image `texture` read directly."""
 
     material: int
     target: str  # one of TARGETS
-    texture: int  # index into Materials.textures
+    texture: int = -1  # index into Materials.textures
     coords: int = 0  # index into Scene.tex_coords
     affine: np.ndarray = field(default_factory=lambda: np.eye(3, 4))  # the Mapping node (3, 4)
     output: str = "color"  # 'color' or 'alpha'
@@ -161,17 +162,25 @@ class TextureInput:
     strength: float = 1.0
     space: str = "TANGENT"
     tangents: int = 0
+    expr: object = None  # a shader_nodes.Node
 
     def __post_init__(self):
+        from . import shader_nodes as sn
         if self.target not in TARGETS:
             raise ValueError(f"texture input target {self.target!r} is not one of {TARGETS}")
         self.affine = np.asarray(self.affine, np.float64).reshape(3, 4)
+        if self.expr is None:
+            if self.texture < 0:
+                raise ValueError("a texture input needs a texture or an expression")
+            node = sn.Image(self.texture, self.coords, self.affine, "alpha" if self.output == "alpha" else "color",
+                            self.unassociate)
+            self.expr = sn.Separate(node, self.channel) if self.channel >= 0 and self.output != "alpha" else node
 
-    def image_xy(self, co: np.ndarray) -> np.ndarray:
-        """Image coordinates (K, 2) from texture coordinates (K, 3): the Mapping, then Flat
-        projection (x, y)."""
-        a = self.affine
-        return np.asarray(co, np.float64) @ a[:2, :3].T + a[:2, 3]
+    def color(self, at) -> np.ndarray:
+        return self.expr.color(at)
+
+    def value(self, at) -> np.ndarray:
+        return self.expr.value(at)
 
 
 def interpolate(coords: np.ndarray, prim: np.ndarray, bary: np.ndarray) -> np.ndarray:
@@ -182,7 +191,15 @@ def interpolate(coords: np.ndarray, prim: np.ndarray, bary: np.ndarray) -> np.nd
     return (1 - u - v) * c[:, 0] + u * c[:, 1] + v * c[:, 2]
 
 
-def evaluate(inputs, textures, coords, mat, prim, bary, base, metallic, roughness):
+def points(scene_data, prim, bary):
+    """The evaluation context (shader_nodes.At) at points: scene_data = (coords, colours,
+    textures) of the scene."""
+    from .shader_nodes import At
+    coords, colors, textures = scene_data
+    return At(prim, bary, coords, colors, textures)
+
+
+def evaluate(inputs, scene_data, mat, prim, bary, base, metallic, roughness):
     """The textured inputs at K points of materials `mat`: base (K, 3), metallic and roughness
     (K,) with each bound input replaced where its material is the point's. Copies."""
     base, metallic, roughness = base.copy(), metallic.copy(), roughness.copy()
@@ -192,11 +209,9 @@ def evaluate(inputs, textures, coords, mat, prim, bary, base, metallic, roughnes
         at = np.nonzero(mat == b.material)[0]
         if not len(at):
             continue
-        co = interpolate(coords[b.coords], prim[at], bary[at])
-        rgba = textures[b.texture].sample(b.image_xy(co), b.unassociate)
+        p = points(scene_data, prim[at], bary[at])
         if b.target == "base_color":
-            base[at] = np.maximum(rgba[:, 3:4] if b.output == "alpha" else rgba[:, :3], 0)
+            base[at] = np.maximum(b.color(p), 0)
         else:
-            v = np.clip(scalar(rgba, b.output, b.channel), 0, 1)
-            (metallic if b.target == "metallic" else roughness)[at] = v
+            (metallic if b.target == "metallic" else roughness)[at] = np.clip(b.value(p), 0, 1)
     return base, metallic, roughness

@@ -194,3 +194,30 @@ def test_alpha_cutout_lets_camera_and_shadow_rays_through():
     assert np.allclose(f[band & (X > -0.9) & (X < -0.1)], 0, atol=1e-5)  # its shadow, through the hole
     assert np.allclose(f[band & (X > -1.9) & (X < -1.1)], lit, atol=1e-5)  # lit, through the hole
     assert np.allclose(f[band & (X > -3.9) & (X < -2.1)], lit, atol=1e-5)  # no shadow of the hole
+
+
+def test_shader_nodes_identities():
+    """Each blend at factor 0 is its first input; HSV there and back is the colour; a table
+    reads its entries at i/(N − 1); Math's safe operations never give NaN."""
+    from manylights import shader_nodes as sn
+    rng = np.random.default_rng(2)
+    at = sn.At(np.zeros(500, np.int64), np.zeros((500, 2)), [], [], [])
+    a, b = rng.uniform(0, 1, (500, 3)), rng.uniform(0, 1, (500, 3))
+
+    class Arr(sn.Node):
+        def __init__(self, v):
+            self.v = v
+
+        def eval(self, at):
+            return self.v
+    for blend in sn.BLENDS:
+        out = sn.Mix(blend, sn.Const(0.0), Arr(a), Arr(b)).eval(at)
+        assert np.allclose(out, a), blend
+    assert np.allclose(sn.hsv_to_rgb(sn.rgb_to_hsv(a)), a)
+    table = np.c_[np.linspace(0, 2, 5), np.zeros((5, 2)), np.ones(5)]
+    x = np.array([0, 0.25, 0.375, 1.0])
+    got = sn.Table(table, Arr(x)).eval(sn.At(np.zeros(4, np.int64), np.zeros((4, 2)), [], [], []))
+    assert np.allclose(got[:, 0], [0, 0.5, 0.75, 2])
+    for op in sn.MATH:
+        v = sn.Math(op, Arr(a[:, 0] - 0.5), Arr(b[:, 0] - 0.5), Arr(b[:, 1])).eval(at)
+        assert np.all(np.isfinite(v)), op

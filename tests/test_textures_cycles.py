@@ -58,6 +58,10 @@ def textured_plane(bpy, tmp_path, wire, space="sRGB", pack=False, interpolation=
     if uv_turn:  # the image turned a quarter on the plane: tangents along y
         corners = corners[1:] + corners[:1]
     uv.uv.foreach_set("vector", np.array(corners, np.float32).ravel())
+    for kind, domain in (("FLOAT_COLOR", "POINT"), ("BYTE_COLOR", "CORNER")):  # vertex colours
+        col = ob.data.color_attributes.new(f"{kind}_{domain}", kind, domain)
+        c = [(0.9, 0.2, 0.1, 1), (0.1, 0.8, 0.2, 1), (0.2, 0.3, 0.9, 1), (0.9, 0.9, 0.2, 1)]
+        col.data.foreach_set("color", np.array(c, np.float32).ravel())
     cam = bs.camera((0.011, 0.004, 5), (0, 0, 0))  # no pixel centre on the diagonal: Cycles misses some
     cam.data.type, cam.data.ortho_scale = "ORTHO", 4.0
     if sun is not None:
@@ -140,7 +144,7 @@ def test_missing_image_is_magenta_with_a_warning(bpy, tmp_path):
     import manylights_addon.export as ex
     out = ex.export(bpy.context.evaluated_depsgraph_get())
     assert any("random.png" in w and "magenta" in w for w in out.warnings), out.warnings
-    assert np.allclose(out.materials.base_color[0], (1, 0, 1)) and not out.materials.inputs
+    assert [b.expr.texture for b in out.materials.inputs] == [-1]  # read as magenta
     err, _, _ = check(scene)
     assert err < TOL, f"relative RMSE {err:.2%}"
 
@@ -195,3 +199,118 @@ def test_alpha_cutout_matches_cycles(bpy, tmp_path):
             bs.diffuse_material("Floor", (0.7, 0.7, 0.7)))
     err, ours, a = check(scene)
     assert err < TOL, f"relative RMSE {err:.2%}"
+
+
+def node(tree, kind, **inputs):
+    n = tree.nodes.new(kind)
+    for k, v in inputs.items():
+        if k.startswith("_"):
+            setattr(n, k[1:], v)
+        else:
+            n.inputs[k].default_value = v
+    return n
+
+
+def chain(build):
+    """A wire whose `build(tree, tex)` returns the socket that feeds Base Color."""
+    def wire(tree, tex, bsdf):
+        tree.links.new(build(tree, tex), bsdf.inputs["Base Color"])
+    return wire
+
+
+def _mix(blend, fac=0.7, color=(0.9, 0.5, 0.3, 1)):
+    def build(tree, tex):
+        m = node(tree, "ShaderNodeMix", _data_type="RGBA", _blend_type=blend)
+        m.inputs["Factor"].default_value = fac
+        m.inputs[7].default_value = color  # B (colour)
+        tree.links.new(tex.outputs["Color"], m.inputs[6])  # A (colour)
+        return m.outputs[2]  # Result (colour)
+    return build
+
+
+def _math(op, b=2.2, clamp=True):
+    def build(tree, tex):
+        m = node(tree, "ShaderNodeMath", _operation=op, _use_clamp=clamp)
+        m.inputs[1].default_value = b
+        tree.links.new(tex.outputs["Color"], m.inputs[0])
+        return m.outputs[0]
+    return build
+
+
+def _ramp(interpolation):
+    def build(tree, tex):
+        sep = node(tree, "ShaderNodeSeparateColor")
+        tree.links.new(tex.outputs["Color"], sep.inputs["Color"])
+        r = node(tree, "ShaderNodeValToRGB")
+        r.color_ramp.interpolation = interpolation
+        r.color_ramp.elements[0].color = (0.1, 0.2, 0.6, 1)
+        r.color_ramp.elements[1].position = 0.7
+        r.color_ramp.elements[1].color = (1.0, 0.8, 0.2, 1)
+        e = r.color_ramp.elements.new(0.35)
+        e.color = (0.2, 0.9, 0.3, 1)
+        tree.links.new(sep.outputs["Red"], r.inputs["Fac"])
+        return r.outputs["Color"]
+    return build
+
+
+def _curves(tree, tex):
+    c = node(tree, "ShaderNodeRGBCurve")
+    c.mapping.curves[3].points.new(0.4, 0.7)  # the combined curve lifted
+    c.mapping.curves[0].points.new(0.5, 0.3)  # red pulled down
+    c.mapping.update()
+    tree.links.new(tex.outputs["Color"], c.inputs["Color"])
+    return c.outputs["Color"]
+
+
+def _simple(kind, out="Color", **inputs):
+    def build(tree, tex):
+        n = node(tree, kind, **inputs)
+        tree.links.new(tex.outputs["Color"], n.inputs["Color"])
+        return n.outputs[out]
+    return build
+
+
+def _swap(tree, tex):
+    sep = node(tree, "ShaderNodeSeparateColor")
+    comb = node(tree, "ShaderNodeCombineColor")
+    tree.links.new(tex.outputs["Color"], sep.inputs["Color"])
+    for a, b in ((0, 2), (1, 0), (2, 1)):
+        tree.links.new(sep.outputs[a], comb.inputs[b])
+    return comb.outputs["Color"]
+
+
+def _vertex(name, with_texture):
+    def build(tree, tex):
+        v = node(tree, "ShaderNodeVertexColor", _layer_name=name)
+        if not with_texture:
+            return v.outputs["Color"]
+        m = node(tree, "ShaderNodeMix", _data_type="RGBA", _blend_type="MULTIPLY")
+        m.inputs["Factor"].default_value = 1.0
+        tree.links.new(v.outputs["Color"], m.inputs[6])
+        tree.links.new(tex.outputs["Color"], m.inputs[7])
+        return m.outputs[2]
+    return build
+
+
+NODE_CASES = {
+    "mix_multiply": _mix("MULTIPLY"), "mix_screen": _mix("SCREEN"), "mix_overlay": _mix("OVERLAY"),
+    "mix_difference": _mix("DIFFERENCE", 0.9), "mix_add": _mix("ADD", 0.4), "mix_darken": _mix("DARKEN", 1.0),
+    "math_power": _math("POWER"), "math_multiply_add": _math("MULTIPLY", 1.7, clamp=False),
+    "ramp_linear": _ramp("LINEAR"), "ramp_ease": _ramp("EASE"),
+    # Closest: texel edges fall on pixel edges, so no pixel centre sits within Cycles' 0.01 px
+    # filter of a step (two did with Linear: 4 samples across a step are noise, not a bias)
+    "ramp_constant": (_ramp("CONSTANT"), {"interpolation": "Closest"}),
+    "rgb_curves": _curves, "invert": _simple("ShaderNodeInvert", Fac=0.8),
+    "hue_saturation": _simple("ShaderNodeHueSaturation", Hue=0.62, Saturation=1.3, Value=0.9),
+    "bright_contrast": _simple("ShaderNodeBrightContrast", Bright=0.1, Contrast=0.4),
+    "gamma": _simple("ShaderNodeGamma", Gamma=1.8), "separate_combine": _swap,
+    "vertex_colour_point": _vertex("FLOAT_COLOR_POINT", False),
+    "vertex_colour_corner_times_texture": _vertex("BYTE_COLOR_CORNER", True),
+}
+
+
+@pytest.mark.parametrize("case", sorted(NODE_CASES))
+def test_nodes_between_texture_and_shader_match_cycles(bpy, tmp_path, case):
+    build, kw = NODE_CASES[case] if isinstance(NODE_CASES[case], tuple) else (NODE_CASES[case], {})
+    err, _, _ = check(textured_plane(bpy, tmp_path, chain(build), **kw))
+    assert err < TOL, f"{case}: relative RMSE {err:.2%}"

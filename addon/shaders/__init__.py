@@ -7,7 +7,7 @@ diffuse. Adding a node type is adding one module here.
 """
 from manylights.scene import default_material
 
-from . import textures
+from . import graph, textures
 
 CONVERTERS = {}
 
@@ -20,31 +20,36 @@ def converter(bl_idname):
 
 
 def input_value(node, name, warn, default=None, target=None, found=None):
-    """An input's own value. A linked input is modelled when it is an image texture and the
-    caller names the core's `target` (base_color, roughness, metallic): its description is
-    appended to `found` (see textures.texture_input); anything else linked is not modelled."""
+    """An input's own value. A linked input is modelled when the caller names the core's
+    `target` (base_color, roughness, metallic, alpha) and its nodes are (graph.py): a constant
+    tree gives its value, else {target, expr} is appended to `found`; anything else linked is
+    not modelled and the input's own value is used."""
     sock = node.inputs.get(name)
     if sock is None:
         return default
-    if sock.is_linked:
-        reasons = []
-        spec = None
-        if target is not None and found is not None:
-            spec = textures.texture_input(sock, target != "base_color", reasons.append)
-        if spec is not None:
-            for r in reasons:
-                warn(f"{r} is not modelled")
-            found.append(dict(spec, target=target))
-        else:
-            src = sock.links[0].from_node
-            extra = f" ({'; '.join(reasons)})" if reasons else ""
-            warn(f"input '{name}' of '{node.name}' is driven by node '{src.name}' ({src.bl_idname}){extra}, "
-                 f"which Many Lights does not model; using the input's own value")
     value = sock.default_value
     try:
-        return tuple(value)
+        value = tuple(value)
     except TypeError:
-        return float(value)
+        value = float(value)
+    if sock.is_linked:
+        reasons = []
+        expr = graph.expression(sock, reasons.append) if target is not None and found is not None else None
+        notes = [r for r in reasons if r.endswith("(read as Linear)")]
+        if expr is not None:
+            for r in notes:
+                warn(f"{r} is not modelled")
+            const = graph.constant(expr)
+            if const is None:
+                found.append({"target": target, "expr": expr})
+            else:
+                return const if isinstance(const, float) else const + (1.0,)
+        else:
+            src = sock.links[0].from_node
+            extra = f" ({'; '.join(r for r in reasons if r not in notes)})" if len(reasons) > len(notes) else ""
+            warn(f"input '{name}' of '{node.name}' is driven by node '{src.name}' ({src.bl_idname}){extra}, "
+                 f"which Many Lights does not model; using the input's own value")
+    return value
 
 
 def normal_value(node, warn, found, name="Normal"):

@@ -16,7 +16,7 @@ _UNMODELLED = {"Subsurface Weight": 0.0, "Transmission Weight": 0.0, "Coat Weigh
 
 @converter("ShaderNodeBsdfPrincipled")
 def convert(node, warn):
-    found = []  # image textures behind the inputs (textures.py)
+    found = []  # node trees behind the inputs (graph.py)
     base = input_value(node, "Base Color", warn, (0.8, 0.8, 0.8, 1.0), "base_color", found)
     metallic = input_value(node, "Metallic", warn, 0.0, "metallic", found)
     roughness = input_value(node, "Roughness", warn, 0.5, "roughness", found)
@@ -28,8 +28,10 @@ def convert(node, warn):
     e_color = input_value(node, "Emission Color", warn, (1.0, 1.0, 1.0, 1.0))
     e_strength = input_value(node, "Emission Strength", warn, 0.0)
     n_before = len(found)
-    input_value(node, "Alpha", warn, 1.0, "alpha", found)  # a cut-out texture (manylights.cutout)
+    alpha = input_value(node, "Alpha", warn, 1.0, "alpha", found)  # a cut-out texture (manylights.cutout)
     cut_out = len(found) > n_before
+    if not cut_out and node.inputs["Alpha"].is_linked and alpha < 1 - 1e-6:
+        warn(f"'{node.name}': 'Alpha' is not modelled")
     for name, neutral in _UNMODELLED.items():
         if name == "Alpha" and (cut_out or node.inputs["Alpha"].is_linked):  # said once, above
             continue

@@ -1,11 +1,10 @@
-"""Image Texture nodes behind a shader input → a description the exporter turns into the core's
-`Texture` and `TextureInput` (manylights.textures).
+"""Image Texture and Normal Map nodes → the core's nodes (manylights.shader_nodes), with what
+the exporter resolves later (texture_export.py).
 
-Followed from the input back: an optional Separate Color (RGB: one channel), the Image Texture
-(Color or Alpha output; Flat projection), an optional Mapping (Point, Texture or Vector, its
-inputs unlinked), and the coordinates: a Texture Coordinate node's UV, Generated or Object
-output, a UV Map node, or nothing (the active render UV map, as Cycles does). Anything else
-returns None and the caller says what is not modelled.
+An Image Texture reads Flat projection through an optional Mapping (Point, Texture or Vector,
+its inputs unlinked) from a Texture Coordinate node's UV, Generated or Object output, a UV Map
+node, or nothing (the active render UV map, as Cycles does). Anything else returns None and the
+caller says what is not modelled.
 """
 from __future__ import annotations
 
@@ -13,7 +12,7 @@ import math
 
 import numpy as np
 
-MISSING = (1.0, 0.0, 1.0)  # Cycles' colour for an image it cannot load (TEX_IMAGE_MISSING)
+from manylights import shader_nodes as sn
 
 
 def euler_matrix(rot) -> np.ndarray:
@@ -90,26 +89,11 @@ def coordinates(socket, why):
     return None
 
 
-def texture_input(socket, scalar: bool, why):
-    """What drives `socket` when it is an image texture, as a dict: image (a bpy Image or None
-    when missing), output 'color'/'alpha', channel (-1 or 0–2), coords key, affine, extension,
-    interpolation. None (with `why(reason)`) when it is anything else."""
-    out, node = _source(socket)
-    channel = -1
-    if node is not None and node.bl_idname in {"ShaderNodeSeparateColor", "ShaderNodeSeparateRGB"}:
-        if not scalar:
-            why("a Separate Color into a colour input")
-            return None
-        if getattr(node, "mode", "RGB") != "RGB":
-            why(f"Separate Color in {node.mode} mode")
-            return None
-        channel = {"Red": 0, "Green": 1, "Blue": 2, "R": 0, "G": 1, "B": 2}[out.identifier]
-        out, node = _source(node.inputs[0])
-    if node is None or node.bl_idname != "ShaderNodeTexImage" or node.mute:
-        return None
-    output = "alpha" if out.identifier == "Alpha" else "color"
-    if output == "alpha" and channel >= 0:
-        return None
+def image_node(out, node, why):
+    """An Image Texture node's output as the core's shader_nodes.Image, its `texture` still the
+    export's description (a dict: image, node name, extension, interpolation, whether the Alpha
+    output is used) and its `coords` the coordinate key, both resolved by the exporter
+    (texture_export.py); None (with `why(reason)`) when not modelled."""
     if node.projection != "FLAT":
         why(f"'{node.name}': {node.projection.lower()} projection")
         return None
@@ -119,15 +103,16 @@ def texture_input(socket, scalar: bool, why):
     interp = node.interpolation if node.interpolation in {"Linear", "Closest"} else "Linear"
     if interp != node.interpolation:
         why(f"'{node.name}': {node.interpolation} interpolation (read as Linear)")  # a note, not a refusal
-    return {"image": node.image, "node": node.name, "output": output, "channel": channel,
-            "coords": coords[0], "affine": coords[1], "extension": node.extension, "interpolation": interp,
+    spec = {"image": node.image, "node": node.name, "extension": node.extension, "interpolation": interp,
             "alpha_used": node.outputs["Alpha"].is_linked}
+    return sn.Image(texture=spec, coords=coords[0], affine=coords[1],
+                    output="alpha" if out.identifier == "Alpha" else "color")
 
 
 def normal_input(socket, why):
-    """A Normal Map node (tangent or world space, its Color an image texture) behind a shader's
-    Normal input, as texture_input's dict with target 'normal', strength, space and the UV map
-    key of its tangents; None (with `why(reason)`) for anything else."""
+    """A Normal Map node (tangent or world space, its Color an expression of nodes) behind a
+    shader's Normal input, as a dict: target 'normal', expr, strength, space and the UV map key
+    of its tangents; None (with `why(reason)`) for anything else."""
     out, node = _source(socket)
     if node is None:
         return None
@@ -143,9 +128,9 @@ def normal_input(socket, why):
     if node.inputs["Strength"].is_linked:
         why(f"'{node.name}': a linked Strength")
         return None
-    spec = texture_input(node.inputs["Color"], False, why)
-    if spec is None:
-        why(f"'{node.name}': a Color that is not an image texture")
+    from .graph import expression
+    expr = expression(node.inputs["Color"], why)
+    if expr is None:
         return None
-    return dict(spec, target="normal", strength=float(node.inputs["Strength"].default_value), space=node.space,
-                tangent_key=("TANGENT", node.uv_map))
+    return {"target": "normal", "expr": expr, "strength": float(node.inputs["Strength"].default_value),
+            "space": node.space, "tangent_key": ("TANGENT", node.uv_map)}
