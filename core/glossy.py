@@ -54,6 +54,7 @@ from .lighttree import LUMA
 from .brute import visible_pairs
 from .lights import incident_pairs, intensities, spot_attenuation
 from .materials import glossy_term, lobe_fresnel, smith_lambda
+from .textures import emission_at
 
 SIGHT_RAYS_PER_BATCH = 1 << 18  # sight rays traced together: (rays, 3) arrays of a few MB
 
@@ -162,11 +163,12 @@ def seen_lights(scene, o: np.ndarray, d: np.ndarray, tmax: np.ndarray):
     return out, stopped
 
 
-def _seen(ctx, o, d, hit, dist, hit_material):
+def _seen(ctx, o, d, hit, dist, prim, bary):
     """What rays o + t·d leaving a mirror see directly (K, 3): light shapes, the emission of the
-    surface they hit (`hit_material` per hit, in hit order) and the world where they escape."""
+    surface they hit (on triangles `prim` at `bary`, per hit in hit order) and the world where
+    they escape."""
     direct, stopped = seen_lights(ctx.scene, o, d, np.where(hit, dist, np.inf))
-    direct[hit] += ctx.materials.emission[hit_material]
+    direct[hit] += emission_at(ctx.scene.materials, ctx.materials.scene_data, ctx.scene.material[prim], prim, bary)
     w = ctx.scene.world
     away = np.nonzero(~hit & ~stopped)[0]
     if len(away) and w.visible_glossy and not w.is_black:
@@ -314,7 +316,8 @@ def _sight_batch(pts, pm, idx, ctx, out):
             thr[need] = sample_lobe(pm.take(owner[need]), wo[need], u[need], Ng[need])[1]
         if np.any(sees):
             w = np.nonzero(sees)[0]
-            seen = _seen(ctx, ro[w], rd[w], hit[w], dist[w], ctx.scene.material[prim[w][hit[w]]])
+            ph = hit[w]
+            seen = _seen(ctx, ro[w], rd[w], ph, dist[w], prim[w][ph], np.stack([bu[w][ph], bv[w][ph]], 1))
             np.add.at(out, owner[w], thr[w] * seen / E)
         at = np.nonzero(go_on)[0]
         if not len(at):
@@ -404,6 +407,6 @@ def reflect(pts, pm, ctx, integrate, depth: int = 1, path=None, quiet=None, ligh
     if np.any(direct):  # what a mirror or a sharp lobe sees directly: the lights it has no lobe for
         mi = np.nonzero(direct)[0]
         hit_rows = np.searchsorted(np.nonzero(hit)[0], mi[hit[mi]])
-        L[mi] += _seen(ctx, o[mi], d[mi], hit[mi], dist[mi], ys.material[hit_rows])
+        L[mi] += _seen(ctx, o[mi], d[mi], hit[mi], dist[mi], ys.prim[hit_rows], ys.bary[hit_rows])
     np.add.at(rgb, owner, thr * L * share[:, None])
     return rgb + seen, cut, err, rays

@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import sampling
+from .textures import emission_at, triangle_emission
 from .scene import Scene
 
 KINDS = ("omni", "oriented", "directional")
@@ -221,15 +222,16 @@ def _emissive_lights(scene: Scene, tris: np.ndarray, n_points: int, gen) -> Ligh
     cross = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
     area = 0.5 * np.linalg.norm(cross, axis=1)
     normal = cross / np.maximum(2 * area, 1e-30)[:, None]
-    L = scene.materials.emission[scene.material[tris]].astype(np.float64)
+    L = triangle_emission(scene, tris)
     weight = area * np.mean(L, axis=1)
     pick = sampling.stratified_choice(weight, n_points, gen)
     b = sampling.square_to_triangle(sampling.r2(n_points, gen))
     vp = v[pick]
     p = vp[:, 0] + b[:, :1] * (vp[:, 1] - vp[:, 0]) + b[:, 1:] * (vp[:, 2] - vp[:, 0])
     prob = weight[pick] / weight.sum()
+    Lp = emission_at(scene.materials, scene.corner_data(), scene.material[tris[pick]], tris[pick], b)
     # One sample stands for area/(n·p) of surface; an oriented light's intensity is L·area.
-    I = L[pick] * (area[pick] / (n_points * prob))[:, None]
+    I = Lp * (area[pick] / (n_points * prob))[:, None]
     f = np.float32
     return LightSet(ori_pos=np.concatenate([p, p]).astype(f),
                     ori_normal=np.concatenate([normal[pick], -normal[pick]]).astype(f),
@@ -251,7 +253,7 @@ def source_powers(scene: Scene) -> list[tuple[str, object, float, bool]]:
     if len(tris):
         v = scene.vertices[tris].astype(np.float64)
         area = 0.5 * np.linalg.norm(np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]), axis=1)
-        L = np.mean(scene.materials.emission[scene.material[tris]], axis=1)
+        L = np.mean(triangle_emission(scene, tris), axis=1)
         out.append(("emission", tris, float(2 * np.pi * np.sum(area * L)), True))
     if not scene.world.is_black:
         w = scene.world
@@ -291,7 +293,7 @@ def source_key(scene: Scene, kind: str, src) -> int:
         parts = [np.asarray(src.direction, np.float64), np.asarray(src.strength, np.float64),
                  np.array([src.angle], np.float64)]
     elif kind == "emission":
-        parts = [scene.vertices[src], scene.materials.emission[scene.material[src]]]
+        parts = [scene.vertices[src], triangle_emission(scene, src)]
     else:
         parts = [np.asarray(src.color, np.float32)]
         if src.image is not None:

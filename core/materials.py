@@ -274,6 +274,12 @@ class MaterialTable:
         # so nothing attenuates the diffuse layer — base colour × (1 − metallic).
         self.kd = (base * (1 - m)[:, None]).astype(f)
         self.emission = np.asarray(materials.emission, f)
+        self._materials = materials
+
+    def emission_at(self, pts) -> np.ndarray:
+        """Emitted radiance (K, 3) at shading points `pts`, textures read there."""
+        from .textures import emission_at
+        return emission_at(self._materials, self.scene_data, pts.material, pts.prim, pts.bary)
 
     @property
     def texture_bytes(self) -> int:

@@ -186,7 +186,7 @@ def compensate(points, pixel_ids, ctx, purpose=None):
         # y's light by brute force under brute force, by lightcuts under the scalable methods
         gather = METHODS["brute"] if s.method == "brute" else METHODS["lightcuts"]
         L, _, _, rays = gather(sub, ctx)
-        L += ctx.materials.emission[sub.material]
+        L += ctx.materials.emission_at(sub)
         owner = rep[sub.pixel]
         kd = ctx.materials.shade(points).kd.astype(np.float64)
         np.add.at(out, owner, kd[owner] * L * (share[sel] / S)[:, None])
@@ -268,7 +268,7 @@ def render_tile(ctx, tile):
         hit, pts = shade_hits(scene, prim, u, v, o, d, dist)
         part = np.zeros((len(xs), 3), np.float64)
         # What the camera sees directly: emitting surfaces, and the world where rays miss.
-        part[pts.pixel] += ctx.materials.emission[pts.material]
+        part[pts.pixel] += ctx.materials.emission_at(pts)
         if not scene.world.transparent and not scene.world.is_black:
             miss = ~hit
             jm = None if jitter is None else jitter[miss]

@@ -275,9 +275,16 @@ class Scene:
         lo, hi = self.bounds()
         return float(max(np.linalg.norm(hi - lo), 1e-3))
 
+    def corner_data(self):
+        """(texture coordinates, colour attributes, textures): what shader expressions read."""
+        return self.tex_coords, self.colors, self.materials.textures
+
     def emissive_triangles(self) -> np.ndarray:
-        """Indices of triangles whose material emits."""
+        """Indices of triangles whose material emits (or whose emission is textured)."""
         emits = np.any(self.materials.emission > 0, axis=1)
+        if self.materials.inputs:
+            emits = emits.copy()
+            emits[[b.material for b in self.materials.inputs if b.target == "emission"]] = True
         return np.nonzero(emits[self.material])[0] if len(self.material) else np.zeros(0, np.int64)
 
 

@@ -223,6 +223,17 @@ class Math(Node):
 
 
 @dataclass
+class Scale(Node):
+    """A colour times a number (an emission's colour × strength)."""
+
+    src: Node
+    k: Node
+
+    def eval(self, at):
+        return self.src.color(at) * self.k.value(at)[:, None]
+
+
+@dataclass
 class Invert(Node):
     fac: Node
     src: Node

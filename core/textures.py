@@ -20,7 +20,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 LUMA = np.array([0.2126, 0.7152, 0.0722], np.float32)  # Blender's default scene-linear luminance
-TARGETS = ("base_color", "roughness", "metallic", "normal", "alpha")  # the inputs a texture can drive
+# the inputs a texture can drive; "emission" is colour × strength (W/(m² sr))
+TARGETS = ("base_color", "roughness", "metallic", "normal", "alpha", "emission")
 EXTENSIONS = ("REPEAT", "EXTEND", "CLIP", "MIRROR")
 INTERPOLATIONS = ("Linear", "Closest")
 
@@ -204,7 +205,7 @@ def evaluate(inputs, scene_data, mat, prim, bary, base, metallic, roughness):
     (K,) with each bound input replaced where its material is the point's. Copies."""
     base, metallic, roughness = base.copy(), metallic.copy(), roughness.copy()
     for b in inputs:  # a loop over the scene's texture bindings, vectorised over the points
-        if b.target in ("normal", "alpha"):  # applied where points are made and rays cast
+        if b.target in ("normal", "alpha", "emission"):  # applied where points are made, rays cast, light read
             continue
         at = np.nonzero(mat == b.material)[0]
         if not len(at):
@@ -215,3 +216,45 @@ def evaluate(inputs, scene_data, mat, prim, bary, base, metallic, roughness):
         else:
             (metallic if b.target == "metallic" else roughness)[at] = np.clip(b.value(p), 0, 1)
     return base, metallic, roughness
+
+
+def emission_at(materials, scene_data, mat, prim, bary) -> np.ndarray:
+    """Emitted radiance (K, 3) at K points of materials `mat` (prim/bary None: the materials'
+    own constants)."""
+    L = np.asarray(materials.emission, np.float64)[mat]
+    if prim is None:
+        return L
+    for b in materials.inputs:  # a loop over the emission bindings, vectorised over the points
+        if b.target != "emission":
+            continue
+        at = np.nonzero(mat == b.material)[0]
+        if len(at):
+            L[at] = np.maximum(b.color(points(scene_data, prim[at], bary[at])), 0)
+    return L
+
+
+# Where a triangle's textured emission is read to weigh it among the emitters: its centroid and
+# three inner points (the weights only steer sampling; each sample reads its own point)
+_PROBES = np.array([[1 / 3, 1 / 3], [1 / 6, 1 / 6], [2 / 3, 1 / 6], [1 / 6, 2 / 3]])
+
+
+def triangle_emission(scene, tris) -> np.ndarray:
+    """(n, 3) mean emitted radiance of triangles `tris`: the constant, or for textured emission
+    the mean at four probes plus 1% of the material's largest (so no emitting part is left
+    without samples where the probes read dark)."""
+    mat = scene.material[tris]
+    L = np.asarray(scene.materials.emission, np.float64)[mat]
+    bound = [b.material for b in scene.materials.inputs if b.target == "emission"]
+    sel = np.nonzero(np.isin(mat, bound))[0]
+    if not len(sel):
+        return L
+    k = len(_PROBES)
+    prim = np.repeat(tris[sel], k)
+    bary = np.tile(_PROBES, (len(sel), 1))
+    est = emission_at(scene.materials, scene.corner_data(), np.repeat(mat[sel], k), prim, bary)
+    est = est.reshape(len(sel), k, 3).mean(1)
+    for m in np.unique(mat[sel]):
+        rows = mat[sel] == m
+        est[rows] += 0.01 * est[rows].max(0)
+    L[sel] = est
+    return L

@@ -24,6 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import sampling
+from .textures import emission_at, triangle_emission
 from .lights import LightSet, allocate, source_key, source_powers, spot_attenuation, EnvironmentDistribution
 
 MIN_SURVIVAL = 0.05
@@ -61,7 +62,7 @@ def _emissive_paths(scene, tris, n, gen):
     cross = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
     area = 0.5 * np.linalg.norm(cross, axis=1)
     normal = cross / np.maximum(2 * area, 1e-30)[:, None]
-    L = scene.materials.emission[scene.material[tris]].astype(np.float64)
+    L = triangle_emission(scene, tris)
     weight = area * L.mean(axis=1)
     pick = sampling.stratified_choice(weight, n, gen)
     b = sampling.square_to_triangle(gen.random((n, 2)))
@@ -70,8 +71,9 @@ def _emissive_paths(scene, tris, n, gen):
     side = np.where(gen.random(n) < 0.5, -1.0, 1.0)[:, None]
     d = sampling.cosine_hemisphere(gen.random((n, 2)), normal[pick] * side)
     prob = weight[pick] / weight.sum()
+    Lp = emission_at(scene.materials, scene.corner_data(), scene.material[tris[pick]], tris[pick], b)
     # Each face emits π·L·area; a face is chosen with probability 1/2.
-    flux = 2 * np.pi * L[pick] * (area[pick] / (n * prob))[:, None]
+    flux = 2 * np.pi * Lp * (area[pick] / (n * prob))[:, None]
     return p, d, flux
 
 

@@ -221,3 +221,25 @@ def test_shader_nodes_identities():
     for op in sn.MATH:
         v = sn.Math(op, Arr(a[:, 0] - 0.5), Arr(b[:, 0] - 0.5), Arr(b[:, 1])).eval(at)
         assert np.all(np.isfinite(v)), op
+
+
+def test_textured_emission_is_seen_and_sampled_where_it_lies():
+    """The checker as an emitter (colour × strength 2, no other light): the camera sees each
+    texel's radiance, and the point lights made from it carry the texel's colour they lie on."""
+    from manylights import shader_nodes as sn
+    from manylights.lights import build_light_set
+    sc = checker_scene()
+    sc.suns = []
+    img = sn.Image(0, 0, output="color")
+    sc.materials = ml.Materials.make([{"base_color": (0.0,) * 3, "emission": (0.0,) * 3, "textures": [
+        {"target": "emission", "expr": sn.Scale(img, sn.Const(2.0))}]}], textures=sc.materials.textures)
+    assert list(sc.emissive_triangles()) == [0, 1]
+    f = render(sc, Settings(method="brute", threads=1, processes=False))
+    X, Y = pixel_positions(sc)
+    want = 2 * np.where((X < 0)[..., None], np.where((Y < 0)[..., None], [1, 0, 0], [0, 0, 1]),
+                        np.where((Y < 0)[..., None], [0, 1, 0], [1, 1, 1]))
+    assert np.allclose(f.rgb, want, atol=1e-5)
+    ls = build_light_set(sc, 400)
+    p, I = ls.ori_pos, ls.ori_I
+    red = (p[:, 0] < 0) & (p[:, 1] < 0)
+    assert red.sum() > 50 and np.all(I[red][:, 1:] == 0) and np.all(I[red][:, 0] > 0)

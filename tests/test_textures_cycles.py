@@ -314,3 +314,61 @@ def test_nodes_between_texture_and_shader_match_cycles(bpy, tmp_path, case):
     build, kw = NODE_CASES[case] if isinstance(NODE_CASES[case], tuple) else (NODE_CASES[case], {})
     err, _, _ = check(textured_plane(bpy, tmp_path, chain(build), **kw))
     assert err < TOL, f"{case}: relative RMSE {err:.2%}"
+
+
+def emissive_wall(bpy, tmp_path, strength_texture=False):
+    """A 4 m floor seen from above, lit only by a 4 × 2 m wall beside it whose Emission colour is a
+    2 × 2 image (red, green / blue, white); with `strength_texture`, the strength comes from the
+    image's red channel too (× 20) instead of 8."""
+    scene = bpy.context.scene
+    bs.black_world()
+    scene.render.resolution_x = scene.render.resolution_y = SIZE
+    scene.render.resolution_percentage = 100
+    img = bpy.data.images.new("Emit", 2, 2)
+    img.pixels.foreach_set(np.array([1, 0, 0, 1, 0, 1, 0, 1, 0, 0, 1, 1, 1, 1, 1, 1], np.float32))
+    img.filepath_raw, img.file_format = str(tmp_path / "emit.png"), "PNG"
+    img.save()
+    img = bpy.data.images.load(str(tmp_path / "emit.png"))
+    img.colorspace_settings.name = "Non-Color"
+    mat = bpy.data.materials.new("Emitter")
+    if mat.node_tree is None:  # Blender < 5 makes node trees on request
+        mat.use_nodes = True
+    tree = mat.node_tree
+    tree.nodes.clear()
+    out = tree.nodes.new("ShaderNodeOutputMaterial")
+    em = tree.nodes.new("ShaderNodeEmission")
+    tex = tree.nodes.new("ShaderNodeTexImage")
+    tex.image, tex.interpolation = img, "Closest"
+    tree.links.new(tex.outputs["Color"], em.inputs["Color"])
+    em.inputs["Strength"].default_value = 8.0
+    if strength_texture:
+        sep = tree.nodes.new("ShaderNodeSeparateColor")
+        m = tree.nodes.new("ShaderNodeMath")
+        m.operation, m.inputs[1].default_value = "MULTIPLY", 20.0
+        tree.links.new(tex.outputs["Color"], sep.inputs["Color"])
+        tree.links.new(sep.outputs["Red"], m.inputs[0])
+        tree.links.new(m.outputs[0], em.inputs["Strength"])
+    tree.links.new(em.outputs["Emission"], out.inputs["Surface"])
+    wall = bs.mesh("Wall", [(-2.1, -2, 0), (-2.1, 2, 0), (-2.1, 2, 2), (-2.1, -2, 2)], [(0, 1, 2, 3)], mat)
+    uv = wall.data.uv_layers.new(name="UVMap")
+    uv.uv.foreach_set("vector", np.array([(0, 0), (1, 0), (1, 1), (0, 1)], np.float32).ravel())
+    bs.mesh("Floor", [(-2, -2, 0), (2, -2, 0), (2, 2, 0), (-2, 2, 0)], [(0, 1, 2, 3)],
+            bs.diffuse_material("Floor", (0.8, 0.8, 0.8)))
+    cam = bs.camera((0.011, 0.004, 5), (0, 0, 0))
+    cam.data.type, cam.data.ortho_scale = "ORTHO", 4.0
+    return scene
+
+
+@pytest.mark.parametrize("strength_texture", [False, True])
+def test_emission_texture_lights_the_floor_as_in_cycles(bpy, tmp_path, strength_texture):
+    """The floor's light from a textured emitter (colour, and strength through Separate and
+    Math): red light near one end, blue near the other, as Cycles shows it. Brute force over
+    16 384 of its point lights, each reading the texture where it lies; Cycles at 256 samples,
+    two seeds, its own noise taken out (blender_scenes.compare). Measured: mean ratio 0.998 and
+    0.999, relative RMSE 0.1% and 0 net of the reference's 1.4% and 2.9% noise; tolerance 2%
+    (the emitter read at its material's own colour instead of its texture's: 161% and 72%)."""
+    scene = emissive_wall(bpy, tmp_path, strength_texture)
+    ours = bs.render_manylights(scene, method="brute", lights=16384)["Combined"]
+    a, b = bs.cycles_pair(scene, 256)
+    r = bs.compare(ours, a, b)
+    assert abs(r["mean_ratio"] - 1) < 0.02 and r["rel_rmse"] < 0.02, r

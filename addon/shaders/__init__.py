@@ -52,6 +52,28 @@ def input_value(node, name, warn, default=None, target=None, found=None):
     return value
 
 
+def emission_value(node, warn, found, color_name, strength_name, color_default, strength_default):
+    """An emission's radiance, colour × strength, as a constant RGB; where either is driven by
+    nodes, {target emission, expr} goes to `found` and the constant is what the material's own
+    values give (the core reads the expression at every point)."""
+    parts = []
+    values = []
+    for name, default in ((color_name, color_default), (strength_name, strength_default)):
+        sub = []
+        v = input_value(node, name, warn, default, "emission", sub)
+        values.append(v)
+        parts.append(sub[0]["expr"] if sub else None)
+    color, strength = values
+    const = tuple(float(c) * float(strength) for c in color[:3])
+    if parts[0] is None and parts[1] is None:
+        return const
+    from manylights import shader_nodes as sn
+    c = parts[0] if parts[0] is not None else sn.Const(tuple(color[:3]))
+    k = parts[1] if parts[1] is not None else sn.Const(float(strength))
+    found.append({"target": "emission", "expr": sn.Scale(c, k)})
+    return const
+
+
 def normal_value(node, warn, found, name="Normal"):
     """A shader's Normal input: a Normal Map of an image texture is appended to `found`;
     anything else linked is not modelled (the surface keeps its own normals)."""

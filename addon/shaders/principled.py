@@ -6,7 +6,7 @@ The dielectric layer's reflectance at normal incidence is F0 = ((IOR − 1)/(IOR
 back from F0, as Cycles does); Specular Tint colours the dielectric's F0 and the metal's F82 edge;
 the node's distribution chooses Multiscatter GGX (energy compensation) or GGX.
 """
-from . import converter, input_value, normal_value
+from . import converter, emission_value, input_value, normal_value
 
 # Inputs whose effect is not modelled, with the value at which they do nothing.
 _UNMODELLED = {"Subsurface Weight": 0.0, "Transmission Weight": 0.0, "Coat Weight": 0.0,
@@ -25,8 +25,7 @@ def convert(node, warn):
     tint = input_value(node, "Specular Tint", warn, (1.0, 1.0, 1.0, 1.0))
     if isinstance(tint, float):  # Blender 3.x: a factor towards the base colour; not modelled
         tint = (1.0, 1.0, 1.0)
-    e_color = input_value(node, "Emission Color", warn, (1.0, 1.0, 1.0, 1.0))
-    e_strength = input_value(node, "Emission Strength", warn, 0.0)
+    emission = emission_value(node, warn, found, "Emission Color", "Emission Strength", (1.0, 1.0, 1.0, 1.0), 0.0)
     n_before = len(found)
     alpha = input_value(node, "Alpha", warn, 1.0, "alpha", found)  # a cut-out texture (manylights.cutout)
     cut_out = len(found) > n_before
@@ -52,4 +51,4 @@ def convert(node, warn):
             "roughness": float(min(max(roughness, 0), 1)), "specular": float(min(max(f0, 0), 1)),
             "specular_tint": tuple(max(float(c), 0.0) for c in tint[:3]),
             "multiscatter": distribution != "GGX", "textures": found,
-            "emission": tuple(float(c) * e_strength for c in e_color[:3])}
+            "emission": emission}
