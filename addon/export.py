@@ -430,12 +430,20 @@ def export(depsgraph) -> manylights.Scene:
     out = manylights.Scene(np.zeros((0, 3, 3)), np.zeros((0, 3, 3)), np.zeros(0), manylights.Materials.make([]),
                            camera, width, height, border=border(scene, width, height), frame=scene.frame_current)
 
-    def material_id(mat):
+    converted: dict = {}
+
+    def material_id(mat, ob):
+        """The material's row; its own row per object where Blender bakes some input of it."""
         key = mat.name_full if mat is not None else None
-        if key not in mat_index:
-            mat_index[key] = len(materials)
-            materials.append(textures.bind(convert_material(mat, warn)))
-        return mat_index[key]
+        if key not in converted:
+            converted[key] = convert_material(mat, warn)
+        row = converted[key]
+        per_object = textures.needs_object(row)
+        vkey = (key, ob.original.name) if per_object else key
+        if vkey not in mat_index:
+            mat_index[vkey] = len(materials)
+            materials.append(textures.bind(row, ob.original if per_object else None, mat))
+        return mat_index[vkey]
 
     for inst in depsgraph.object_instances:
         ob = inst.object
@@ -451,7 +459,7 @@ def export(depsgraph) -> manylights.Scene:
         if not (getattr(ob, "visible_camera", True) and getattr(ob, "visible_shadow", True)):
             warn(f"object '{ob.name}': per-object ray visibility is not modelled; it is fully visible")
         slots = [s.material for s in ob.material_slots] or [None]
-        lut = np.array([material_id(mat) for mat in slots], np.int32)
+        lut = np.array([material_id(mat, ob) for mat in slots], np.int32)
         arrays = _mesh_arrays(ob, textures.keys_of(materials[i] for i in lut), warn)
         if arrays is None:
             continue
@@ -480,6 +488,7 @@ def export(depsgraph) -> manylights.Scene:
     out.vertices, out.normals, out.material, out.terminator = v, n, mt, tm
     nc, nt = len(tex_coords), len(tangents)
     out.tex_coords, out.tangents, out.colors = channels[:nc], channels[nc:nc + nt], channels[nc + nt:]
+    textures.run_bakes()
     out.materials = manylights.Materials.make(materials, textures=textures.textures)
     _light_path_warnings(scene, out.materials, warn)
     out.world = export_world(scene, warn, camera, (width, height))

@@ -12,6 +12,8 @@ import numpy as np
 from manylights import shader_nodes as sn
 from manylights.textures import Texture
 
+from . import material_bake
+
 
 LINEAR_SPACES = {"Non-Color", "Linear", "Linear Rec.709", "Linear CIE-XYZ E", "Raw", "Utility - Raw"}
 HALF_MAX = 65504.0
@@ -65,6 +67,7 @@ class TextureExport:
         self.keys: list[tuple] = []  # coordinate kinds, in the order of Scene.tex_coords
         self.tangent_keys: list[tuple] = []  # ("TANGENT", UV map), in the order of Scene.tangents
         self.color_keys: list[tuple] = []  # ("COLOR", attribute), in the order of Scene.colors
+        self.jobs: list[dict] = []  # inputs Blender bakes (material_bake.py), with what to patch
 
     def _texture(self, spec, warn):
         img = spec["image"]
@@ -78,12 +81,20 @@ class TextureExport:
                 self.textures.append(tex)
         return self._index[key]
 
-    def bind(self, row: dict) -> dict:
+    @staticmethod
+    def needs_object(row: dict) -> bool:
+        """Whether a converted row has inputs Blender must bake per object."""
+        return any(isinstance(n, sn.Image) and isinstance(n.texture, dict) and "bake" in n.texture
+                   for spec in row.get("textures", ()) for n in sn.leaves(spec["expr"]))
+
+    def bind(self, row: dict, ob=None, mat=None) -> dict:
         """A converted material row with its node trees resolved into the core's bindings: each
         image read once (a missing one: Cycles' magenta, with a warning), coordinate kinds,
-        tangents and colour attributes numbered as the scene will hold them."""
+        tangents and colour attributes numbered as the scene will hold them, and inputs to bake
+        queued for object `ob` (its own row: `run_bakes` fills them in)."""
         row = dict(row)
-        name = row.get("name", "?")
+        row["textures"] = [dict(spec, expr=sn.clone(spec["expr"])) for spec in row.get("textures", ())]
+        name = row.get("name", "?") + (f"' on object '{ob.name}" if ob is not None and self.needs_object(row) else "")
 
         def w(text):
             self.warn(f"material '{name}': {text}")
@@ -91,7 +102,12 @@ class TextureExport:
         for spec in row.pop("textures", None) or []:
             expr = spec["expr"]
             for node in sn.leaves(expr):
-                if isinstance(node, sn.Image) and isinstance(node.texture, dict):
+                if isinstance(node, sn.Image) and isinstance(node.texture, dict) and "bake" in node.texture:
+                    self.jobs.append({"object": ob, "material": mat, "node": node.texture["bake"]["node"],
+                                      "socket": node.texture["bake"]["socket"], "size": material_bake.SIZE,
+                                      "what": node.texture["bake"], "leaf": node, "row": row, "warn": w})
+                    node.coords = self._number(self.keys, node.coords, used)
+                elif isinstance(node, sn.Image) and isinstance(node.texture, dict):
                     tex = node.texture
                     t = self._texture(tex, w)
                     if t is None:
@@ -115,6 +131,28 @@ class TextureExport:
         row["textures"] = bound
         row["_coord_keys"] = used
         return row
+
+    def run_bakes(self):
+        """Bake every queued input (one Blender child for all) and bind the maps; an input that
+        cannot be baked keeps the material's own value, with the reason."""
+        if not self.jobs:
+            return
+        results = material_bake.bake([j for j in self.jobs])
+        for job, res in zip(self.jobs, results):
+            what = job["what"]
+            if isinstance(res, str):
+                job["warn"](f"input '{what['input']}' is driven by {what['why']}, which Blender could not "
+                            f"bake for Many Lights ({res}); using the input's own value")
+                job["row"]["textures"] = [b for b in job["row"]["textures"]
+                                          if not any(n is job["leaf"] for n in sn.leaves(b["expr"]))]
+                continue
+            job["warn"](f"input '{what['input']}' is driven by {what['why']}, which Many Lights reads as Blender "
+                        f"baked it: a {job['size']}² texture on the UV map")
+            px = res.astype(np.float16) if np.all(np.abs(res) < HALF_MAX) else res
+            job["leaf"].texture = len(self.textures)
+            self.textures.append(Texture(px, extension="REPEAT", interpolation="Linear",
+                                         name=f"{what['input']} baked"))
+        self.jobs = []
 
     @staticmethod
     def _number(keys, key, used):

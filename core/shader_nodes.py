@@ -345,6 +345,14 @@ class Gamma(Node):
         return np.where(c > 0, np.power(np.maximum(c, 1e-30), g), c)
 
 
+def clone(node):
+    """A copy of an expression whose nodes are new (dict leaves copied, other values shared)."""
+    new = object.__new__(type(node))
+    new.__dict__.update({k: clone(v) if isinstance(v, Node) else (dict(v) if isinstance(v, dict) else v)
+                         for k, v in vars(node).items()})
+    return new
+
+
 def leaves(node):
     """Every node of an expression, depth first."""
     yield node

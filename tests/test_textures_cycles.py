@@ -372,3 +372,25 @@ def test_emission_texture_lights_the_floor_as_in_cycles(bpy, tmp_path, strength_
     a, b = bs.cycles_pair(scene, 256)
     r = bs.compare(ours, a, b)
     assert abs(r["mean_ratio"] - 1) < 0.02 and r["rel_rmse"] < 0.02, r
+
+
+def test_a_procedural_texture_is_baked_by_blender(bpy, tmp_path):
+    """A Noise Texture (which the core does not model) into Base Color: Blender bakes it on the
+    plane's UV map and the render matches Cycles (measured 0.013%: 1024² texels over 48² pixels);
+    a second export reuses the bake."""
+    import manylights_addon.export as ex
+    from manylights_addon import material_bake
+
+    def wire(tree, tex, bsdf):
+        noise = tree.nodes.new("ShaderNodeTexNoise")
+        noise.inputs["Scale"].default_value = 3.0
+        tree.links.new(noise.outputs["Color"], bsdf.inputs["Base Color"])
+    scene = textured_plane(bpy, tmp_path, wire)
+    out = ex.export(bpy.context.evaluated_depsgraph_get())
+    assert any("baked" in w and "Noise" in w for w in out.warnings), out.warnings
+    assert len(out.materials.textures) == 1 and out.materials.textures[0].pixels.shape[:2] == (1024, 1024)
+    cached = len(material_bake._cache)
+    ex.export(bpy.context.evaluated_depsgraph_get())
+    assert len(material_bake._cache) == cached  # one bake per tree
+    err, ours, a = check(scene)
+    assert err < TOL, f"relative RMSE {err:.2%}"

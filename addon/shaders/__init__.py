@@ -47,8 +47,14 @@ def input_value(node, name, warn, default=None, target=None, found=None):
         else:
             src = sock.links[0].from_node
             extra = f" ({'; '.join(r for r in reasons if r not in notes)})" if len(reasons) > len(notes) else ""
-            warn(f"input '{name}' of '{node.name}' is driven by node '{src.name}' ({src.bl_idname}){extra}, "
-                 f"which Many Lights does not model; using the input's own value")
+            if target is not None and found is not None:  # Blender evaluates it (material_bake.py)
+                from manylights import shader_nodes as sn
+                bake = {"bake": {"node": node.name, "socket": sock.identifier, "input": name,
+                                 "why": f"node '{src.name}' ({src.bl_idname})"}}
+                found.append({"target": target, "expr": sn.Image(texture=bake, coords=("UV", ""))})
+            else:
+                warn(f"input '{name}' of '{node.name}' is driven by node '{src.name}' ({src.bl_idname}){extra}, "
+                     f"which Many Lights does not model; using the input's own value")
     return value
 
 
