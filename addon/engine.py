@@ -70,7 +70,8 @@ class ManyLightsRenderEngine(bpy.types.RenderEngine):
             import traceback
             traceback.print_exc()
             Hooks.last_error = f"internal error: {type(exc).__name__}: {exc}"
-            self.report({"ERROR"}, f"Many Lights: {Hooks.last_error} (please report it; details in the console)")
+            self.report({"ERROR"}, f"Many Lights: {Hooks.last_error} "
+                                   "(please report it; details in the console)")
             self.update_stats("", "Many Lights | internal error")
             return
         for text in frame.stats["warnings"]:

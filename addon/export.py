@@ -148,7 +148,8 @@ def _tangents(ob, mesh, name, tl, warn) -> np.ndarray:
     if not name:
         name = next((u.name for u in mesh.uv_layers if u.active_render), "")
     if not name or mesh.uv_layers.get(name) is None:
-        warn(f"object '{ob.name}' has no UV map {name!r} for its normal map's tangents; the map is not applied")
+        warn(f"object '{ob.name}' has no UV map {name!r} for its normal map's tangents; "
+             "the map is not applied")
         return out
     try:
         mesh.calc_tangents(uvmap=name)
@@ -480,8 +481,8 @@ def export(depsgraph) -> manylights.Scene:
     tex_coords, tangents, colors = textures.channels(coords, [len(x) for x in verts])
     channels = tex_coords + tangents + colors
     if verts:
-        v, n, mt, tm, *channels, _dropped = clean_geometry(np.concatenate(verts), np.concatenate(norms),
-                                                           np.concatenate(mats), np.concatenate(terms), *channels)
+        parts = (np.concatenate(x) for x in (verts, norms, mats, terms))
+        v, n, mt, tm, *channels, _dropped = clean_geometry(*parts, *channels)
     else:
         v, n, mt = np.zeros((0, 3, 3), np.float32), np.zeros((0, 3, 3), np.float32), np.zeros(0, np.int32)
         tm = np.zeros(0, np.float32)

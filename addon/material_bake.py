@@ -77,7 +77,8 @@ def _run(jobs):
                 img = np.load(s["out"])
                 out.append(np.nan_to_num(img, nan=0.0, posinf=0.0, neginf=0.0).astype(np.float32))
             else:
-                out.append(reasons.get(str(i)) or "baking failed: " + (lines[-1] if lines else f"exit {proc.returncode}"))
+                last = lines[-1] if lines else f"exit {proc.returncode}"
+                out.append(reasons.get(str(i)) or "baking failed: " + last)
         return out
 
 

@@ -94,7 +94,9 @@ class TextureExport:
         queued for object `ob` (its own row: `run_bakes` fills them in)."""
         row = dict(row)
         row["textures"] = [dict(spec, expr=sn.clone(spec["expr"])) for spec in row.get("textures", ())]
-        name = row.get("name", "?") + (f"' on object '{ob.name}" if ob is not None and self.needs_object(row) else "")
+        name = row.get("name", "?")
+        if ob is not None and self.needs_object(row):
+            name += f"' on object '{ob.name}"
 
         def w(text):
             self.warn(f"material '{name}': {text}")
@@ -112,7 +114,8 @@ class TextureExport:
                     t = self._texture(tex, w)
                     if t is None:
                         img = tex["image"]
-                        what = f"image '{img.name}' has no pixels (missing file?)" if img is not None else "has no image"
+                        what = (f"image '{img.name}' has no pixels (missing file?)" if img is not None
+                                else "has no image")
                         w(f"'{tex['node']}' {what}; rendered magenta, as Blender does")
                         t = -1
                     node.unassociate = bool(t >= 0 and tex["alpha_used"] and associates_alpha(tex["image"]))
@@ -146,8 +149,8 @@ class TextureExport:
                 job["row"]["textures"] = [b for b in job["row"]["textures"]
                                           if not any(n is job["leaf"] for n in sn.leaves(b["expr"]))]
                 continue
-            job["warn"](f"input '{what['input']}' is driven by {what['why']}, which Many Lights reads as Blender "
-                        f"baked it: a {job['size']}² texture on the UV map")
+            job["warn"](f"input '{what['input']}' is driven by {what['why']}, which Many Lights reads as "
+                        f"Blender baked it: a {job['size']}² texture on the UV map")
             px = res.astype(np.float16) if np.all(np.abs(res) < HALF_MAX) else res
             job["leaf"].texture = len(self.textures)
             self.textures.append(Texture(px, extension="REPEAT", interpolation="Linear",

@@ -168,7 +168,8 @@ def _seen(ctx, o, d, hit, dist, prim, bary):
     surface they hit (on triangles `prim` at `bary`, per hit in hit order) and the world where
     they escape."""
     direct, stopped = seen_lights(ctx.scene, o, d, np.where(hit, dist, np.inf))
-    direct[hit] += emission_at(ctx.scene.materials, ctx.materials.scene_data, ctx.scene.material[prim], prim, bary)
+    direct[hit] += emission_at(ctx.scene.materials, ctx.materials.scene_data, ctx.scene.material[prim],
+                               prim, bary)
     w = ctx.scene.world
     away = np.nonzero(~hit & ~stopped)[0]
     if len(away) and w.visible_glossy and not w.is_black:

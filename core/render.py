@@ -13,7 +13,8 @@ from dataclasses import dataclass, field, asdict, replace
 
 import numpy as np
 
-from . import auto, brute, cutout, diagnose, glossy, lightcuts, memory, mrcs, pixel_filter, sampling, vpl, workers
+from . import (auto, brute, cutout, diagnose, glossy, lightcuts, memory, mrcs, pixel_filter, sampling, vpl,
+               workers)
 from .camera import eye_rays, shade_hits
 from .frame import Frame
 from .lights import build_light_set, LightSet

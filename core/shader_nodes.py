@@ -71,8 +71,9 @@ class Const(Node):
         self.kind = FLOAT if self.v.size == 1 else COLOR
 
     def eval(self, at):
-        return np.broadcast_to(self.v[0] if self.kind == FLOAT else self.v, (at.n,) + (() if self.kind == FLOAT
-                                                                                     else (3,))).copy()
+        if self.kind == FLOAT:
+            return np.full(at.n, self.v[0])
+        return np.tile(self.v, (at.n, 1))
 
 
 @dataclass

@@ -28,7 +28,8 @@ INTERPOLATIONS = ("Linear", "Closest")
 
 def srgb_to_linear(c: np.ndarray) -> np.ndarray:
     c = np.asarray(c, np.float32)
-    return np.where(c <= 0.04045, c / 12.92, ((np.maximum(c, 0.04045) + 0.055) / 1.055) ** 2.4).astype(np.float32)
+    lin = np.where(c <= 0.04045, c / 12.92, ((np.maximum(c, 0.04045) + 0.055) / 1.055) ** 2.4)
+    return lin.astype(np.float32)
 
 
 @dataclass
@@ -173,9 +174,10 @@ class TextureInput:
         if self.expr is None:
             if self.texture < 0:
                 raise ValueError("a texture input needs a texture or an expression")
-            node = sn.Image(self.texture, self.coords, self.affine, "alpha" if self.output == "alpha" else "color",
-                            self.unassociate)
-            self.expr = sn.Separate(node, self.channel) if self.channel >= 0 and self.output != "alpha" else node
+            alpha = self.output == "alpha"
+            out = "alpha" if alpha else "color"
+            node = sn.Image(self.texture, self.coords, self.affine, out, self.unassociate)
+            self.expr = sn.Separate(node, self.channel) if self.channel >= 0 and not alpha else node
 
     def color(self, at) -> np.ndarray:
         return self.expr.color(at)
@@ -205,7 +207,7 @@ def evaluate(inputs, scene_data, mat, prim, bary, base, metallic, roughness):
     (K,) with each bound input replaced where its material is the point's. Copies."""
     base, metallic, roughness = base.copy(), metallic.copy(), roughness.copy()
     for b in inputs:  # a loop over the scene's texture bindings, vectorised over the points
-        if b.target in ("normal", "alpha", "emission"):  # applied where points are made, rays cast, light read
+        if b.target in ("normal", "alpha", "emission"):  # where points are made, rays cast, light read
             continue
         at = np.nonzero(mat == b.material)[0]
         if not len(at):

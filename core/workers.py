@@ -158,7 +158,8 @@ def serve():
         scene, settings, lights = p["scene"], p["settings"], p["lights"]
         from . import cutout
         tracer = Tracer(scene.vertices, scene.size, 1, cutout.of_scene(scene))
-        ctx = R.Context(scene, settings, tracer, lights, MaterialTable(scene.materials, scene.tex_coords, scene.colors), far=4 * scene.size,
+        table = MaterialTable(scene.materials, scene.tex_coords, scene.colors)
+        ctx = R.Context(scene, settings, tracer, lights, table, far=4 * scene.size,
                         cancelled=lambda: False, pool=None, threads=1, n_vpl=p["n_vpl"])
         ctx._cache.update(p["cache"])
         if p["forest"]:  # the light trees lightcuts would build on first use, built now

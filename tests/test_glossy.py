@@ -230,7 +230,8 @@ def test_a_sharp_lobe_under_a_sun_alone_takes_it_from_the_light():
     kinds are empty and skipped (they divided by zero once), and the image is the one with the
     line at α = 0."""
     sun = ml.SunLight(np.array([0.05, 0.02, 1.0]) / np.linalg.norm([0.05, 0.02, 1.0]), np.array([2.0] * 3))
-    scene = _plane_under({"base_color": (0.9,) * 3, "metallic": 1.0, "roughness": 0.05}, scale=0.6, suns=[sun])
+    mat = {"base_color": (0.9,) * 3, "metallic": 1.0, "roughness": 0.05}
+    scene = _plane_under(mat, scale=0.6, suns=[sun])
     base = dict(method="brute", lights=16, glossy_bounces=1, glossy_samples=2, threads=1)
     f = ml.render(scene, ml.Settings(**base))
     ref = ml.render(scene, ml.Settings(sharp_alpha=0.0, **base))

@@ -32,7 +32,8 @@ def textured_plane(bpy, tmp_path, wire, space="sRGB", pack=False, interpolation=
     scene.render.resolution_percentage = 100
     rng = np.random.default_rng(7)
     img = bpy.data.images.new("Random", 8, 8, alpha=True)
-    px = np.concatenate([rng.uniform(0.05, 1, (8, 8, 3)), rng.uniform(0.2, 1, (8, 8, 1)) if alpha else np.ones((8, 8, 1))],
+    opacity = rng.uniform(0.2, 1, (8, 8, 1)) if alpha else np.ones((8, 8, 1))
+    px = np.concatenate([rng.uniform(0.05, 1, (8, 8, 3)), opacity],
                         axis=2)
     img.pixels.foreach_set((px if pixels is None else pixels).astype(np.float32).ravel())
     path = str(tmp_path / "random.png")

@@ -46,15 +46,16 @@ def input_value(node, name, warn, default=None, target=None, found=None):
                 return const if isinstance(const, float) else const + (1.0,)
         else:
             src = sock.links[0].from_node
-            extra = f" ({'; '.join(r for r in reasons if r not in notes)})" if len(reasons) > len(notes) else ""
+            causes = [r for r in reasons if r not in notes]
+            extra = f" ({'; '.join(causes)})" if causes else ""
             if target is not None and found is not None:  # Blender evaluates it (material_bake.py)
                 from manylights import shader_nodes as sn
                 bake = {"bake": {"node": node.name, "socket": sock.identifier, "input": name,
-                                 "why": f"node '{src.name}' ({src.bl_idname})"}}
+                                 "why": "; ".join(causes) or f"node '{src.name}' ({src.bl_idname})"}}
                 found.append({"target": target, "expr": sn.Image(texture=bake, coords=("UV", ""))})
             else:
-                warn(f"input '{name}' of '{node.name}' is driven by node '{src.name}' ({src.bl_idname}){extra}, "
-                     f"which Many Lights does not model; using the input's own value")
+                warn(f"input '{name}' of '{node.name}' is driven by node '{src.name}' ({src.bl_idname})"
+                     f"{extra}, which Many Lights does not model; using the input's own value")
     return value
 
 
@@ -89,7 +90,8 @@ def normal_value(node, warn, found, name="Normal"):
     reasons = []
     spec = textures.normal_input(sock, reasons.append)
     if spec is None:
-        warn(f"'{node.name}': the Normal input is not modelled ({'; '.join(reasons)}); its own normals are used")
+        warn(f"'{node.name}': the Normal input is not modelled ({'; '.join(reasons)}); "
+             "its own normals are used")
     else:
         found.append(spec)
 

@@ -67,15 +67,19 @@ def _value(node, out, sub, why):
     return sn.Const(float(out.default_value))
 
 
+def _output(out):
+    return "alpha" if out.identifier == "Alpha" else "color"
+
+
 def _color_attribute(node, out, sub, why):
-    return sn.Attribute(index=("COLOR", node.layer_name), output="alpha" if out.identifier == "Alpha" else "color")
+    return sn.Attribute(index=("COLOR", node.layer_name), output=_output(out))
 
 
 def _attribute(node, out, sub, why):
     if node.attribute_type != "GEOMETRY" or out.identifier not in {"Color", "Alpha"}:
         why(f"'{node.name}': a {node.attribute_type.lower()} attribute's {out.identifier}")
         return None
-    return sn.Attribute(index=("COLOR", node.attribute_name), output="alpha" if out.identifier == "Alpha" else "color")
+    return sn.Attribute(index=("COLOR", node.attribute_name), output=_output(out))
 
 
 def _rgb_mode(node, why):

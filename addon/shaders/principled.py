@@ -25,7 +25,8 @@ def convert(node, warn):
     tint = input_value(node, "Specular Tint", warn, (1.0, 1.0, 1.0, 1.0))
     if isinstance(tint, float):  # Blender 3.x: a factor towards the base colour; not modelled
         tint = (1.0, 1.0, 1.0)
-    emission = emission_value(node, warn, found, "Emission Color", "Emission Strength", (1.0, 1.0, 1.0, 1.0), 0.0)
+    emission = emission_value(node, warn, found, "Emission Color", "Emission Strength", (1.0, 1.0, 1.0, 1.0),
+                              0.0)
     n_before = len(found)
     alpha = input_value(node, "Alpha", warn, 1.0, "alpha", found)  # a cut-out texture (manylights.cutout)
     cut_out = len(found) > n_before
