@@ -48,12 +48,14 @@ def border(scene, width, height):
     """The render border in pixels, row 0 at the top; None for the full frame.
 
     Blender truncates border × resolution to whole pixels, with y running bottom-up (measured:
-    a border of x 0.25–0.75 on 150 px gives pixels 37–112, 75 wide)."""
+    a border of x 0.25–0.75 on 150 px gives pixels 37–112, 75 wide), multiplying in single
+    precision: 0.45 × 160 is 72 there, where doubles make it 71.99… and 71."""
     r = scene.render
     if not r.use_border:
         return None
-    x0, x1 = int(r.border_min_x * width), int(r.border_max_x * width)
-    yb0, yb1 = int(r.border_min_y * height), int(r.border_max_y * height)
+    f = np.float32
+    x0, x1 = int(f(r.border_min_x) * f(width)), int(f(r.border_max_x) * f(width))
+    yb0, yb1 = int(f(r.border_min_y) * f(height)), int(f(r.border_max_y) * f(height))
     return (x0, height - yb1, x1, height - yb0)
 
 

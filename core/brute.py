@@ -12,6 +12,7 @@ from . import terminator
 from .lighttree import LUMA
 from .lights import incident, intensities, kind_offsets, light_slices
 from .materials import cosine, glossy_term
+from .normal_map import shadowing
 
 # Pairs per block: (points × lights) evaluated in one vectorised step (~60 bytes per pair).
 PAIRS_PER_BLOCK = 1 << 19
@@ -94,6 +95,10 @@ def block_terms(ctx, pts, pm, kind, sl):
     wi, dist, G = incident(ctx.lights, kind, sl, pts.P, ctx.far)
     I = intensities(ctx.lights, kind, sl).astype(np.float64)
     cos_i = cosine(pts.N, wi)
+    valid = None
+    if pts.Ns is not None:  # normal-mapped points (normal_map.shadowing)
+        bump, valid = shadowing(pts.Ns, pts.N, wi, ctx.scene.materials.bump_correction[pts.material])
+        cos_i = cos_i * bump
     W = G * cos_i  # (K, L), the diffuse lobe's scalar weight
     glossy = pm.glossy
     live = W > 0
@@ -102,6 +107,8 @@ def block_terms(ctx, pts, pm, kind, sl):
     if pm.any_glossy:
         spec = glossy_term(pm.take(glossy), pts.wo[glossy], wi[glossy])
         spec *= G[glossy][..., None]
+        if valid is not None:
+            spec *= valid[glossy][..., None]
         if has_vpls:  # VPL light reaches glossy receivers through the diffuse lobe only (vpl.py)
             spec *= (1 - ctx.lights.ori_indirect[sl])[None, :, None]
         live[glossy] |= np.any(spec > 0, axis=2)

@@ -39,9 +39,12 @@ class ShadingPoints:
     scale: np.ndarray | None = None
     prim: np.ndarray | None = None  # (K,) int32 the triangle, where textures are read
     bary: np.ndarray | None = None  # (K, 2) float32 Embree's barycentrics on it
+    # (K, 3) the smooth normal where a normal map bent N (N itself elsewhere); None: no maps
+    # (normal_map.shadowing)
+    Ns: np.ndarray | None = None
 
     FIELDS = ("P", "Ng", "N", "wo", "material", "pixel", "weight", "lift", "lift_back", "cutoff", "scale",
-              "prim", "bary")
+              "prim", "bary", "Ns")
 
     def __len__(self) -> int:
         return len(self.P)
@@ -121,14 +124,19 @@ def shade_hits(scene, prim, u, v, origins, directions, dist) -> tuple[np.ndarray
     ln = np.linalg.norm(Ns, axis=1, keepdims=True)
     N = np.where(ln > 1e-12, Ns / np.maximum(ln, 1e-30), Ng)  # Cycles: a zero normal is Ng
     material = scene.material[t]
+    smooth_n = None
     if scene.tangents or scene.materials.inputs:
-        N = normal_map.bend(scene, material, t, np.concatenate([bu, bv], 1), N, Ns)
+        bent, mapped = normal_map.bend(scene, material, t, np.concatenate([bu, bv], 1), N, Ns)
+        if np.any(mapped):
+            smooth_n, N = N, bent
     wo = -directions[idx].astype(np.float64)
     # Surfaces are two-sided, as in Cycles: a back face flips both normals, so the shading
     # normal keeps its side of the face (a custom normal may point into it).
     flip = np.sum(Ng * wo, axis=1) < 0
     Ng[flip] *= -1
     N[flip] *= -1
+    if smooth_n is not None:
+        smooth_n[flip] *= -1
     cutoff = scene.terminator_offsets()[t]
     smooth = (cutoff > 0) & np.any(np.abs(nrm - nrm[:, :1]) > 1e-6, axis=(1, 2))
     lift = np.zeros((len(idx), 3), np.float32)
@@ -143,5 +151,6 @@ def shade_hits(scene, prim, u, v, origins, directions, dist) -> tuple[np.ndarray
         material=material.astype(np.int32), pixel=idx.astype(np.int64),
         weight=np.ones(len(idx), np.float32), lift=lift, lift_back=lift_back,
         cutoff=np.where(smooth, cutoff, 0).astype(np.float32), prim=t.astype(np.int32),
-        bary=np.stack([u[idx], v[idx]], 1).astype(np.float32))
+        bary=np.stack([u[idx], v[idx]], 1).astype(np.float32),
+        Ns=None if smooth_n is None else smooth_n.astype(np.float32))
     return hit, pts

@@ -48,6 +48,7 @@ from .brute import Cancelled, visible_pairs
 from .lights import incident_at, incident_pairs, positions
 from .lighttree import LUMA, build_all
 from .materials import glossy_term, reflect
+from .normal_map import shadowing
 
 KIND_CODE = {"omni": 0, "oriented": 1, "directional": 2}
 POINTS_PER_JOB = 1024
@@ -152,6 +153,11 @@ def _evaluate(ctx, pts, pm, forest, pt, node, vis, whole):
         pos, nrm = _estimate_at(ctx.lights, forest, kind, light, nd, whole[sel])
         wi, dist, G = incident_at(ctx.lights, kind, light, pos, nrm, P, ctx.far)
         cos_i = np.maximum(np.einsum("nd,nd->n", N, wi), 0)
+        valid = None
+        if pts.Ns is not None:  # normal-mapped points (normal_map.shadowing)
+            bump, valid = shadowing(np.take(pts.Ns, p, axis=0), N, wi,
+                                    ctx.scene.materials.bump_correction[pts.material[p]])
+            cos_i = cos_i * bump
         m = np.take(pm.kd, p, axis=0) * (cos_i * G * np.float32(1 / np.pi))[:, None]
         if pm.any_glossy:
             gl = pm.glossy[p]
@@ -160,6 +166,8 @@ def _evaluate(ctx, pts, pm, forest, pt, node, vis, whole):
             g = np.nonzero(gl)[0]
             if len(g):
                 lobe = glossy_term(pm.take(p[g]), pts.wo[p[g]], wi[g][:, None, :])[:, 0]
+                if valid is not None:
+                    lobe = lobe * valid[g, None]
                 m[g] += lobe * G[g, None]
         live = np.nonzero(np.any(m > 0, axis=1))[0]
         trace = live[vis[sel[live]] < 0]

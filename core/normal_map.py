@@ -15,12 +15,14 @@ from .textures import points
 
 
 def bend(scene, mat, prim, bary, N, Ns):
-    """Shading normals (K, 3) for points of materials `mat` on triangles `prim` at `bary`:
-    `N` (unit, front-face side, float64) where no Normal Map applies, the mapped normal where
-    one does; Ns (K, 3) is the unnormalised interpolated smooth normal."""
+    """(shading normals (K, 3), (K,) bool where a map applied) for points of materials `mat` on
+    triangles `prim` at `bary`: `N` (unit, front-face side, float64) where no Normal Map
+    applies, the mapped normal where one does; Ns (K, 3) is the unnormalised interpolated
+    smooth normal."""
     inputs = [b for b in scene.materials.inputs if b.target == "normal"]
+    mapped = np.zeros(len(N), bool)
     if not inputs:
-        return N
+        return N, mapped
     N = N.copy()
     for b in inputs:  # a loop over the scene's normal maps, vectorised over the points
         at = np.nonzero(mat == b.material)[0]
@@ -46,4 +48,30 @@ def bend(scene, mat, prim, bary, N, Ns):
             lm = np.linalg.norm(mixed, axis=1, keepdims=True)
             new = np.where(lm > 1e-12, mixed / np.maximum(lm, 1e-30), base)
         N[at] = new
-    return N
+        mapped[at] = True
+    return N, mapped
+
+
+def shadowing(Ns, N, wi, correct):
+    """Cycles' `bump_shadowing_term` (Blender 5, after Conty Estevez et al. 2019) for points
+    whose shading normal N a map bent away from the smooth normal Ns (both (K, 3), unit):
+    (diffuse factor, valid) shaped like wi's leading axes ((K, L) for wi (K, L, 3), (K,) for
+    (K, 3)). Light from the other side of Ns than N leaves (valid False: no lobe takes it);
+    with Bump Map Correction (`correct` (K,) bool), the diffuse lobe is shadowed as a GGX
+    microsurface of α² = tan²∠(N, Ns)/8 seen at ∠(Ns, wi), which keeps the bumps from lighting
+    up past the terminator. Exactly 1 where N is Ns."""
+    two = wi.ndim == 2
+    w = wi[:, None, :] if two else wi
+    cos_si = np.einsum("kd,kld->kl", Ns, w)
+    cos_sn = np.sum(Ns * N, axis=1)[:, None]
+    cos_ni = np.einsum("kd,kld->kl", N, w)
+    valid = cos_si * cos_sn * cos_ni >= 0
+    cos_d = np.minimum(np.abs(cos_sn), 1.0)
+    cos_i = np.abs(cos_si)
+    tan2_d = 1 / np.maximum(cos_d * cos_d, 1e-12) - 1
+    a2 = np.clip(0.125 * tan2_d, 0, 1)
+    tan2_i = np.maximum(1 / np.maximum(cos_i * cos_i, 1e-12) - 1, 0)
+    g1 = 1 / (1 + 0.5 * (np.sqrt(1 + a2 * tan2_i) - 1))
+    flat = (cos_d >= 1 - 1e-7) | ~np.asarray(correct, bool)[:, None]
+    factor = np.where(valid, np.where(flat, 1.0, np.where(cos_i < 1e-6, 0.0, g1)), 0.0)
+    return (factor[:, 0], valid[:, 0]) if two else (factor, valid)

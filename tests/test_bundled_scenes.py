@@ -14,9 +14,10 @@ from manylights import exr
 pytestmark = pytest.mark.blender
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SCENES = os.path.join(ROOT, "blend_scenes")
-BUNDLED = ["cornell_box", "kitchen", "tableau", "hall", "glossy", "dof_motion"]
-# What each scene is allowed to say: the features it uses on purpose that the core does not model.
-EXPECTED_WARNINGS = {"dof_motion": ["motion blur is not modelled"]}
+BUNDLED = ["cornell_box", "kitchen", "tableau", "hall", "glossy", "dof_motion", "textured"]
+# What each scene is allowed to say: the features it uses on purpose that the core does not model
+# (or reads as Blender bakes it).
+EXPECTED_WARNINGS = {"dof_motion": ["motion blur is not modelled"], "textured": ["Blender baked it"]}
 
 
 def open_scene(bpy, name):
@@ -70,13 +71,16 @@ def test_scene_renders_with_the_scalable_methods_and_only_its_expected_warnings(
 # make one draw's RMSE heavy-tailed (seeds 0-3: 5.7/4.6/3.1/8.5%; with the streams before light
 # sources drew their own, 3.6/3.4/3.5/21.5%), so there the median of three seeds, 4.6%; glossy, on
 # the red sphere and its highlights, with its 4 glossy bounces: 3.36% (mean 1.0023; this window
-# replaced a larger one with the clamped corner, 15.3%, to keep the test at a minute instead of three).
+# replaced a larger one with the clamped corner, 15.3%, to keep the test at a minute instead of three);
+# textured, on the bricks, the photo, the leaves and the box, its 10 000 lights: 5.4% (mean 0.999;
+# 60 000 lights made it 4.2%: the VPLs' noise, not the textures').
 # What the noise costs against Cycles
 # per second is the chart's business (bench/chart.py).
 WINDOWS = {  # border (min x, max x, min y, max y), relative RMSE and mean tolerances, seeds
     "kitchen": ((0.3, 0.6, 0.3, 0.6), 0.31, 0.02, (0,)),
     "hall": ((0.3, 0.6, 0.3, 0.6), 0.058, 0.02, (0, 1, 2)),
     "glossy": ((0.2, 0.4, 0.42, 0.6), 0.042, 0.02, (0,)),
+    "textured": ((0.3, 0.6, 0.3, 0.6), 0.068, 0.02, (0,)),
 }
 
 
@@ -89,8 +93,10 @@ def test_brute_force_agrees_with_the_reference_on_a_window(bpy, name):
     r.use_border, r.use_crop_to_border = True, True
     r.border_min_x, r.border_max_x, r.border_min_y, r.border_max_y = x0, x1, y0, y1
     w, h = meta["width"], meta["height"]
-    # Blender truncates border × resolution to whole pixels; rows count from the bottom there.
-    px0, px1, py0, py1 = int(x0 * w), int(x1 * w), int(y0 * h), int(y1 * h)
+    # Blender truncates border × resolution (in single precision) to whole pixels; rows count
+    # from the bottom there.
+    f = np.float32
+    px0, px1, py0, py1 = (int(f(a) * f(b)) for a, b in ((x0, w), (x1, w), (y0, h), (y1, h)))
     window = ref[h - py1:h - py0, px0:px1].mean(-1)
     scene.manylights.method = "brute"
     means, rmses = [], []
@@ -103,3 +109,29 @@ def test_brute_force_agrees_with_the_reference_on_a_window(bpy, name):
     mean, rmse = np.mean(means), np.median(rmses)
     print(name, "mean", round(mean, 4), "rel rmse", np.round(rmses, 4))
     assert abs(mean - 1) <= tol_mean and rmse <= tol_rmse
+
+
+def test_textured_direct_light_agrees_with_its_reference(bpy):
+    """Direct light only on the textured scene (references/textured_direct.exr, Cycles 1024
+    spp), on the window of the bricks and their normal map, the leaves and their cut-outs, the
+    photo's corner: brute force over 12 000 point lights. Measured: relative RMSE 0.25% (mean
+    1.0001; the reference's own noise, 0.1% of the mean, not subtracted); before the bump
+    shadowing term (normal_map.shadowing) 2.83%, on the mortar's edges, where the normal map
+    turns by 56° within a texel. Asserted at 1% (the issue's bar is 3%), mean within 2%."""
+    scene = open_scene(bpy, "textured")
+    ref, meta = reference("textured_direct")
+    x0, x1, y0, y1 = 0.3, 0.7, 0.45, 0.85
+    r = scene.render
+    r.use_border, r.use_crop_to_border = True, True
+    r.border_min_x, r.border_max_x, r.border_min_y, r.border_max_y = x0, x1, y0, y1
+    w, h = meta["width"], meta["height"]
+    f = np.float32
+    px0, px1, py0, py1 = (int(f(a) * f(b)) for a, b in ((x0, w), (x1, w), (y0, h), (y1, h)))
+    window = ref[h - py1:h - py0, px0:px1].mean(-1)
+    scene.manylights.use_auto_lights = False
+    ours = bs.render_manylights(scene, lights=12000, bounces=0, method="brute")["Combined"]
+    ours = ours[..., :3].astype(np.float64).mean(-1)
+    mean = ours.mean() / window.mean()
+    rmse = np.sqrt(np.mean((ours - window) ** 2)) / window.mean()
+    print("textured direct", round(mean, 4), round(rmse, 4))
+    assert abs(mean - 1) <= 0.02 and rmse <= 0.01

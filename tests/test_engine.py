@@ -65,18 +65,21 @@ def test_resolution_percentage(bpy):
     assert bs.render_manylights(scene, lights=1)["Combined"].shape[:2] == (15, 20)
 
 
-@pytest.mark.parametrize("border", [(0.25, 0.75, 0.335, 0.9), (0.1, 0.33, 0.5, 0.77), (0.013, 0.5, 0.0, 0.505)])
+@pytest.mark.parametrize("border", [(0.25, 0.75, 0.335, 0.9), (0.1, 0.33, 0.5, 0.77), (0.013, 0.5, 0.0, 0.505),
+                                    (0.06, 0.12, 0.2, 0.7)])
 def test_border_gives_the_pixels_of_the_full_frame(bpy, border):
     """150×101 renders in several 64-px tiles; borders that cut pixels in fractions land where
-    Blender puts them, cropped or not."""
+    Blender puts them, cropped or not. Blender multiplies in single precision: 0.06 × 150 is 9
+    there, 8.99… in doubles (a border once came back a row short of Blender's result)."""
     scene = bs.stage(150, 101)
     bs.light("POINT", location=(0, -1, 2), energy=200.0)
     full = bs.render_manylights(scene, lights=1)["Combined"]
     r = scene.render
     r.use_border = True
     r.border_min_x, r.border_max_x, r.border_min_y, r.border_max_y = border
-    x0, x1 = int(border[0] * 150), int(border[1] * 150)
-    y0, y1 = 101 - int(border[3] * 101), 101 - int(border[2] * 101)  # rows top-down
+    f = np.float32
+    x0, x1 = int(f(border[0]) * f(150)), int(f(border[1]) * f(150))
+    y0, y1 = 101 - int(f(border[3]) * f(101)), 101 - int(f(border[2]) * f(101))  # rows top-down
     r.use_crop_to_border = True
     crop = bs.render_manylights(scene, lights=1)["Combined"]
     assert np.array_equal(crop, full[y0:y1, x0:x1])

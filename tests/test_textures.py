@@ -243,3 +243,23 @@ def test_textured_emission_is_seen_and_sampled_where_it_lies():
     p, I = ls.ori_pos, ls.ori_I
     red = (p[:, 0] < 0) & (p[:, 1] < 0)
     assert red.sum() > 50 and np.all(I[red][:, 1:] == 0) and np.all(I[red][:, 0] > 0)
+
+
+def test_bump_shadowing_term_bounds():
+    """For any bent normal and light: the diffuse factor is in [0, 1], exactly 1 where the
+    normal is not bent or the correction is off (and the light on the valid side), and 0 where
+    the light is on the other side of the smooth normal than the bent one says."""
+    from manylights.normal_map import shadowing
+    rng = np.random.default_rng(4)
+    def unit(n):
+        v = rng.normal(size=(n, 3))
+        return v / np.linalg.norm(v, axis=1, keepdims=True)
+    Ns, N, wi = unit(3000), unit(3000), unit(3000)[:, None, :].repeat(2, 1)
+    f, valid = shadowing(Ns, N, wi, np.ones(3000, bool))
+    assert np.all((f >= 0) & (f <= 1)) and f.shape == (3000, 2)
+    s = np.einsum("kd,kld->kl", Ns, wi) * np.sum(Ns * N, 1)[:, None] * np.einsum("kd,kld->kl", N, wi)
+    assert np.array_equal(valid, s >= 0) and np.all(f[~valid] == 0)
+    f1, v1 = shadowing(N, N, wi, np.ones(3000, bool))
+    assert np.all(v1) and np.all(f1 == 1)
+    f0, _ = shadowing(Ns, N, wi, np.zeros(3000, bool))
+    assert np.all(f0[valid] == 1)

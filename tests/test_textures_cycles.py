@@ -150,10 +150,10 @@ def test_missing_image_is_magenta_with_a_warning(bpy, tmp_path):
     assert err < TOL, f"relative RMSE {err:.2%}"
 
 
-def normal_pixels():
-    """An 8×8 normal map: each texel's normal tilted up to 35° in a random direction."""
+def normal_pixels(tilt=35):
+    """An 8×8 normal map: each texel's normal tilted up to `tilt` degrees in a random direction."""
     rng = np.random.default_rng(11)
-    t = np.radians(rng.uniform(0, 35, (8, 8)))
+    t = np.radians(rng.uniform(0, tilt, (8, 8)))
     p = rng.uniform(0, 2 * np.pi, (8, 8))
     n = np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], -1)
     return np.concatenate([(n + 1) / 2, np.ones((8, 8, 1))], axis=2)
@@ -169,15 +169,20 @@ def normal_mapped(space, strength):
     return wire
 
 
-@pytest.mark.parametrize("space, strength, turn", [("TANGENT", 1.0, False), ("TANGENT", 0.6, True),
-                                                    ("WORLD", 1.0, False)])
-def test_normal_map_matches_cycles(bpy, tmp_path, space, strength, turn):
+@pytest.mark.parametrize("space, strength, turn, tilt, sun, correction", [
+    ("TANGENT", 1.0, False, 35, 40, True), ("TANGENT", 0.6, True, 35, 40, True),
+    ("WORLD", 1.0, False, 35, 40, True), ("TANGENT", 1.0, False, 75, 70, True),
+    ("TANGENT", 1.0, False, 75, 70, False)])
+def test_normal_map_matches_cycles(bpy, tmp_path, space, strength, turn, tilt, sun, correction):
     """A grey diffuse plane whose normals a normal map tilts, under a sun 40° from overhead:
     each texel's tilt shows as its shade. Turning the UVs turns the tangents (B = sign N × T).
     Measured: within 0.18% of Cycles, where the shades spread 8–12% about their mean (the
-    plane without its map would be that far off)."""
+    plane without its map would be that far off). Tilts up to 75° under a sun 70° off: the
+    bump shadowing term decides (normal_map.shadowing): 0.13% with it, 16.9% without; with the
+    material's Bump Map Correction off, Cycles leaves it out too (0.11%)."""
     scene = textured_plane(bpy, tmp_path, normal_mapped(space, strength), space="Non-Color",
-                           pixels=normal_pixels(), sun=(40, 0, 25), uv_turn=turn)
+                           pixels=normal_pixels(tilt), sun=(sun, 0, 25), uv_turn=turn)
+    bpy.data.materials["Textured"].cycles.use_bump_map_correction = correction
     err, ours, a = check(scene)
     assert err < TOL, f"relative RMSE {err:.2%}"
 

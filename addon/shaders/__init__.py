@@ -139,6 +139,8 @@ def convert_material(mat, warn):
     row = dict(default_material(name))
     row.update(fn(node, w))
     row["name"] = name
+    # Cycles' Bump Map Correction (Blender 5; normal_map.shadowing): on unless switched off
+    row["bump_correction"] = bool(getattr(getattr(mat, "cycles", None), "use_bump_map_correction", True))
     return row
 
 
