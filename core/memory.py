@@ -6,7 +6,8 @@ arrays and the VPL paths 149 B; lightcuts' forest 672 B at its build's peak, its
 included (2n nodes of boxes, cones, centroids, intensities, and the sort permutations). MRCS keeps its reduced
 matrix of rows × (1 + held-out share) float32 luminances per light, and renders its columns as
 a light set of their own. Per pixel: the frame (rgb, alpha, cut, error) and the tile buffers,
-~0.1 KB. Tiles and cut wavefronts are bounded by the tile size, not the scene.
+~0.1 KB. Tiles and cut wavefronts are bounded by the tile size, not the scene. Textures are kept
+as stored (a 4K RGBA byte image is 64 MiB) and copied into each worker process.
 """
 from __future__ import annotations
 
@@ -29,6 +30,9 @@ def estimate(scene, settings, workers: int = 1) -> int:
         from .mrcs import VALIDATION
         need += int(n * settings.rows * (1 + VALIDATION) * 4 * 2)  # the matrix and one working copy
     need += int(scene.triangle_count) * 200 * (1 + workers)  # Embree's BVH and the scene's arrays
+    # textures and per-corner data: every worker holds its own copy of the scene
+    need += (sum(t.nbytes for t in scene.materials.textures)
+             + sum(int(c.nbytes) for c in scene.tex_coords + scene.tangents + scene.colors)) * workers
     return need
 
 
