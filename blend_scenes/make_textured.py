@@ -18,7 +18,8 @@ import bpy
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from kit import area, box, camera, hdri_path, light, mesh_object, render_settings, save, sphere, world  # noqa: E402
+from kit import (area, box, camera, hdri_path, light, mesh_object,  # noqa: E402
+                 render_settings, save, sphere, world)
 
 
 def packed_image(name, px, space="sRGB", float_buffer=False):
@@ -69,7 +70,8 @@ def bricks(w=256, h=128):
     mortar = (xs < 4) | (y % 32 < 4)
     rng = np.random.default_rng(3)
     tint = rng.uniform(0.75, 1.0, (h // 32 + 1, w // 64 + 2))[row, (x + 32 * (row % 2)) // 64]
-    col = np.where(mortar[..., None], [0.72, 0.70, 0.66], np.stack([0.62 * tint, 0.30 * tint, 0.22 * tint], -1))
+    brick = np.stack([0.62 * tint, 0.30 * tint, 0.22 * tint], -1)
+    col = np.where(mortar[..., None], [0.72, 0.70, 0.66], brick)
     height = np.where(mortar, 0.0, 1.0)
     return np.concatenate([col, np.ones((h, w, 1))], -1), height
 
@@ -122,7 +124,8 @@ def build():
     col, height = bricks()
     tex = image_node(tree, packed_image("bricks.png", col), scale=(3.0, 3.0, 1.0))
     tree.links.new(tex.outputs["Color"], bsdf.inputs["Base Color"])
-    ntex = image_node(tree, packed_image("bricks_normal.png", normal_map(height), "Non-Color"), scale=(3.0, 3.0, 1.0))
+    normals = packed_image("bricks_normal.png", normal_map(height), "Non-Color")
+    ntex = image_node(tree, normals, scale=(3.0, 3.0, 1.0))
     nmap = tree.nodes.new("ShaderNodeNormalMap")
     tree.links.new(ntex.outputs["Color"], nmap.inputs["Color"])
     tree.links.new(nmap.outputs["Normal"], bsdf.inputs["Normal"])

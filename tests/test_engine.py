@@ -65,8 +65,8 @@ def test_resolution_percentage(bpy):
     assert bs.render_manylights(scene, lights=1)["Combined"].shape[:2] == (15, 20)
 
 
-@pytest.mark.parametrize("border", [(0.25, 0.75, 0.335, 0.9), (0.1, 0.33, 0.5, 0.77), (0.013, 0.5, 0.0, 0.505),
-                                    (0.06, 0.12, 0.2, 0.7)])
+@pytest.mark.parametrize("border", [(0.25, 0.75, 0.335, 0.9), (0.1, 0.33, 0.5, 0.77),
+                                    (0.013, 0.5, 0.0, 0.505), (0.06, 0.12, 0.2, 0.7)])
 def test_border_gives_the_pixels_of_the_full_frame(bpy, border):
     """150×101 renders in several 64-px tiles; borders that cut pixels in fractions land where
     Blender puts them, cropped or not. Blender multiplies in single precision: 0.06 × 150 is 9
