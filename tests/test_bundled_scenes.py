@@ -84,11 +84,10 @@ WINDOWS = {  # border (min x, max x, min y, max y), relative RMSE and mean toler
 }
 
 
-@pytest.mark.parametrize("name", list(WINDOWS))
-def test_brute_force_agrees_with_the_reference_on_a_window(bpy, name):
-    scene = open_scene(bpy, name)
-    ref, meta = reference(name)
-    (x0, x1, y0, y1), tol_rmse, tol_mean, seeds = WINDOWS[name]
+def border_window(scene, ref, meta, box):
+    """Set the scene's render border (cropped) to box = (min x, max x, min y, max y) and return
+    the reference's luminance there."""
+    x0, x1, y0, y1 = box
     r = scene.render
     r.use_border, r.use_crop_to_border = True, True
     r.border_min_x, r.border_max_x, r.border_min_y, r.border_max_y = x0, x1, y0, y1
@@ -97,7 +96,15 @@ def test_brute_force_agrees_with_the_reference_on_a_window(bpy, name):
     # from the bottom there.
     f = np.float32
     px0, px1, py0, py1 = (int(f(a) * f(b)) for a, b in ((x0, w), (x1, w), (y0, h), (y1, h)))
-    window = ref[h - py1:h - py0, px0:px1].mean(-1)
+    return ref[h - py1:h - py0, px0:px1].mean(-1)
+
+
+@pytest.mark.parametrize("name", list(WINDOWS))
+def test_brute_force_agrees_with_the_reference_on_a_window(bpy, name):
+    scene = open_scene(bpy, name)
+    ref, meta = reference(name)
+    box, tol_rmse, tol_mean, seeds = WINDOWS[name]
+    window = border_window(scene, ref, meta, box)
     scene.manylights.method = "brute"
     means, rmses = [], []
     for seed in seeds:
@@ -120,14 +127,7 @@ def test_textured_direct_light_agrees_with_its_reference(bpy):
     turns by 56° within a texel. Asserted at 1% (the issue's bar is 3%), mean within 2%."""
     scene = open_scene(bpy, "textured")
     ref, meta = reference("textured_direct")
-    x0, x1, y0, y1 = 0.3, 0.7, 0.45, 0.85
-    r = scene.render
-    r.use_border, r.use_crop_to_border = True, True
-    r.border_min_x, r.border_max_x, r.border_min_y, r.border_max_y = x0, x1, y0, y1
-    w, h = meta["width"], meta["height"]
-    f = np.float32
-    px0, px1, py0, py1 = (int(f(a) * f(b)) for a, b in ((x0, w), (x1, w), (y0, h), (y1, h)))
-    window = ref[h - py1:h - py0, px0:px1].mean(-1)
+    window = border_window(scene, ref, meta, (0.3, 0.7, 0.45, 0.85))
     scene.manylights.use_auto_lights = False
     ours = bs.render_manylights(scene, lights=12000, bounces=0, method="brute")["Combined"]
     ours = ours[..., :3].astype(np.float64).mean(-1)
