@@ -3,7 +3,8 @@ groups, …) into a texture on the object's UV map, which the core then reads li
 
 As for worlds (world_bake.py), a render engine cannot bake from inside its own render, so the
 objects are written to a scratch .blend and a second Blender process bakes them with Cycles'
-Emit bake: the input's node is wired into an Emission shader, one sample per texel, a float
+Emit bake: the input's node is wired into an Emission shader (a Normal input as the world-space
+normal N/2 + ½, which the core reads as a world-space normal map), one sample per texel, a float
 image of SIZE² texels on the active render UV map with a margin of MARGIN texels (so bilinear
 lookups at island edges read the island's colour). One child bakes every input of a render.
 Baked maps are cached per process by the material's node-tree fingerprint, the object and
@@ -31,7 +32,8 @@ def _key(job, ob, mat) -> str:
     from .world_bake import fingerprint
     me = ob.data
     mesh = (me.name, len(me.vertices), len(me.polygons), len(me.uv_layers)) if hasattr(me, "vertices") else ()
-    return json.dumps([fingerprint(mat.node_tree), ob.name, mesh, job["node"], job["socket"], job["size"]])
+    return json.dumps([fingerprint(mat.node_tree), ob.name, mesh, job["node"], job["socket"], job["size"],
+                       job.get("encode", ""), [list(r) for r in ob.matrix_world]])
 
 
 def bake(jobs: list[dict]) -> list[np.ndarray | str]:
@@ -56,7 +58,8 @@ def _run(jobs):
         objects = {j["object"] for j in jobs}
         bpy.data.libraries.write(blend, objects, path_remap="ABSOLUTE", fake_user=True)
         spec = [{"object": j["object"].name, "material": j["material"].name, "node": j["node"],
-                 "socket": j["socket"], "size": j["size"], "out": os.path.join(tmp, f"bake{i}.npy")}
+                 "socket": j["socket"], "size": j["size"], "encode": j.get("encode", ""),
+                 "out": os.path.join(tmp, f"bake{i}.npy")}
                 for i, j in enumerate(jobs)]
         spec_path = os.path.join(tmp, "jobs.json")
         with open(spec_path, "w") as f:
@@ -142,6 +145,13 @@ def _bake_one(bpy, scene, job):
         if n.bl_idname == "ShaderNodeOutputMaterial":
             n.is_active_output = False
     out.is_active_output, out.target = True, "ALL"
+    if job.get("encode") == "normal":  # a world-space normal, as a colour: N/2 + ½
+        enc = tree.nodes.new("ShaderNodeVectorMath")
+        enc.operation = "MULTIPLY_ADD"
+        enc.inputs[1].default_value = (0.5, 0.5, 0.5)
+        enc.inputs[2].default_value = (0.5, 0.5, 0.5)
+        tree.links.new(from_socket, enc.inputs[0])
+        from_socket = enc.outputs["Vector"]
     tree.links.new(from_socket, emit.inputs["Color"])
     emit.inputs["Strength"].default_value = 1.0
     tree.links.new(emit.outputs["Emission"], out.inputs["Surface"])

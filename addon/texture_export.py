@@ -105,9 +105,10 @@ class TextureExport:
             expr = spec["expr"]
             for node in sn.leaves(expr):
                 if isinstance(node, sn.Image) and isinstance(node.texture, dict) and "bake" in node.texture:
-                    self.jobs.append({"object": ob, "material": mat, "node": node.texture["bake"]["node"],
-                                      "socket": node.texture["bake"]["socket"], "size": material_bake.SIZE,
-                                      "what": node.texture["bake"], "leaf": node, "row": row, "warn": w})
+                    what = node.texture["bake"]
+                    self.jobs.append({"object": ob, "material": mat, "node": what["node"], "socket": what["socket"],
+                                      "encode": what.get("encode", ""), "size": material_bake.SIZE,
+                                      "what": what, "leaf": node, "row": row, "warn": w})
                     node.coords = self._number(self.keys, node.coords, used)
                 elif isinstance(node, sn.Image) and isinstance(node.texture, dict):
                     tex = node.texture

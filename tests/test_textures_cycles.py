@@ -383,7 +383,7 @@ def test_emission_texture_lights_the_floor_as_in_cycles(bpy, tmp_path, strength_
 def test_a_procedural_texture_is_baked_by_blender(bpy, tmp_path):
     """A Noise Texture (which the core does not model) into Base Color: Blender bakes it on the
     plane's UV map and the render matches Cycles (measured 0.013%: 1024² texels over 48² pixels);
-    a second export reuses the bake."""
+    a second export reuses the bake, a changed tree bakes again."""
     import manylights_addon.export as ex
     from manylights_addon import material_bake
 
@@ -400,3 +400,34 @@ def test_a_procedural_texture_is_baked_by_blender(bpy, tmp_path):
     assert len(material_bake._cache) == cached  # one bake per tree
     err, ours, a = check(scene)
     assert err < TOL, f"relative RMSE {err:.2%}"
+    bpy.data.materials["Textured"].node_tree.nodes["Noise Texture"].inputs["Scale"].default_value = 5.0
+    ex.export(bpy.context.evaluated_depsgraph_get())
+    assert len(material_bake._cache) == cached + 1  # a changed tree bakes again
+    err, ours, a = check(scene)
+    assert err < TOL, f"relative RMSE {err:.2%}"
+
+
+def test_a_bump_node_is_baked_as_a_world_space_normal(bpy, tmp_path):
+    """A Noise Texture through a Bump node (distance 0.3) into Normal, under a sun 50° off: the
+    core does not differentiate heights, so Blender bakes the normal the Bump node makes (world
+    space, on the UV map) and the core reads it as a world-space normal map, with the bump
+    shadowing term. Measured: 0.31% relative RMSE against Cycles, where the bumps spread the
+    shades by 7.3% (distance 0.5: 0.51% of 12%). Tolerance 1%: the bake differentiates the
+    heights over a tenth of a texel (0.4 mm), the render over a tenth of a pixel (8 mm), and the
+    noise's finer octaves tell the two apart."""
+    import manylights_addon.export as ex
+
+    def wire(tree, tex, bsdf):
+        noise = tree.nodes.new("ShaderNodeTexNoise")
+        noise.inputs["Scale"].default_value = 4.0
+        bump = tree.nodes.new("ShaderNodeBump")
+        bump.inputs["Strength"].default_value = 0.6
+        bump.inputs["Distance"].default_value = 0.3
+        tree.links.new(noise.outputs["Fac"], bump.inputs["Height"])
+        tree.links.new(bump.outputs["Normal"], bsdf.inputs["Normal"])
+    scene = textured_plane(bpy, tmp_path, wire, sun=(50, 0, 25))
+    out = ex.export(bpy.context.evaluated_depsgraph_get())
+    assert any("Bump" in w and "baked" in w for w in out.warnings), out.warnings
+    assert [(b.target, b.space) for b in out.materials.inputs] == [("normal", "WORLD")]
+    err, ours, a = check(scene)
+    assert err < 0.01, f"relative RMSE {err:.2%}"

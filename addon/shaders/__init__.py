@@ -82,16 +82,19 @@ def emission_value(node, warn, found, color_name, strength_name, color_default, 
 
 
 def normal_value(node, warn, found, name="Normal"):
-    """A shader's Normal input: a Normal Map of an image texture is appended to `found`;
-    anything else linked is not modelled (the surface keeps its own normals)."""
+    """A shader's Normal input: a Normal Map (tangent or world space) of modelled nodes, or else
+    the normal Blender computes (Bump, …) baked in world space, is appended to `found`."""
     sock = node.inputs.get(name)
     if sock is None or not sock.is_linked:
         return
     reasons = []
     spec = textures.normal_input(sock, reasons.append)
-    if spec is None:
-        warn(f"'{node.name}': the Normal input is not modelled ({'; '.join(reasons)}); "
-             "its own normals are used")
+    if spec is None:  # Blender bakes the normal it makes, in world space (material_bake.py)
+        from manylights import shader_nodes as sn
+        bake = {"bake": {"node": node.name, "socket": sock.identifier, "input": name, "encode": "normal",
+                         "why": "; ".join(reasons) or "nodes"}}
+        found.append({"target": "normal", "expr": sn.Image(texture=bake, coords=("UV", "")), "strength": 1.0,
+                      "space": "WORLD", "tangent_key": None})
     else:
         found.append(spec)
 
