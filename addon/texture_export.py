@@ -106,8 +106,9 @@ class TextureExport:
             for node in sn.leaves(expr):
                 if isinstance(node, sn.Image) and isinstance(node.texture, dict) and "bake" in node.texture:
                     what = node.texture["bake"]
-                    self.jobs.append({"object": ob, "material": mat, "node": what["node"], "socket": what["socket"],
-                                      "encode": what.get("encode", ""), "size": material_bake.SIZE,
+                    self.jobs.append({"object": ob, "material": mat, "node": what["node"],
+                                      "socket": what["socket"], "encode": what.get("encode", ""),
+                                      "size": material_bake.SIZE,
                                       "what": what, "leaf": node, "row": row, "warn": w})
                     node.coords = self._number(self.keys, node.coords, used)
                 elif isinstance(node, sn.Image) and isinstance(node.texture, dict):
