@@ -23,6 +23,7 @@ import tempfile
 import numpy as np
 
 SIZE = 1024  # texels a side: 8 MiB in half floats (RGBA)
+MAX_JOBS = 64  # bakes per render at most (512 MiB of maps); the rest keep their inputs' own values
 MARGIN = 8
 TIMEOUT = 600
 _cache: dict[str, np.ndarray] = {}

@@ -142,14 +142,19 @@ class TextureExport:
         cannot be baked keeps the material's own value, with the reason."""
         if not self.jobs:
             return
-        results = material_bake.bake([j for j in self.jobs])
+        over = self.jobs[material_bake.MAX_JOBS:]
+        for job in over:  # too many objects to bake for: said, and left at the input's own value
+            job["warn"](f"input '{job['what']['input']}' is driven by {job['what']['why']}; more than "
+                        f"{material_bake.MAX_JOBS} inputs would need baking, so this one keeps its own value")
+            self._drop(job)
+        self.jobs = self.jobs[:material_bake.MAX_JOBS]
+        results = material_bake.bake(list(self.jobs))
         for job, res in zip(self.jobs, results):
             what = job["what"]
             if isinstance(res, str):
                 job["warn"](f"input '{what['input']}' is driven by {what['why']}, which Blender could not "
                             f"bake for Many Lights ({res}); using the input's own value")
-                job["row"]["textures"] = [b for b in job["row"]["textures"]
-                                          if not any(n is job["leaf"] for n in sn.leaves(b["expr"]))]
+                self._drop(job)
                 continue
             job["warn"](f"input '{what['input']}' is driven by {what['why']}, which Many Lights reads as "
                         f"Blender baked it: a {job['size']}² texture on the UV map")
@@ -158,6 +163,12 @@ class TextureExport:
             self.textures.append(Texture(px, extension="REPEAT", interpolation="Linear",
                                          name=f"{what['input']} baked"))
         self.jobs = []
+
+    @staticmethod
+    def _drop(job):
+        """Unbind the input a bake job was for: its material keeps the input's own value."""
+        job["row"]["textures"] = [b for b in job["row"]["textures"]
+                                  if not any(n is job["leaf"] for n in sn.leaves(b["expr"]))]
 
     @staticmethod
     def _number(keys, key, used):

@@ -431,3 +431,21 @@ def test_a_bump_node_is_baked_as_a_world_space_normal(bpy, tmp_path):
     assert [(b.target, b.space) for b in out.materials.inputs] == [("normal", "WORLD")]
     err, ours, a = check(scene)
     assert err < 0.01, f"relative RMSE {err:.2%}"
+
+
+def test_inputs_beyond_the_bake_limit_keep_their_own_values(bpy, tmp_path, monkeypatch):
+    """With more inputs to bake than the limit allows, the rest keep their own values, said in
+    a warning naming them (here a limit of 0: nothing is baked, no child is started)."""
+    import manylights_addon.export as ex
+    from manylights_addon import material_bake
+    monkeypatch.setattr(material_bake, "MAX_JOBS", 0)
+    monkeypatch.setattr(material_bake, "_run", lambda jobs: pytest.fail("no bake was due"))
+
+    def wire(tree, tex, bsdf):
+        noise = tree.nodes.new("ShaderNodeTexNoise")
+        tree.links.new(noise.outputs["Color"], bsdf.inputs["Base Color"])
+    textured_plane(bpy, tmp_path, wire)
+    material_bake._cache.clear()
+    out = ex.export(bpy.context.evaluated_depsgraph_get())
+    assert any("more than 0 inputs" in w and "Base Color" in w for w in out.warnings), out.warnings
+    assert not out.materials.inputs and not out.materials.textures
