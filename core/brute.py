@@ -97,7 +97,7 @@ def block_terms(ctx, pts, pm, kind, sl):
     cos_i = cosine(pts.N, wi)
     valid = None
     if pts.Ns is not None:  # normal-mapped points (normal_map.shadowing)
-        bump, valid = shadowing(pts.Ns, pts.N, wi, ctx.scene.materials.bump_correction[pts.material])
+        bump, valid = shadowing(pts.Ns, pts.N, wi, ctx.scene.materials.bump_model[pts.material], pts.Ng)
         cos_i = cos_i * bump
     W = G * cos_i  # (K, L), the diffuse lobe's scalar weight
     glossy = pm.glossy

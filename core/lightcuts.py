@@ -155,8 +155,8 @@ def _evaluate(ctx, pts, pm, forest, pt, node, vis, whole):
         cos_i = np.maximum(np.einsum("nd,nd->n", N, wi), 0)
         valid = None
         if pts.Ns is not None:  # normal-mapped points (normal_map.shadowing)
-            bump, valid = shadowing(np.take(pts.Ns, p, axis=0), N, wi,
-                                    ctx.scene.materials.bump_correction[pts.material[p]])
+            model = ctx.scene.materials.bump_model[pts.material[p]]
+            bump, valid = shadowing(np.take(pts.Ns, p, axis=0), N, wi, model, np.take(pts.Ng, p, axis=0))
             cos_i = cos_i * bump
         m = np.take(pm.kd, p, axis=0) * (cos_i * G * np.float32(1 / np.pi))[:, None]
         if pm.any_glossy:

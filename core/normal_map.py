@@ -52,16 +52,23 @@ def bend(scene, mat, prim, bary, N, Ns):
     return N, mapped
 
 
-def shadowing(Ns, N, wi, correct):
-    """Cycles' `bump_shadowing_term` (Blender 5, after Conty Estevez et al. 2019) for points
-    whose shading normal N a map bent away from the smooth normal Ns (both (K, 3), unit):
-    (diffuse factor, valid) shaped like wi's leading axes ((K, L) for wi (K, L, 3), (K,) for
-    (K, 3)). Light from the other side of Ns than N leaves (valid False: no lobe takes it);
-    with Bump Map Correction (`correct` (K,) bool), the diffuse lobe is shadowed as a GGX
-    microsurface of α² = tan²∠(N, Ns)/8 seen at ∠(Ns, wi), which keeps the bumps from lighting
-    up past the terminator. Exactly 1 where N is Ns."""
+GGX, NONE, CHIANG = 1, 0, 2  # Scene.materials.bump_model
+
+
+def shadowing(Ns, N, wi, model, Ng=None):
+    """Cycles' `bump_shadowing_term` for points whose shading normal N a map bent away from the
+    smooth normal Ns (both (K, 3), unit): (diffuse factor, valid) shaped like wi's leading axes
+    ((K, L) for wi (K, L, 3), (K,) for (K, 3)); `model` (K,) per point (Scene bump_model):
+    - Blender 5 (after Conty Estevez et al. 2019): light from the other side of Ns than N leaves
+      (valid False: no lobe takes it); with Bump Map Correction (GGX) the diffuse lobe is
+      shadowed as a GGX microsurface of α² = tan²∠(N, Ns)/8 seen at ∠(Ns, wi), which keeps the
+      bumps from lighting up past the terminator; without it (NONE), nothing more;
+    - Blender 4 with Bump Map Correction (CHIANG, Chiang et al. 2019): the diffuse lobe times
+      g = (Ng·wi)/((N·wi)(Ng·N)) smoothed (−g³ + g² + g below 1), Ng the geometric normal.
+    Exactly 1 where N is Ns."""
     two = wi.ndim == 2
     w = wi[:, None, :] if two else wi
+    model = np.asarray(model)[:, None]
     cos_si = np.einsum("kd,kld->kl", Ns, w)
     cos_sn = np.sum(Ns * N, axis=1)[:, None]
     cos_ni = np.einsum("kd,kld->kl", N, w)
@@ -72,6 +79,14 @@ def shadowing(Ns, N, wi, correct):
     a2 = np.clip(0.125 * tan2_d, 0, 1)
     tan2_i = np.maximum(1 / np.maximum(cos_i * cos_i, 1e-12) - 1, 0)
     g1 = 1 / (1 + 0.5 * (np.sqrt(1 + a2 * tan2_i) - 1))
-    flat = (cos_d >= 1 - 1e-7) | ~np.asarray(correct, bool)[:, None]
+    flat = (cos_d >= 1 - 1e-7) | (model != GGX)
     factor = np.where(valid, np.where(flat, 1.0, np.where(cos_i < 1e-6, 0.0, g1)), 0.0)
+    old = model == CHIANG
+    if Ng is not None and np.any(old):
+        g = np.einsum("kd,kld->kl", Ng, w) / np.where(np.abs(cos_ni) > 1e-12, cos_ni, 1e-12)
+        g = g / np.where(np.abs(np.sum(Ng * N, axis=1)) > 1e-12, np.sum(Ng * N, axis=1), 1e-12)[:, None]
+        term = np.where(g >= 1, 1.0, np.where(g < 0, 0.0, -g ** 3 + g * g + g))
+        unbent = cos_d >= 1 - 1e-7
+        factor = np.where(old, np.where(unbent, 1.0, term), factor)
+        valid = np.where(old, True, valid)
     return (factor[:, 0], valid[:, 0]) if two else (factor, valid)

@@ -26,7 +26,9 @@ class Materials:
     # Images (textures.Texture) and what they drive (textures.TextureInput, by material index)
     textures: list = field(default_factory=list)
     inputs: list = field(default_factory=list)
-    bump_correction: np.ndarray | None = None  # (M,) bool: Cycles' Bump Map Correction (default on)
+    # (M,) int8, how Cycles shadows a bent normal's diffuse lobe (normal_map.shadowing): with Bump
+    # Map Correction (the default) 1 in Blender 5, 2 in Blender 4; 0 with it off
+    bump_model: np.ndarray | None = None
 
     def __post_init__(self):
         n = len(self.base_color)
@@ -34,8 +36,8 @@ class Materials:
             self.specular_tint = np.ones((n, 3), np.float32)
         if self.multiscatter is None:
             self.multiscatter = np.ones(n, bool)
-        if self.bump_correction is None:
-            self.bump_correction = np.ones(n, bool)
+        if self.bump_model is None:
+            self.bump_model = np.ones(n, np.int8)
 
     @staticmethod
     def make(rows: list[dict], textures: list | None = None) -> "Materials":
@@ -55,7 +57,7 @@ class Materials:
             names=[str(r.get("name", f"material{i}")) for i, r in enumerate(rows)],
             specular_tint=np.array([r.get("specular_tint", (1.0, 1.0, 1.0)) for r in rows], f).reshape(-1, 3),
             multiscatter=np.array([bool(r.get("multiscatter", True)) for r in rows], bool),
-            bump_correction=np.array([bool(r.get("bump_correction", True)) for r in rows], bool),
+            bump_model=np.array([int(r.get("bump_model", 1)) for r in rows], np.int8),
             textures=list(textures or []),
             inputs=[TextureInput(material=i, **b) for i, r in enumerate(rows) for b in r.get("textures", ())],
         )

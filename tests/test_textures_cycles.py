@@ -179,7 +179,9 @@ def test_normal_map_matches_cycles(bpy, tmp_path, space, strength, turn, tilt, s
     Measured: within 0.18% of Cycles, where the shades spread 8–12% about their mean (the
     plane without its map would be that far off). Tilts up to 75° under a sun 70° off: the
     bump shadowing term decides (normal_map.shadowing): 0.13% with it, 16.9% without; with the
-    material's Bump Map Correction off, Cycles leaves it out too (0.11%)."""
+    material's Bump Map Correction off, Cycles leaves it out too (0.11%). Blender 4.2's term is
+    Chiang's, not Blender 5's: with the latter these cases were 0.8–21% off there, with its own
+    every one passes (run by hand with bpy 4.2.23; CI runs this file on Blender 5 only)."""
     scene = textured_plane(bpy, tmp_path, normal_mapped(space, strength), space="Non-Color",
                            pixels=normal_pixels(tilt), sun=(sun, 0, 25), uv_turn=turn)
     bpy.data.materials["Textured"].cycles.use_bump_map_correction = correction
@@ -414,7 +416,8 @@ def test_a_bump_node_is_baked_as_a_world_space_normal(bpy, tmp_path):
     shadowing term. Measured: 0.31% relative RMSE against Cycles, where the bumps spread the
     shades by 7.3% (distance 0.5: 0.51% of 12%). Tolerance 1%: the bake differentiates the
     heights over a tenth of a texel (0.4 mm), the render over a tenth of a pixel (8 mm), and the
-    noise's finer octaves tell the two apart."""
+    noise's finer octaves tell the two apart. (Blender 4.2, whose Bump has no Filter Width and
+    differentiates over the ray's footprint, a texel baking and a pixel rendering: 2.7%.)"""
     import manylights_addon.export as ex
 
     def wire(tree, tex, bsdf):

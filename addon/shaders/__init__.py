@@ -142,8 +142,11 @@ def convert_material(mat, warn):
     row = dict(default_material(name))
     row.update(fn(node, w))
     row["name"] = name
-    # Cycles' Bump Map Correction (Blender 5; normal_map.shadowing): on unless switched off
-    row["bump_correction"] = bool(getattr(getattr(mat, "cycles", None), "use_bump_map_correction", True))
+    # How Cycles shadows bent normals (normal_map.shadowing): Bump Map Correction, on unless
+    # switched off, is Conty Estevez's GGX term in Blender 5 and Chiang's in Blender 4
+    import bpy
+    correction = bool(getattr(getattr(mat, "cycles", None), "use_bump_map_correction", True))
+    row["bump_model"] = (1 if bpy.app.version >= (5, 0, 0) else 2) if correction else 0
     return row
 
 
