@@ -13,6 +13,7 @@ import numpy as np
 import manylights
 from manylights.scene import AreaLight, Camera, PointLight, SunLight, World, clean_geometry
 from manylights import pixel_filter
+from manylights.textures import srgb_to_linear
 
 from .shaders import convert_material
 from .shaders.textures import euler_matrix
@@ -309,7 +310,7 @@ def _image_pixels(img, warn) -> np.ndarray:
     if img.channels < 3:
         px = np.repeat(buf.reshape(h, w, img.channels)[::-1, :, :1], 3, axis=2)
     if not img.is_float and img.colorspace_settings.name.lower().startswith("srgb"):
-        px = np.where(px <= 0.04045, px / 12.92, ((px + 0.055) / 1.055) ** 2.4)
+        px = srgb_to_linear(px)
     return np.ascontiguousarray(px, np.float32)
 
 

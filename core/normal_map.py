@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .textures import points
+from .textures import interpolate, points
 
 
 def bend(scene, mat, prim, bary, N, Ns):
@@ -32,9 +32,7 @@ def bend(scene, mat, prim, bary, N, Ns):
         n = 2 * b.color(points(data, prim[at], bary[at])) - 1
         base = N[at]
         if b.space == "TANGENT":
-            tan = scene.tangents[b.tangents][prim[at]].astype(np.float64)  # (k, 3, 4)
-            u, v = bary[at, 0:1].astype(np.float64), bary[at, 1:2].astype(np.float64)
-            t4 = (1 - u - v) * tan[:, 0] + u * tan[:, 1] + v * tan[:, 2]
+            t4 = interpolate(scene.tangents[b.tangents], prim[at], bary[at])  # (k, 4)
             T, sign = t4[:, :3], t4[:, 3:4]
             nrm = Ns[at]
             B = sign * np.cross(nrm, T)

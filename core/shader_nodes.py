@@ -35,9 +35,7 @@ class At:
 
     def color(self, i):
         if ("col", i) not in self._cache:
-            c = self._colors[i][self.prim].astype(np.float64)  # (K, 3, 4)
-            u, v = self.bary[:, 0:1].astype(np.float64), self.bary[:, 1:2].astype(np.float64)
-            self._cache[("col", i)] = (1 - u - v) * c[:, 0] + u * c[:, 1] + v * c[:, 2]
+            self._cache[("col", i)] = interpolate(self._colors[i], self.prim, self.bary)
         return self._cache[("col", i)]
 
 

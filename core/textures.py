@@ -187,8 +187,8 @@ class TextureInput:
 
 
 def interpolate(coords: np.ndarray, prim: np.ndarray, bary: np.ndarray) -> np.ndarray:
-    """Per-corner coordinates (T, 3, 3) at triangles prim (K,) and Embree barycentrics (K, 2):
-    c0 (1 − u − v) + c1 u + c2 v."""
+    """Per-corner values (T, 3, D) (coordinates, tangents, colours) at triangles prim (K,) and
+    Embree barycentrics (K, 2): c0 (1 − u − v) + c1 u + c2 v, (K, D) float64."""
     c = coords[prim].astype(np.float64)
     u, v = bary[:, 0:1].astype(np.float64), bary[:, 1:2].astype(np.float64)
     return (1 - u - v) * c[:, 0] + u * c[:, 1] + v * c[:, 2]
