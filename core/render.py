@@ -13,8 +13,8 @@ from dataclasses import dataclass, field, asdict, replace
 
 import numpy as np
 
-from . import (auto, brute, cutout, diagnose, glossy, lightcuts, memory, mrcs, pixel_filter, sampling, vpl,
-               workers)
+from . import (auto, brute, cutout, diagnose, glossy, lightcuts, memory, motion, mrcs, pixel_filter, sampling,
+               vpl, workers)
 from .camera import eye_rays, shade_hits
 from .frame import Frame
 from .lights import build_light_set, LightSet
@@ -212,33 +212,52 @@ def shade(pts, ctx, purpose=None):
 
 
 def _eye_samples(scene, settings, pixel_ids):
-    """(jitter, lens) per gather sample for a tile's pixels. One sample: the pixel's centre (as
-    the Cycles references are rendered), on a random lens point if the camera has an aperture.
-    More: a Latin hypercube per pixel over the four dimensions (pixel x, y, lens u, v) — every
-    dimension stratified into n strata, each used once — with the strata permuted per pixel by
-    k ↦ (a·k + b) mod n (a coprime to n) and jittered inside, all from a hash of (seed,
+    """(jitter, lens, instant) per gather sample for a tile's pixels. One sample: the pixel's
+    centre (as the Cycles references are rendered), on a random lens point if the camera has an
+    aperture. More: a Latin hypercube per pixel over the four dimensions (pixel x, y, lens u, v) —
+    every dimension stratified into n strata, each used once — with the strata permuted per pixel
+    by k ↦ (a·k + b) mod n (a coprime to n) and jittered inside, all from a hash of (seed,
     pixel): a jittered edge converges as 1/n, dimensions are decorrelated, no pixel sees
     another's pattern, and the result does not depend on tiles or threads. The pixel
     dimensions are spread by the camera's pixel filter (pixel_filter.py), as Cycles spreads
-    its samples, so the image is filtered as Cycles filters it."""
+    its samples, so the image is filtered as Cycles filters it. With motion blur, time is a
+    fifth dimension, stratified the same way (its own stream, so a still scene's samples are
+    unchanged): `instant` (K,) is the motion instant each pixel's sample sees, else None."""
     n = settings.samples
     cam = scene.camera
     aperture = cam.aperture_radius > 0
+    motion = scene.motion
     if n == 1:
         lens = None
         if aperture:
             lens = sampling.square_to_disk(sampling.pixel_random(settings.seed, "eye", pixel_ids, 2))
-        yield None, lens
+        yield None, lens, _instants(motion, sampling.pixel_random(settings.seed, "eye/time", pixel_ids, 1))
         return
-    rnd = sampling.pixel_random(settings.seed, "eye", pixel_ids, 8)
     coprime = np.array([a for a in range(1, n) if math.gcd(a, n) == 1])  # a few thousand at most
-    mult = coprime[np.minimum((rnd[:, :4] * len(coprime)).astype(np.int64), len(coprime) - 1)]
-    off = np.minimum((rnd[:, 4:] * n).astype(np.int64), n - 1)
+
+    def permutation(purpose, dims):
+        rnd = sampling.pixel_random(settings.seed, purpose, pixel_ids, 2 * dims)
+        mult = coprime[np.minimum((rnd[:, :dims] * len(coprime)).astype(np.int64), len(coprime) - 1)]
+        return mult, np.minimum((rnd[:, dims:] * n).astype(np.int64), n - 1)
+    mult, off = permutation("eye", 4)
+    if motion is not None:
+        mult_t, off_t = permutation("eye/time", 1)
     for k in range(n):
         strata = (mult * k + off) % n
         u = (strata + sampling.pixel_random(settings.seed, f"eye/{k}", pixel_ids, 4)) / n
         jitter = 0.5 + pixel_filter.offsets(cam.pixel_filter, cam.filter_width, u[:, :2])
-        yield jitter, (sampling.square_to_disk(u[:, 2:]) if aperture else None)
+        instant = None
+        if motion is not None:
+            ut = ((mult_t * k + off_t) % n + sampling.pixel_random(settings.seed, f"eye/time/{k}", pixel_ids, 1)) / n
+            instant = _instants(motion, ut)
+        yield jitter, (sampling.square_to_disk(u[:, 2:]) if aperture else None), instant
+
+
+def _instants(motion, u):
+    """The motion instant (K,) of times u (K, 1) in [0, 1) over the shutter; None: no motion."""
+    if motion is None:
+        return None
+    return np.minimum((u[:, 0] * motion.count).astype(np.int64), motion.count - 1)
 
 
 def _tiles(x0, y0, x1, y1, size):
@@ -251,53 +270,75 @@ def render_tile(ctx, tile):
     """One tile (x0, y0, x1, y1) of full-frame pixels: rgb (h, w, 3) float32, alpha, cut size and
     error (h, w), the shadow rays cast and the count of pixels that were not finite (set to 0).
     Runs in the render's process or in a worker process (`workers.py`): it depends on nothing
-    but the context and the tile, so the image does not depend on which runs it."""
-    scene, settings, tracer = ctx.scene, ctx.settings, ctx.tracer
+    but the context and the tile, so the image does not depend on which runs it. With motion
+    blur each sample's pixels are rendered in groups, one per instant they see."""
+    scene, settings = ctx.scene, ctx.settings
     tx0, ty0, tx1, ty1 = tile
     ys, xs = np.mgrid[ty0:ty1, tx0:tx1]
     xs, ys = xs.ravel(), ys.ravel()
-    ctx.tile_pixels = ys * scene.width + xs
-    rgb = np.zeros((len(xs), 3), np.float64)
-    cut = np.zeros(len(xs), np.float64)
-    err = np.zeros(len(xs), np.float64)
-    coverage = np.zeros(len(xs), np.float64)
+    ids = ys * scene.width + xs
+    out = {k: np.zeros((len(xs), 3) if k == "rgb" else len(xs), np.float64) for k in ("rgb", "cut", "err", "cover")}
     rays = 0
-    for sample, (jitter, lens) in enumerate(_eye_samples(scene, settings, ctx.tile_pixels)):
-        ctx.sample = sample
-        o, d, far = eye_rays(scene.camera, scene.width, scene.height, xs, ys, jitter, lens)
-        prim, dist, u, v = tracer.intersect(o, d, far)
-        hit, pts = shade_hits(scene, prim, u, v, o, d, dist)
-        part = np.zeros((len(xs), 3), np.float64)
-        # What the camera sees directly: emitting surfaces, and the world where rays miss.
-        part[pts.pixel] += ctx.materials.emission_at(pts)
-        if not scene.world.transparent and not scene.world.is_black:
-            miss = ~hit
-            jm = None if jitter is None else jitter[miss]
-            part[miss] += scene.world.seen(d[miss], xs[miss], ys[miss], jm)
-        if len(pts):
-            with glossy.sharpening(ctx, 1):
-                c, cs, e, r = shade(pts, ctx)
-                if settings.glossy_bounces:
-                    pm = ctx.materials.shade(pts)
-            if settings.glossy_bounces:
-                g, gcut, gerr, r2 = glossy.reflect(pts, pm, ctx, shade, light=c @ glossy.LUMA)
-                e = (e * (c @ glossy.LUMA) + gerr) / np.maximum((c + g) @ glossy.LUMA, 1e-30)
-                c, cs, r = c + g, cs + gcut, r + r2
-            np.add.at(part, pts.pixel, c * pts.weight[:, None])
-            np.add.at(cut, pts.pixel, cs)
-            np.add.at(err, pts.pixel, e)
-            rays += r
-        rgb += part
-        coverage += hit | (not scene.world.transparent)
+    tracer = ctx.tracer
+    try:
+        for sample, (jitter, lens, instant) in enumerate(_eye_samples(scene, settings, ids)):
+            ctx.sample = sample
+            if instant is None:
+                groups = [(None, slice(None))]
+            else:
+                groups = [(j, np.nonzero(instant == j)[0]) for j in np.unique(instant)]
+            for j, sel in groups:
+                ctx.scene, ctx.tracer, ctx.tile_pixels = motion.scene_at(scene, j), tracer.at(j), ids[sel]
+                part, rays_j = _sample(ctx, xs[sel], ys[sel], None if jitter is None else jitter[sel],
+                                       None if lens is None else lens[sel])
+                for k, x in part.items():
+                    out[k][sel] += x
+                rays += rays_j
+    finally:
+        ctx.scene, ctx.tracer, ctx.tile_pixels = scene, tracer, ids
     n = settings.samples
-    rgb, cut, err = rgb / n, cut / n, err / n
+    rgb, cut, err = out["rgb"] / n, out["cut"] / n, out["err"] / n
     bad = ~np.all(np.isfinite(rgb), axis=1)
     if np.any(bad):
         rgb[bad] = 0.0
     h, w = ty1 - ty0, tx1 - tx0
     f = np.float32
-    return (rgb.reshape(h, w, 3).astype(f), (coverage / n).reshape(h, w).astype(f), cut.reshape(h, w).astype(f),
-            err.reshape(h, w).astype(f), int(rays), int(bad.sum()))
+    return (rgb.reshape(h, w, 3).astype(f), (out["cover"] / n).reshape(h, w).astype(f),
+            cut.reshape(h, w).astype(f), err.reshape(h, w).astype(f), int(rays), int(bad.sum()))
+
+
+def _sample(ctx, xs, ys, jitter, lens):
+    """One eye sample at pixels (xs, ys) (the rest of the context set for them: ctx.scene at
+    their instant, ctx.tile_pixels their ids): ({rgb, cut, err, cover} per pixel, rays)."""
+    scene, settings = ctx.scene, ctx.settings
+    o, d, far = eye_rays(scene.camera, scene.width, scene.height, xs, ys, jitter, lens)
+    prim, dist, u, v = ctx.tracer.intersect(o, d, far)
+    hit, pts = shade_hits(scene, prim, u, v, o, d, dist)
+    part = np.zeros((len(xs), 3), np.float64)
+    cut = np.zeros(len(xs), np.float64)
+    err = np.zeros(len(xs), np.float64)
+    rays = 0
+    # What the camera sees directly: emitting surfaces, and the world where rays miss.
+    part[pts.pixel] += ctx.materials.emission_at(pts)
+    if not scene.world.transparent and not scene.world.is_black:
+        miss = ~hit
+        jm = None if jitter is None else jitter[miss]
+        part[miss] += scene.world.seen(d[miss], xs[miss], ys[miss], jm)
+    if len(pts):
+        with glossy.sharpening(ctx, 1):
+            c, cs, e, r = shade(pts, ctx)
+            if settings.glossy_bounces:
+                pm = ctx.materials.shade(pts)
+        if settings.glossy_bounces:
+            g, gcut, gerr, r2 = glossy.reflect(pts, pm, ctx, shade, light=c @ glossy.LUMA)
+            e = (e * (c @ glossy.LUMA) + gerr) / np.maximum((c + g) @ glossy.LUMA, 1e-30)
+            c, cs, r = c + g, cs + gcut, r + r2
+        np.add.at(part, pts.pixel, c * pts.weight[:, None])
+        np.add.at(cut, pts.pixel, cs)
+        np.add.at(err, pts.pixel, e)
+        rays += r
+    cover = (hit | (not scene.world.transparent)).astype(np.float64)
+    return {"rgb": part, "cut": cut, "err": err, "cover": cover}, rays
 
 
 def render(scene: Scene, settings: Settings | None = None, progress=None, cancelled=None) -> Frame:
@@ -339,7 +380,7 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
             procs = workers.Pool(min(threads, len(tiles)))
         except OSError as exc:
             warnings.append(f"worker processes could not start ({exc}): rendering on threads")
-    tracer = Tracer(scene.vertices, scene.size, threads, cutout.of_scene(scene))
+    tracer = Tracer(scene.vertices, scene.size, threads, cutout.of_scene(scene), scene.motion)
     pool = ThreadPoolExecutor(threads) if threads > 1 else None
 
     def light_context(settings):

@@ -239,6 +239,8 @@ class Scene:
     tangents: list = field(default_factory=list)
     # Colour attributes (vertex colours) per corner, (T, 3, 4) float32 linear RGBA each
     colors: list = field(default_factory=list)
+    # What moves over the shutter with motion blur on (motion.Motion), or None
+    motion: object = None
 
     def __post_init__(self):
         self.vertices = np.ascontiguousarray(self.vertices, np.float32).reshape(-1, 3, 3)

@@ -5,6 +5,7 @@ cores. Results do not depend on the split: each ray's answer is its own.
 """
 from __future__ import annotations
 
+import copy
 import os
 from concurrent.futures import ThreadPoolExecutor
 
@@ -31,24 +32,47 @@ def default_threads() -> int:
 class Tracer:
     """Closest-hit and occlusion queries. `epsilon` is the ray offset, scaled to the scene size."""
 
-    def __init__(self, vertices: np.ndarray, scene_size: float, threads: int | None = None, cutout=None):
+    def __init__(self, vertices: np.ndarray, scene_size: float, threads: int | None = None, cutout=None,
+                 motion=None):
         """`cutout`: None, or (transparent(prim, u, v) → bool per hit, (T,) bool of the triangles
-        that may be cut out): rays pass through such hits (alpha cut-outs, cutout.py)."""
+        that may be cut out): rays pass through such hits (alpha cut-outs, cutout.py).
+        `motion` (motion.Motion or None): its moving triangles get a small Embree scene of their
+        own at the frame and at each instant; `at(j)` traces the world at instant j."""
         self.triangle_count = int(len(vertices))
         self.cutout = cutout
         self.epsilon = float(max(scene_size, 1e-3) * 1e-5)
         self.threads = max(1, int(threads or default_threads()))
         self._pool = ThreadPoolExecutor(self.threads) if self.threads > 1 else None
+        self._owner = True
         self._scene = None
+        self._moving = None  # the moving triangles' scene at the current instant
+        self._moving_ids = None  # (K,) their indices among all triangles
+        self._instants = {}  # instant (None: the frame) → Embree scene of the moving triangles
+        v = np.ascontiguousarray(vertices, np.float32).reshape(-1, 3, 3)
+        if motion is not None and len(motion.triangles):
+            ids = motion.triangles
+            self._moving_ids = ids.astype(np.int32)
+            self._instants[None] = _embree(v[ids])
+            for j in range(motion.count):
+                self._instants[j] = _embree(motion.vertices[j])
+            self._moving = self._instants[None]
+            v = v.copy()
+            v[ids] = 0.0  # degenerate where the moving scenes hold them: never hit, ids kept
         if self.triangle_count:
-            self._scene = _rtcs.EmbreeScene()
-            _TriangleMesh(self._scene, np.ascontiguousarray(vertices, np.float32).reshape(-1, 3, 3))
-            # Commit now (the first run commits), so a first query on two threads cannot race.
-            z = np.zeros((1, 3), np.float32)
-            self._scene.run(z, np.array([[0, 0, 1]], np.float32), dists=np.ones(1, np.float32), query="OCCLUDED")
+            self._scene = _embree(v)
+
+    def at(self, j: int | None) -> "Tracer":
+        """This tracer in the world at motion instant j (None: at the frame). Shares the pool
+        and the Embree scenes; itself when nothing moves."""
+        if self._moving_ids is None:
+            return self
+        view = copy.copy(self)
+        view._owner = False
+        view._moving = self._instants[j]
+        return view
 
     def close(self):
-        if self._pool is not None:
+        if self._owner and self._pool is not None:
             self._pool.shutdown(wait=False)
             self._pool = None
 
@@ -80,6 +104,8 @@ class Tracer:
         def run(s):
             # embreex overwrites the distance buffer it is given, so pass a copy.
             out[s] = self._scene.run(o[s], d[s], dists=t[s].copy(), query="OCCLUDED") != -1
+            if self._moving is not None:
+                out[s] |= self._moving.run(o[s], d[s], dists=t[s].copy(), query="OCCLUDED") != -1
 
         self._map(run, n, parallel)
         if self.cutout is not None and np.any(out):  # a blocker may be cut out: look closer
@@ -133,6 +159,24 @@ class Tracer:
             dist[s] = np.where(hit, r["tfar"], np.inf)
             u[s] = r["u"]
             v[s] = r["v"]
+            if self._moving is not None:  # the moving triangles, where they are nearer
+                m = self._moving.run(o[s], d[s], dists=np.array(t[s], np.float32), query="INTERSECT", output=1)
+                near = (m["primID"] >= 0) & (m["tfar"] < dist[s])
+                if np.any(near):
+                    i = np.nonzero(near)[0] + s.start
+                    prim[i] = self._moving_ids[m["primID"][near]]
+                    dist[i] = m["tfar"][near]
+                    u[i], v[i] = m["u"][near], m["v"][near]
 
         self._map(run, n, parallel)
         return prim, dist, u, v
+
+
+def _embree(vertices: np.ndarray):
+    """An Embree scene of triangles (T, 3, 3), committed now (the first run commits), so a
+    first query on two threads cannot race."""
+    scene = _rtcs.EmbreeScene()
+    _TriangleMesh(scene, np.ascontiguousarray(vertices, np.float32).reshape(-1, 3, 3))
+    z = np.zeros((1, 3), np.float32)
+    scene.run(z, np.array([[0, 0, 1]], np.float32), dists=np.ones(1, np.float32), query="OCCLUDED")
+    return scene

@@ -157,7 +157,7 @@ def serve():
         kind, p = pickle.load(inp)
         scene, settings, lights = p["scene"], p["settings"], p["lights"]
         from . import cutout
-        tracer = Tracer(scene.vertices, scene.size, 1, cutout.of_scene(scene))
+        tracer = Tracer(scene.vertices, scene.size, 1, cutout.of_scene(scene), scene.motion)
         table = MaterialTable(scene.materials, scene.tex_coords, scene.colors)
         ctx = R.Context(scene, settings, tracer, lights, table, far=4 * scene.size,
                         cancelled=lambda: False, pool=None, threads=1, n_vpl=p["n_vpl"])
