@@ -44,7 +44,7 @@ class ManyLightsRenderEngine(bpy.types.RenderEngine):
         scene = depsgraph.scene
         try:
             self.update_stats("", "Many Lights | exporting the scene")
-            ml_scene = export.export(depsgraph)
+            ml_scene = export.export(depsgraph, self)
             settings = core_settings(scene)
             t0 = time.perf_counter()
 

@@ -11,10 +11,12 @@ import math
 import numpy as np
 
 import manylights
+from manylights import motion as core_motion
 from manylights.scene import AreaLight, Camera, PointLight, SunLight, World, clean_geometry
 from manylights import pixel_filter
 from manylights.textures import srgb_to_linear
 
+from . import motion_export
 from .shaders import convert_material
 from .shaders.textures import euler_matrix
 from .texture_export import TextureExport
@@ -79,8 +81,6 @@ def export_camera(scene, depsgraph, warn) -> Camera | None:
     m[:3, :3] = rot / norms  # Blender ignores the camera object's scale for projection
     if scene.render.pixel_aspect_x != scene.render.pixel_aspect_y:
         warn("non-square pixel aspect is not modelled")
-    if scene.render.use_motion_blur:
-        warn("motion blur is not modelled; objects are rendered where they are at the frame")
     radius, focus = _depth_of_field(ob, data, m, warn)
     film = getattr(scene, "cycles", None)  # the Film panel's pixel filter (Cycles' settings)
     kind = getattr(film, "pixel_filter_type", "BLACKMAN_HARRIS")
@@ -421,16 +421,33 @@ def _light_path_warnings(scene, mats, warn):
              "is left out (as with Light Paths → Caustics → Reflective off)")
 
 
-def export(depsgraph) -> manylights.Scene:
-    """The scene the core renders. Raises manylights.RenderError for what cannot be rendered."""
+def _motion(out, steps, moving, kept, camera_ob):
+    """The core's Motion from the moving instances' triangle ranges (before cleaning), or None."""
+    groups = []
+    for first, count, delta in moving:
+        pre = np.arange(first, first + count)
+        pos = np.searchsorted(kept, pre)
+        ok = (pos < len(kept)) & (kept[np.minimum(pos, len(kept) - 1)] == pre)
+        groups.append((pos[ok], delta))
+    cams = motion_export.camera_matrices(steps, camera_ob.name_full) if camera_ob is not None else None
+    return core_motion.rigid(out, groups, steps.times, cams)
+
+
+def export(depsgraph, engine=None) -> manylights.Scene:
+    """The scene the core renders. Raises manylights.RenderError for what cannot be rendered.
+    `engine` (the RenderEngine) evaluates the motion steps when motion blur is on."""
     scene = depsgraph.scene
     warn = Warnings()
+    steps = motion_export.collect(engine, depsgraph, warn) if engine is not None else None
+    if steps is None and scene.render.use_motion_blur:
+        warn("motion blur is not modelled here; objects are rendered where they are at the frame")
     width, height = resolution(scene)
     camera = export_camera(scene, depsgraph, warn)
     materials: list[dict] = []
     mat_index: dict = {}
     textures = TextureExport(warn)
     verts, norms, mats, terms, coords = [], [], [], [], []
+    moving = []  # (first triangle before cleaning, count, (T, 4, 4) deltas) per moving instance
     out = manylights.Scene(np.zeros((0, 3, 3)), np.zeros((0, 3, 3)), np.zeros(0), manylights.Materials.make([]),
                            camera, width, height, border=border(scene, width, height), frame=scene.frame_current)
 
@@ -457,7 +474,10 @@ def export(depsgraph) -> manylights.Scene:
         if not np.all(np.isfinite(m)):
             warn(f"object '{ob.name}' has a non-finite transform; skipped")
             continue
+        key = motion_export.instance_key(inst) if steps is not None else None
         if ob.type == "LIGHT":
+            if key is not None and motion_export.deltas(steps, key, m) is not None:
+                warn(f"light '{ob.name}': its motion is not blurred; it shines from where it is at the frame")
             export_light(ob, m, out, warn)
             continue
         if not (getattr(ob, "visible_camera", True) and getattr(ob, "visible_shadow", True)):
@@ -473,6 +493,11 @@ def export(depsgraph) -> manylights.Scene:
             warn(f"object '{ob.name}' reaches beyond {MAX_COORD:g} m, too far to render in float32; skipped")
             continue
         nm = np.linalg.inv(m[:3, :3]).T if abs(np.linalg.det(m[:3, :3])) > 1e-30 else m[:3, :3]
+        if key is not None:
+            delta = motion_export.deltas(steps, key, m)
+            if delta is not None:
+                moving.append((sum(len(x) for x in verts), len(v), delta))
+                motion_export.deformation_warning(ob, warn)
         verts.append(v.astype(np.float32))
         norms.append((n.astype(np.float64) @ nm.T).astype(np.float32))
         mats.append(lut[np.clip(slot, 0, len(lut) - 1)])
@@ -483,15 +508,19 @@ def export(depsgraph) -> manylights.Scene:
         coords.append(co)
     tex_coords, tangents, colors = textures.channels(coords, [len(x) for x in verts])
     channels = tex_coords + tangents + colors
+    kept = np.zeros(0, np.int64)  # each kept triangle's index before cleaning
     if verts:
         parts = (np.concatenate(x) for x in (verts, norms, mats, terms))
-        v, n, mt, tm, *channels, _dropped = clean_geometry(*parts, *channels)
+        total = sum(len(x) for x in verts)
+        v, n, mt, tm, *channels, kept, _dropped = clean_geometry(*parts, *channels, np.arange(total))
     else:
         v, n, mt = np.zeros((0, 3, 3), np.float32), np.zeros((0, 3, 3), np.float32), np.zeros(0, np.int32)
         tm = np.zeros(0, np.float32)
     out.vertices, out.normals, out.material, out.terminator = v, n, mt, tm
     nc, nt = len(tex_coords), len(tangents)
     out.tex_coords, out.tangents, out.colors = channels[:nc], channels[nc:nc + nt], channels[nc + nt:]
+    if steps is not None:
+        out.motion = _motion(out, steps, moving, kept, scene.camera)
     textures.run_bakes()
     out.materials = manylights.Materials.make(materials, textures=textures.textures)
     _light_path_warnings(scene, out.materials, warn)

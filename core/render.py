@@ -271,7 +271,7 @@ def render_tile(ctx, tile):
     error (h, w), the shadow rays cast and the count of pixels that were not finite (set to 0).
     Runs in the render's process or in a worker process (`workers.py`): it depends on nothing
     but the context and the tile, so the image does not depend on which runs it. With motion
-    blur each sample's pixels are rendered in groups, one per instant they see."""
+    blur the tile is rendered one instant at a time (`_passes`)."""
     scene, settings = ctx.scene, ctx.settings
     tx0, ty0, tx1, ty1 = tile
     ys, xs = np.mgrid[ty0:ty1, tx0:tx1]
@@ -281,19 +281,13 @@ def render_tile(ctx, tile):
     rays = 0
     tracer = ctx.tracer
     try:
-        for sample, (jitter, lens, instant) in enumerate(_eye_samples(scene, settings, ids)):
+        for j, sample, sel, key, jitter, lens in _passes(scene, settings, ids):
             ctx.sample = sample
-            if instant is None:
-                groups = [(None, slice(None))]
-            else:
-                groups = [(j, np.nonzero(instant == j)[0]) for j in np.unique(instant)]
-            for j, sel in groups:
-                ctx.scene, ctx.tracer, ctx.tile_pixels = motion.scene_at(scene, j), tracer.at(j), ids[sel]
-                part, rays_j = _sample(ctx, xs[sel], ys[sel], None if jitter is None else jitter[sel],
-                                       None if lens is None else lens[sel])
-                for k, x in part.items():
-                    out[k][sel] += x
-                rays += rays_j
+            ctx.scene, ctx.tracer, ctx.tile_pixels = motion.scene_at(scene, j), tracer.at(j), key
+            part, rays_j = _sample(ctx, xs[sel], ys[sel], jitter, lens)
+            for k, x in part.items():
+                np.add.at(out[k], sel, x)
+            rays += rays_j
     finally:
         ctx.scene, ctx.tracer, ctx.tile_pixels = scene, tracer, ids
     n = settings.samples
@@ -307,9 +301,29 @@ def render_tile(ctx, tile):
             cut.reshape(h, w).astype(f), err.reshape(h, w).astype(f), int(rays), int(bad.sum()))
 
 
+def _passes(scene, settings, ids):
+    """A tile's passes: (motion instant, sample, pixels (indices into the tile), their random
+    keys, jitter, lens). Without motion: one pass per gather sample over every pixel, keyed by
+    pixel id. With motion: one pass per instant over every (pixel, sample) that sees it — batches
+    as big as a sample's, not a sample's split T ways — keyed by pixel id + sample × the frame's
+    pixel count (so sample 0 keeps the pixel id) under sample 0's purposes."""
+    samples = list(_eye_samples(scene, settings, ids))
+    if scene.motion is None:
+        for k, (jitter, lens, _) in enumerate(samples):
+            yield None, k, slice(None), ids, jitter, lens
+        return
+    instant = np.stack([x[2] for x in samples])  # (n, K)
+    jitter = None if samples[0][0] is None else np.stack([x[0] for x in samples])
+    lens = None if samples[0][1] is None else np.stack([x[1] for x in samples])
+    for j in np.unique(instant):
+        ks, ps = np.nonzero(instant == j)
+        yield (int(j), 0, ps, ids[ps] + ks * (scene.width * scene.height),
+               None if jitter is None else jitter[ks, ps], None if lens is None else lens[ks, ps])
+
+
 def _sample(ctx, xs, ys, jitter, lens):
-    """One eye sample at pixels (xs, ys) (the rest of the context set for them: ctx.scene at
-    their instant, ctx.tile_pixels their ids): ({rgb, cut, err, cover} per pixel, rays)."""
+    """One pass: an eye ray per entry of (xs, ys) (the context set for them: ctx.scene at their
+    instant, ctx.tile_pixels their random keys): ({rgb, cut, err, cover} per entry, rays)."""
     scene, settings = ctx.scene, ctx.settings
     o, d, far = eye_rays(scene.camera, scene.width, scene.height, xs, ys, jitter, lens)
     prim, dist, u, v = ctx.tracer.intersect(o, d, far)
