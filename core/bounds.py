@@ -139,17 +139,22 @@ def _cos_capped(theta):
     return np.where(theta < HALF_PI, np.cos(theta), np.float32(0))
 
 
-def bound_rows(kind: str, X: np.ndarray, Cn: np.ndarray, glossy: bool, spots: bool = False) -> np.ndarray:
+def bound_rows(kind: str, X: np.ndarray, Cn: np.ndarray, glossy: bool, spots: bool = False,
+               cone: np.ndarray | None = None) -> np.ndarray:
     """Upper bound (n,) float32 of the luminance each node sends to its receiver, pair by pair:
     X (POINT_ROWS, n) receivers and Cn (NODE_ROWS, n) nodes, float32 rows. `spots`: omni nodes
-    may have spot cones (REACH < π), so the mask's bound is tested."""
+    may have spot cones (REACH < π), so the mask's bound is tested. `cone` (n,): receivers whose
+    normals span a cone of that half-angle about N (a cluster of gather points, mdlc.py): each
+    receiver-cosine angle bound is lowered by it (diffuse receivers only: the glossy terms take
+    one normal)."""
     x, nrm, refl = X[P], X[N], X[R]
     axis, beta = Cn[AXIS], Cn[BETA]
     tiny = np.float32(1e-30)
+    widen = np.float32(0) if cone is None else cone
     if kind == "directional":
         # the cone of directions: its axis and half-angle play the box's part
         one = np.ones(X.shape[1], np.float32)
-        cos_n = _cos_capped(np.maximum(_acos_of(nrm, axis, one) - beta, 0))
+        cos_n = _cos_capped(np.maximum(_acos_of(nrm, axis, one) - beta - widen, 0))
         theta_r = np.maximum(_acos_of(refl, axis, one) - beta, 0)
         if glossy:
             cos_g = _cos_capped(np.maximum(_acos_of(X[NR], axis, one) - beta, 0))
@@ -159,7 +164,7 @@ def bound_rows(kind: str, X: np.ndarray, Cn: np.ndarray, glossy: bool, spots: bo
         v = Cn[C] - x
         D = np.sqrt(_dot(v, v))
         spread = np.where(D <= r, np.float32(np.pi), np.arcsin(np.minimum(r / np.maximum(D, tiny), 1)))
-        cos_n = _cos_capped(np.maximum(_acos_of(nrm, v, D) - spread, 0))
+        cos_n = _cos_capped(np.maximum(_acos_of(nrm, v, D) - spread - widen, 0))
         theta_r = np.maximum(_acos_of(refl, v, D) - spread, 0)
         d = np.maximum(np.abs(v) - h, 0)
         d2 = _dot(d, d)
@@ -181,7 +186,10 @@ def bound_rows(kind: str, X: np.ndarray, Cn: np.ndarray, glossy: bool, spots: bo
                 cos_l = np.minimum(cos_l, _cos_capped(np.maximum(theta_k, 0)))
                 G = np.where(cos_l > 0, cos_l / d2, np.float32(0))
                 G = np.minimum(G, Cn[CLAMP])
-            cos_n = np.maximum(np.minimum(cos_n, _support_cos(nrm, v, h, dmin, dmax, far)), 0)
+            support = _support_cos(nrm, v, h, dmin, dmax, far)
+            if cone is not None:  # the support bound about the axis, then the cone's widening
+                support = _cos_capped(np.maximum(np.arccos(support) - widen, 0))
+            cos_n = np.maximum(np.minimum(cos_n, support), 0)
             if glossy:  # the specular lobes' own cosine, about Nr
                 nr = X[NR]
                 cos_g = _cos_capped(np.maximum(_acos_of(nr, v, D) - spread, 0))

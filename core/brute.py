@@ -62,12 +62,24 @@ def visible_pairs(ctx, pts, k, w, dist, parallel=False, light_normal=None):
     if light_normal is None:
         tmax = dist * np.float32(1 - 1e-4) - np.float32(2 * eps)
         np.maximum(tmax, 0, out=tmax)
-        return ~ctx.tracer.occluded(org, w, tmax, parallel=parallel)
+        return ~_occluded(ctx, pts, k, org, w, tmax, parallel)
     lamp = (np.take(pts.P, k, axis=0) + w * dist[:, None] + light_normal * np.float32(eps)).astype(np.float32)
     seg = org - lamp
     length = np.sqrt(np.einsum("nd,nd->n", seg, seg))
     seg /= np.maximum(length, np.float32(1e-30))[:, None]
-    return ~ctx.tracer.occluded(lamp, seg, length * np.float32(1 - 1e-5), parallel=parallel)
+    return ~_occluded(ctx, pts, k, lamp, seg, length * np.float32(1 - 1e-5), parallel)
+
+
+def _occluded(ctx, pts, k, o, d, tmax, parallel):
+    """The tracer's occlusion test, at each point's own motion instant where pts carry them."""
+    if pts.instant is None:
+        return ctx.tracer.occluded(o, d, tmax, parallel=parallel)
+    out = np.zeros(len(o), bool)
+    inst = np.take(pts.instant, k)
+    for j in np.unique(inst):  # a loop over the instants present, each a batch of rays
+        sel = np.nonzero(inst == j)[0]
+        out[sel] = ctx.tracer.at(int(j)).occluded(o[sel], d[sel], tmax[sel], parallel=parallel)
+    return out
 
 
 def shadow_rays(ctx, pts, wi, dist, live, light_normal=None):

@@ -42,15 +42,32 @@ class ShadingPoints:
     # (K, 3) the smooth normal where a normal map bent N (N itself elsewhere); None: no maps
     # (normal_map.shadowing)
     Ns: np.ndarray | None = None
+    # (K,) int64 the motion instant each point lives at, where one batch mixes instants (the
+    # gather points of multidimensional lightcuts); None: the context's tracer's
+    instant: np.ndarray | None = None
 
     FIELDS = ("P", "Ng", "N", "wo", "material", "pixel", "weight", "lift", "lift_back", "cutoff", "scale",
-              "prim", "bary", "Ns")
+              "prim", "bary", "Ns", "instant")
 
     def __len__(self) -> int:
         return len(self.P)
 
     def take(self, idx) -> "ShadingPoints":
         return ShadingPoints(*(None if getattr(self, f) is None else getattr(self, f)[idx] for f in self.FIELDS))
+
+    @staticmethod
+    def concat(parts: list) -> "ShadingPoints":
+        """One batch of several (a field missing in some part is filled: Ns with N, others None)."""
+        def field(f):
+            have = [getattr(p, f) for p in parts]
+            if all(x is None for x in have):
+                return None
+            if f == "Ns":
+                have = [p.N if x is None else x for p, x in zip(parts, have)]
+            if any(x is None for x in have):
+                return None
+            return np.concatenate(have)
+        return ShadingPoints(*(field(f) for f in ShadingPoints.FIELDS))
 
 
 def _plane_extent(cam: Camera, width: int, height: int) -> tuple[float, float]:

@@ -13,8 +13,8 @@ from dataclasses import dataclass, field, asdict, replace
 
 import numpy as np
 
-from . import (auto, brute, cutout, diagnose, glossy, lightcuts, memory, motion, mrcs, pixel_filter, sampling,
-               vpl, workers)
+from . import (auto, brute, cutout, diagnose, glossy, lightcuts, mdlc, memory, motion, mrcs, pixel_filter,
+               sampling, vpl, workers)
 from .camera import eye_rays, shade_hits
 from .frame import Frame
 from .lights import build_light_set, LightSet
@@ -22,7 +22,11 @@ from .materials import MaterialTable
 from .scene import Scene
 from .tracer import Tracer, default_threads
 
-METHODS = {"brute": brute.integrate, "lightcuts": lightcuts.integrate, "mrcs": mrcs.integrate}
+# method → what shades a batch of points with it; multidimensional lightcuts renders its tiles
+# itself (mdlc.render_tile) and shades the other points (glossy path vertices, compensation)
+# with lightcuts
+METHODS = {"brute": brute.integrate, "lightcuts": lightcuts.integrate, "mrcs": mrcs.integrate,
+           "mdlc": lightcuts.integrate}
 
 
 class RenderError(Exception):
@@ -272,6 +276,8 @@ def render_tile(ctx, tile):
     Runs in the render's process or in a worker process (`workers.py`): it depends on nothing
     but the context and the tile, so the image does not depend on which runs it. With motion
     blur the tile is rendered one instant at a time (`_passes`)."""
+    if ctx.settings.method == "mdlc":
+        return mdlc.render_tile(ctx, tile)
     scene, settings = ctx.scene, ctx.settings
     tx0, ty0, tx1, ty1 = tile
     ys, xs = np.mgrid[ty0:ty1, tx0:tx1]
@@ -419,7 +425,7 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
         if procs is not None:
             if settings.method == "mrcs" and len(lights):  # its clusters, once, on every core here
                 rays += ctx.cache("mrcs", lambda: mrcs.prepare(ctx)).pop("row_rays", 0)
-            scalable = settings.method == "lightcuts" or (settings.method == "mrcs" and settings.compensation)
+            scalable = settings.method in ("lightcuts", "mdlc") or (settings.method == "mrcs" and settings.compensation)
             try:
                 procs.init({"scene": scene, "settings": settings, "lights": lights, "n_vpl": n_vpl,
                             "cache": {k: v for k, v in ctx._cache.items() if k != "forest"},  # rebuilt there

@@ -1,0 +1,463 @@
+"""Multidimensional lightcuts (Walter et al. 2006): per pixel, one cut over (gather, light) pairs.
+
+A pixel's gather points are its eye samples' hits — spread by the pixel filter, the lens and
+the shutter (`render._eye_samples`), each weighing 1/n of the pixel. Per pixel they are clustered
+in a gather tree (`GatherTree`), the lights in the light trees (`lightcuts.Forest`); the pixel is
+the sum over every gather point × every light, and a cut through the product of the two trees
+splits those pairs into (gather node G, light node L) clusters, each estimated from one
+representative pair, as lightcuts estimates a light node from its representative:
+W_G · M(g) G(g, c_L) V(g, j_L) ⊙ I_L, g the gather node's representative point (chosen ∝ weight),
+j_L the light node's representative, c_L its centroid (`lightcuts._evaluate`).
+
+Bound: W_G times the most any light of L gives any point of G — the light's box grown by the
+gather box's half-extents (their Minkowski sum: every l − g, seen from the gather box's centre,
+lies in it), the receiver cosine over the gather node's cone of normals, and the largest albedo
+of its points per channel (`bounds.bound_rows` with `cone`). Pairs whose bound passes ε of the
+pixel's running estimate are refined, on the side with the larger extent (the gather box's
+diagonal against the light box's; a distant light's cone angle × the scene's size); the child
+that keeps the representative pair keeps its visibility, so a refinement costs one shadow ray.
+The cut's sum is within its summed bounds of the exact sum over all pairs: the Error AOV is
+that certificate over the estimate, as with lightcuts.
+
+Gather points with a glossy, sharp or mirror lobe are not clustered (each is its own root): the
+glossy bound takes one mirror direction. What is not a (gather, light) pair is added per gather
+point as the other methods add it: emission and the world seen directly, glossy paths (their
+vertices by lightcuts; one path per gather point where the samples outnumber Glossy Samples),
+and bias compensation for clamped VPLs (one ray from each of the first `compensation` samples
+of a pixel). Time: every gather point carries its motion instant, and its shadow rays trace the
+world at that instant (`brute._occluded`); lights are where the frame has them (motion.py).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from . import glossy, lightcuts, motion, sampling
+from .bounds import BETA, H, NODE_ROWS, RAD, bound_rows, node_rows, point_rows, whole_rows
+from .brute import Cancelled
+from .camera import ShadingPoints, eye_rays, shade_hits
+from .lighttree import LUMA
+from .materials import reflect
+
+SAMPLES = 32  # gather samples per pixel when the method is chosen with Gather Samples at 1
+# A pair is refined while its bound passes this share of ε × the pixel's estimate. The pixel's
+# error is a sum over gather and light clusters both; at ε itself (Cornell box 48², 8 samples, 1
+# bounce, 3 000 lights) 90.5% of pixels were within ε of brute force over the same gather
+# points (lightcuts' per-pixel target: 95%); at 0.5 ε 95.9% (40²: 95.4%, within 2ε 98.5%); at
+# 0.35 ε 98.1% (40²: 96.8%, 2ε 99.9%), the cut 383 pairs instead of 194 (0.25 ε: 98.9%, 477).
+REFINE = 0.35
+
+
+def full_rows(forest) -> np.ndarray:
+    """(NODE_ROWS, nodes) bound rows of every node, leaves included: with a gather cluster a
+    single light is no longer exact, so it gets a bound too."""
+    parts = [node_rows(t.lo, t.hi, t.axis, t.cos_cone, t.intensity, t.soft2, t.clamp, t.all_indirect,
+                       reach=t.reach) for t in forest.trees.values()]
+    return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=1) if parts else \
+        np.zeros((NODE_ROWS, 0), np.float32)
+
+
+@dataclass
+class GatherTree:
+    """Gather nodes of a batch of pixels, leaves first (leaf i is gather point i). All (m, ...)."""
+
+    left: np.ndarray  # child ids, -1 for leaves
+    right: np.ndarray
+    rep: np.ndarray  # representative gather point
+    weight: np.ndarray  # W: the node's share of its pixel
+    pixel: np.ndarray  # the pixel it belongs to
+    table: np.ndarray  # (POINT_ROWS, m) bound rows: box centre, cone axis, largest albedo / π, …
+    half: np.ndarray  # (3, m) the box's half-extents (0 at leaves)
+    cone: np.ndarray  # (m,) the normals' cone half-angle (0 at leaves)
+    ident: np.ndarray  # (m,) uint32: a hash naming the node from its pixel's content (tile-free)
+    roots: np.ndarray  # every root (one per pixel's clustered points, one per unclustered point)
+
+
+def _morton(p: np.ndarray, pix: np.ndarray) -> np.ndarray:
+    """30-bit Morton codes of points (k, 3) over their pixel's bounding box: a spatially coherent
+    order within each pixel, which depends on nothing but the pixel's own points."""
+    lo = np.full((pix.max() + 1 if len(pix) else 0, 3), np.inf)
+    hi = np.full_like(lo, -np.inf)
+    np.minimum.at(lo, pix, p)
+    np.maximum.at(hi, pix, p)
+    lo, hi = lo[pix], hi[pix]
+    q = ((p - lo) / np.maximum(hi - lo, 1e-12) * 1023).astype(np.int64)
+    code = np.zeros(len(p), np.int64)
+    for bit in range(10):  # a loop over bits, vectorised over points
+        for a in range(3):
+            code |= ((q[:, a] >> bit) & 1) << (3 * bit + a)
+    return code
+
+
+def build_gather(pts, pm, weight, pix, keys, clusterable, seed) -> GatherTree:
+    """Gather trees over points `pts` (materials `pm`, weights (K,), tile pixel (K,), random keys
+    (K,)): per pixel a binary tree over its clusterable points, built bottom-up a level at a time
+    for every pixel at once (neighbours in Morton order pair up; an odd one waits a level)."""
+    K = len(pts)
+    P, Nn = pts.P.astype(np.float64), pts.N.astype(np.float64)
+    kd = pm.kd.astype(np.float64) / np.pi
+    R = reflect(pts.wo.astype(np.float64), pm.n_spec.astype(np.float64))
+    leaf_rows = point_rows(pts.P, pts.N, R, pm.kd * np.float32(1 / np.pi), pm.alpha, pm.spec_k, pm.n_spec)
+    lo, hi, axis, cone = [P], [P], [Nn], [np.zeros(K)]
+    alb, W, rep, pixel = [kd], [weight.astype(np.float64)], [np.arange(K)], [pix]
+    left, right = [np.full(K, -1, np.int64)], [np.full(K, -1, np.int64)]
+    cl = np.nonzero(clusterable)[0]
+    roots = [np.nonzero(~clusterable)[0]]
+    level = cl[np.lexsort((_morton(P[cl], pix[cl]) if len(cl) else np.zeros(0, np.int64), pix[cl]))]
+    count, depth = K, 0
+    cat = lambda xs: np.concatenate(xs)  # noqa: E731
+    while len(level):
+        lp = np.concatenate(pixel)[level]
+        start = np.r_[True, lp[1:] != lp[:-1]]
+        first = np.maximum.accumulate(np.where(start, np.arange(len(level)), 0))
+        rank = np.arange(len(level)) - first
+        size = np.bincount(np.cumsum(start) - 1)[np.cumsum(start) - 1]  # points of the pixel at this level
+        done = size == 1
+        roots.append(level[done])
+        a_i = np.nonzero(~done & (rank % 2 == 0) & (rank + 1 < size))[0]
+        if len(a_i) == 0:
+            break
+        a, b = level[a_i], level[a_i + 1]
+        LO, HI, AX, CO, AL, WW, RP, PX = (cat(x) for x in (lo, hi, axis, cone, alb, W, rep, pixel))
+        wa, wb = WW[a], WW[b]
+        u = sampling.pixel_random_pair(seed, f"gather/{depth}", keys[RP[a]], np.zeros(len(a), np.int64))[:, 0]
+        rep.append(np.where(u * (wa + wb) < wa, RP[a], RP[b]))
+        lo.append(np.minimum(LO[a], LO[b]))
+        hi.append(np.maximum(HI[a], HI[b]))
+        m = AX[a] * wa[:, None] + AX[b] * wb[:, None]
+        ln = np.linalg.norm(m, axis=1)
+        ax = np.where(ln[:, None] > 1e-9, m / np.maximum(ln, 1e-30)[:, None], AX[a])
+        ang = lambda x: np.arccos(np.clip(np.sum(ax * x, axis=1), -1, 1))  # noqa: E731
+        co = np.minimum(np.maximum(ang(AX[a]) + CO[a], ang(AX[b]) + CO[b]), np.pi)
+        axis.append(ax)
+        cone.append(np.where(ln > 1e-9, co, np.pi))
+        alb.append(np.maximum(AL[a], AL[b]))
+        W.append(wa + wb)
+        pixel.append(PX[a])
+        left.append(a)
+        right.append(b)
+        new = np.arange(count, count + len(a))
+        count += len(a)
+        # the next level, in order: each pair's parent where the pair stood, odd ones as they are
+        lone = np.nonzero(~done & (rank % 2 == 0) & (rank + 1 >= size))[0]
+        order = np.argsort(np.concatenate([a_i, lone]), kind="stable")
+        level = np.concatenate([new, level[lone]])[order]
+        depth += 1
+    LO, HI, AX, CO, AL = (cat(x) for x in (lo, hi, axis, cone, alb))
+    table = np.empty((leaf_rows.shape[0], count), np.float32)
+    table[:, :K] = leaf_rows
+    inner = slice(K, count)
+    centre, half = (LO + HI) / 2, (HI - LO) / 2
+    from .bounds import ALPHA, KD, N, NR, P as PR, R as RR, SPEC_K
+    table[PR, inner], table[N, inner], table[RR, inner], table[NR, inner] = (
+        centre[K:].T, AX[K:].T, AX[K:].T, AX[K:].T)
+    table[KD, inner] = AL[K:].T
+    table[ALPHA, inner], table[SPEC_K, inner] = 1, 0  # diffuse only: no glossy term
+    half32 = np.zeros((3, count), np.float32)
+    half32[:, inner] = half[K:].T
+    WW, RP = cat(W), cat(rep)
+    leaves = np.rint(WW / max(float(weight.max()), 1e-30)).astype(np.uint32) if K else np.zeros(0, np.uint32)
+    with np.errstate(over="ignore"):
+        ident = sampling._mix32(sampling._mix32(np.asarray(keys, np.uint64).astype(np.uint32)[RP]) + leaves)
+    return GatherTree(left=cat(left), right=cat(right), rep=RP, weight=WW, pixel=cat(pixel),
+                      table=table, half=half32, cone=CO.astype(np.float32), ident=ident, roots=cat(roots))
+
+
+def _goes_left(gt, node, light):
+    """Per (inner gather node, representative light): whether the pair's representative gather
+    point lies in the left child — drawn ∝ the children's weights from a hash of the node and the
+    light, so a gather node's representative differs from light cluster to light cluster (one
+    shared point would make every cluster's error the same sign) and is the same for a light
+    node and its child that keeps its representative light."""
+    with np.errstate(over="ignore"):
+        h = sampling._mix32(gt.ident[node] ^ sampling._mix32(np.asarray(light, np.uint64).astype(np.uint32)))
+    u = (h >> np.uint32(8)).astype(np.float64) / float(1 << 24)
+    return u * gt.weight[node] < gt.weight[gt.left[node]]
+
+
+def representatives(gt, node, light):
+    """The representative gather point (a leaf) of each (gather node, representative light)."""
+    node = np.array(node, np.int64)
+    inner = np.nonzero(gt.left[node] >= 0)[0]
+    while len(inner):  # a loop over tree levels, vectorised over the pairs
+        n = node[inner]
+        node[inner] = np.where(_goes_left(gt, n, light[inner]), gt.left[n], gt.right[n])
+        inner = inner[gt.left[node[inner]] >= 0]
+    return gt.rep[node]
+
+
+def _pair_bounds(ctx, gt, rows, forest, gnode, lnode, glossy_any):
+    """W_G × the bound (n,) of each (gather node, light node) pair; 0 where both are leaves."""
+    out = np.zeros(len(gnode), np.float32)
+    exact = (gt.left[gnode] < 0) & forest.leaf[lnode]
+    for kind, code in forest.kinds:
+        sel = np.nonzero(~exact & (forest.kind[lnode] == code) if len(forest.kinds) > 1 else ~exact)[0]
+        if len(sel) == 0:
+            continue
+        g = gnode[sel]
+        X = np.take(gt.table, g, axis=1)
+        Cn = np.take(rows, lnode[sel], axis=1)
+        if kind != "directional":  # the Minkowski sum of the light's box and the gather box
+            Cn[H] += np.take(gt.half, g, axis=1)
+            Cn[RAD] = np.sqrt(Cn[H.start] ** 2 + Cn[H.start + 1] ** 2 + Cn[H.start + 2] ** 2)
+        cone = np.take(gt.cone, g)
+        b = bound_rows(kind, X, Cn, glossy_any, spots=kind == "omni" and forest.spots, cone=cone)
+        out[sel] = b * gt.weight[g].astype(np.float32)
+    return out
+
+
+def _whole(leaf_table, forest, pt, node):
+    """Where a light node may be evaluated at its centroid from gather point pt (lightcuts)."""
+    whole = np.ones(len(pt), bool)
+    if not forest.centroid:
+        whole[:] = forest.leaf[node]
+        return whole
+    inner = ~forest.leaf[node]
+    for kind, code in forest.kinds:
+        sel = np.nonzero(inner & (forest.kind[node] == code) if len(forest.kinds) > 1 else inner)[0]
+        if len(sel):
+            X = np.take(leaf_table, pt[sel], axis=1)
+            whole[sel] = whole_rows(kind, X, np.take(forest.bound_table, forest.row[node[sel]], axis=1))
+    return whole
+
+
+def _refine_gather(gt, forest, rows, gnode, lnode):
+    """Per pair: refine the gather side (True) or the light side: the one whose spread changes the
+    pair's terms more, as angles seen across the pair — a box's half-diagonal over the distance
+    between the two centres, plus the gather node's cone of normals; a distant light's cone."""
+    g_inner = gt.left[gnode] >= 0
+    l_inner = ~forest.leaf[lnode]
+    gh = np.take(gt.half, gnode, axis=1)
+    h = np.take(rows, lnode, axis=1)
+    d = np.take(gt.table, gnode, axis=1)[0:3] - h[0:3]
+    dist = np.maximum(np.sqrt(np.sum(d * d, axis=0)), np.float32(1e-9))
+    distant = forest.kind[lnode] == lightcuts.KIND_CODE["directional"]
+    g_ang = np.where(distant, 0, np.sqrt(np.sum(gh * gh, axis=0)) / dist) + np.take(gt.cone, gnode)
+    l_ang = np.where(distant, h[BETA], np.sqrt(np.sum(h[H] ** 2, axis=0)) / dist)
+    return g_inner & (~l_inner | (g_ang > l_ang))
+
+
+def cut_pixels(ctx, pts, pm, gt, npix):
+    """The product cut for every pixel of a batch: rgb (npix, 3), pairs in the cut (npix,),
+    summed bounds / estimate (npix,), shadow rays."""
+    s = ctx.settings
+    forest = lightcuts.forest(ctx)
+    rows = ctx.cache("mdlc_rows", lambda: full_rows(forest))
+    R = reflect(pts.wo.astype(np.float64), pm.n_spec.astype(np.float64))
+    leaf_table = point_rows(pts.P, pts.N, R, pm.kd * np.float32(1 / np.pi), pm.alpha, pm.spec_k, pm.n_spec)
+    lroots = np.array(forest.roots, np.int64)
+    groots = gt.roots
+    gnode = np.repeat(groots, len(lroots))
+    lnode = np.tile(lroots, len(groots))
+    pix = gt.pixel[gnode]
+    vis = np.full(len(gnode), -1, np.int8)
+    intensity = forest.intensity32
+
+    def evaluate(gnode, lnode, vis):
+        pt = representatives(gt, gnode, forest.rep[lnode])
+        mgv, r = lightcuts._evaluate(ctx, pts, pm, forest, pt, lnode, vis, _whole(leaf_table, forest, pt, lnode))
+        return mgv * intensity[lnode] * gt.weight[gnode].astype(np.float32)[:, None], r
+
+    bound = _pair_bounds(ctx, gt, rows, forest, gnode, lnode, pm.any_glossy)
+    est, rays = evaluate(gnode, lnode, vis)
+    lum = est.astype(np.float64) @ LUMA
+    total = np.bincount(pix, weights=lum, minlength=npix)
+    size = np.bincount(pix, minlength=npix)
+    out_rgb, out_slack = np.zeros((npix, 3)), np.zeros(npix)
+
+    def retire(mask):
+        d = np.nonzero(mask)[0]
+        if len(d):
+            e = est[d].astype(np.float64)
+            for c in range(3):
+                out_rgb[:, c] += np.bincount(pix[d], weights=e[:, c], minlength=npix)
+            out_slack[:] += np.bincount(pix[d], weights=bound[d], minlength=npix)
+        return ~mask
+
+    depth = forest.depth + int(np.ceil(np.log2(max(2, s.samples)))) + 2  # of the product tree
+    for _ in range(4 * depth + 8):  # rounds, not nodes
+        if ctx.cancelled():
+            raise Cancelled()
+        want = (bound > REFINE * s.threshold * total[pix]) & (bound > 0)
+        busy = np.zeros(npix, bool)
+        busy[pix[want]] = True
+        busy &= size < s.max_cut
+        keep = retire(~busy[pix])
+        gnode, lnode, pix, vis, est, lum, bound, want = (x[keep] for x in (gnode, lnode, pix, vis, est, lum,
+                                                                             bound, want))
+        if not np.any(want):
+            break
+        cand = np.nonzero(want)[0]
+        cp = pix[cand]
+        room = s.max_cut - size[cp]
+        if np.any(np.bincount(cp, minlength=npix)[cp] > room):  # largest bounds first, within the budget
+            order = np.lexsort((-bound[cand], cp))
+            cand, cp, room = cand[order], cp[order], room[order]
+            rank = np.arange(len(cand)) - np.searchsorted(cp, cp, side="left")
+            cand = cand[rank < room]
+            cp = pix[cand]
+        if len(cand) == 0:
+            break
+        keep = np.ones(len(gnode), bool)
+        keep[cand] = False
+        g, l_ = gnode[cand], lnode[cand]
+        on_g = _refine_gather(gt, forest, rows, g, l_)
+        # children: on the gather side (same light), or on the light side (same gather node)
+        ga, gb = np.where(on_g, gt.left[g], g), np.where(on_g, gt.right[g], g)
+        la, lb = np.where(on_g, l_, forest.left[l_]), np.where(on_g, l_, forest.right[l_])
+        # the child keeping the representative pair keeps its visibility
+        keeps_a = np.where(on_g, _goes_left(gt, g, forest.rep[l_]) if len(g) else on_g,
+                           forest.rep[np.maximum(la, 0)] == forest.rep[l_])
+        kg = np.concatenate([np.where(keeps_a, ga, gb), np.where(keeps_a, gb, ga)])
+        kl = np.concatenate([np.where(keeps_a, la, lb), np.where(keeps_a, lb, la)])
+        kvis = np.concatenate([vis[cand], np.full(len(cand), -1, np.int8)])
+        kpix = np.concatenate([cp, cp])
+        nb = _pair_bounds(ctx, gt, rows, forest, kg, kl, pm.any_glossy)
+        kest, r = evaluate(kg, kl, kvis)
+        rays += r
+        klum = kest.astype(np.float64) @ LUMA
+        total += np.bincount(kpix, weights=klum, minlength=npix) - np.bincount(cp, weights=lum[cand],
+                                                                              minlength=npix)
+        size += np.bincount(cp, minlength=npix)
+        gnode, lnode, pix = (np.concatenate([x[keep], y]) for x, y in ((gnode, kg), (lnode, kl), (pix, kpix)))
+        vis, est, lum, bound = (np.concatenate([x[keep], y]) for x, y in ((vis, kvis), (est, kest), (lum, klum),
+                                                                            (bound, nb)))
+    retire(np.ones(len(gnode), bool))
+    lum = out_rgb @ LUMA
+    err = np.where(lum > 0, out_slack / np.maximum(lum, 1e-30), np.where(out_slack > 0, 1e30, 0.0))
+    return out_rgb, size.astype(np.float32), np.minimum(err, 1e30).astype(np.float32), rays
+
+
+def gather(ctx, xs, ys, ids):
+    """The gather points of a tile's pixels: (points — `pixel` their own index, `instant` where
+    the scene moves —, tile pixel (G,), sample number (G,), what the camera sees directly per
+    pixel (summed over samples, (P, 3)), coverage per pixel (summed), rays)."""
+    from .render import _passes
+    scene, s = ctx.scene, ctx.settings
+    npx = scene.width * scene.height
+    seen = np.zeros((len(xs), 3))
+    cover = np.zeros(len(xs))
+    parts, pixels, samples = [], [], []
+    everything = np.arange(len(xs))
+    for j, k, sel, key, jitter, lens in _passes(scene, s, ids):
+        sc, tr = motion.scene_at(scene, j), ctx.tracer.at(j)
+        idx = everything[sel]
+        o, d, far = eye_rays(sc.camera, sc.width, sc.height, xs[idx], ys[idx], jitter, lens)
+        prim, dist, u, v = tr.intersect(o, d, far)
+        hit, pts = shade_hits(sc, prim, u, v, o, d, dist)
+        np.add.at(seen, idx[pts.pixel], ctx.materials.emission_at(pts))
+        if not sc.world.transparent and not sc.world.is_black:
+            miss = np.nonzero(~hit)[0]
+            jm = None if jitter is None else jitter[miss]
+            np.add.at(seen, idx[miss], sc.world.seen(d[miss], xs[idx[miss]], ys[idx[miss]], jm))
+        np.add.at(cover, idx, (hit | (not sc.world.transparent)).astype(np.float64))
+        sample = np.full(len(pts), k) if j is None else (key[pts.pixel] - ids[idx[pts.pixel]]) // npx
+        if j is not None:
+            pts.instant = np.full(len(pts), j, np.int64)
+        pixels.append(idx[pts.pixel])
+        samples.append(sample)
+        parts.append(pts)
+    pts = ShadingPoints.concat(parts)
+    pts.pixel = np.arange(len(pts))
+    return pts, np.concatenate(pixels), np.concatenate(samples), seen, cover
+
+
+def _per_instant(ctx, pts, fn):
+    """fn(points, idx) over the points of each motion instant, with the context at that instant."""
+    if pts.instant is None:
+        return [fn(pts, np.arange(len(pts)))]
+    scene, tracer, keys = ctx.scene, ctx.tracer, ctx.tile_pixels
+    out = []
+    try:
+        for j in np.unique(pts.instant):
+            idx = np.nonzero(pts.instant == j)[0]
+            sub = pts.take(idx)
+            sub.instant, sub.pixel = None, np.arange(len(idx))
+            ctx.scene, ctx.tracer, ctx.tile_pixels = motion.scene_at(scene, int(j)), tracer.at(int(j)), keys[idx]
+            out.append(fn(sub, idx))
+    finally:
+        ctx.scene, ctx.tracer, ctx.tile_pixels = scene, tracer, keys
+    return out
+
+
+def render_tile(ctx, tile):
+    """`render.render_tile` for multidimensional lightcuts."""
+    from .render import compensate, shade
+    scene, s = ctx.scene, ctx.settings
+    tx0, ty0, tx1, ty1 = tile
+    ys, xs = np.mgrid[ty0:ty1, tx0:tx1]
+    xs, ys = xs.ravel(), ys.ravel()
+    ids = ys * scene.width + xs
+    n = s.samples
+    npx = scene.width * scene.height
+    ctx.sample = 0
+    pts, gpix, gsample, seen, cover = gather(ctx, xs, ys, ids)
+    keys = ids[gpix] + gsample * npx  # each gather point's random numbers its own
+    ctx.tile_pixels = keys
+    rgb = seen.copy()
+    cut = np.zeros(len(xs))
+    err = np.zeros(len(xs))
+    rays = 0
+    if len(pts) and len(ctx.lights):
+        with glossy.sharpening(ctx, 1):
+            pm = ctx.materials.shade(pts)
+        w = np.full(len(pts), 1.0 / n)
+        lobe = pm.glossy | pm.mirror | pm.sharp
+        gt = build_gather(pts, pm, w, gpix, keys, ~lobe, s.seed)
+        with glossy.sharpening(ctx, 1):
+            c, cut, e, rays = cut_pixels(ctx, pts, pm, gt, len(xs))
+        rgb += c * n  # sums of weights 1/n: the mean is taken below with the rest
+        err = e * n
+        extra = np.zeros((len(pts), 3))
+        if ctx.materials.may_be_sharp() and glossy.any_unseen(ctx.lights):
+            for (u, r), idx in zip(_per_instant(ctx, pts, lambda sub, idx: glossy.unseen_specular(
+                    sub, pm.take(idx), ctx)), _groups(pts)):
+                extra[idx] += u
+                rays += r
+        S = min(s.compensation or 0, n)
+        if S and s.clamp > 0 and ctx.n_vpl:
+            first = np.nonzero(gsample < S)[0]
+            one = replace(s, compensation=1)
+            ctx.settings = one
+            try:
+                sub = pts.take(first)
+                for (comp, r), idx in zip(_per_instant(ctx, sub, lambda q, idx: compensate(q, ctx.tile_pixels, ctx)),
+                                          _groups(sub)):
+                    extra[first[idx]] += comp * (n / S)
+                    rays += r
+            finally:
+                ctx.settings = s
+        if s.glossy_bounces and np.any(lobe):
+            per_point = max(1, int(round((s.glossy_samples or 1) / n)))
+            ctx.settings = replace(s, glossy_samples=per_point)
+            light = (c @ LUMA)[gpix] * n  # the pixel's light judges the paths' cuts (glossy.reflect)
+            try:
+                def paths(sub, idx):
+                    with glossy.sharpening(ctx, 1):
+                        q = ctx.materials.shade(sub)
+                    return glossy.reflect(sub, q, ctx, shade, light=light[idx])
+                for (g, gcut, gerr, r), idx in zip(_per_instant(ctx, pts, paths), _groups(pts)):
+                    extra[idx] += g
+                    np.add.at(cut, gpix[idx], gcut)
+                    np.add.at(err, gpix[idx], gerr / np.maximum((rgb[gpix[idx]] / n) @ LUMA, 1e-30))
+                    rays += r
+            finally:
+                ctx.settings = s
+        np.add.at(rgb, gpix, extra)
+    ctx.tile_pixels = ids
+    rgb /= n
+    err /= n
+    bad = ~np.all(np.isfinite(rgb), axis=1)
+    rgb[bad] = 0.0
+    h, w_ = ty1 - ty0, tx1 - tx0
+    f = np.float32
+    return (rgb.reshape(h, w_, 3).astype(f), (cover / n).reshape(h, w_).astype(f), cut.reshape(h, w_).astype(f),
+            err.reshape(h, w_).astype(f), int(rays), int(bad.sum()))
+
+
+def _groups(pts):
+    """The index sets `_per_instant` visits, in its order."""
+    if pts.instant is None:
+        return [np.arange(len(pts))]
+    return [np.nonzero(pts.instant == j)[0] for j in np.unique(pts.instant)]
