@@ -15,7 +15,11 @@ summary line and the Render Properties panel.
   1.45× Cycles at equal RMSE, lightcuts 0.63×); hall 640, 0.43 (many lights, each with its own
   shadows: lightcuts 1.05×, MRCS 0.31×); Cornell box 319, 0.31; tableau 393, 0.44; glossy 349,
   0.32; uplit_room 308, 0.20. Lightcuts' cost grows with the logarithm of the light count and
-  its Error AOV is a certificate; brute force is the reference, never chosen.
+  its Error AOV is a certificate; brute force is the reference, never chosen. Where the camera
+  has depth of field or something moves over the shutter, multidimensional lightcuts (mdlc.py,
+  32 gather samples over lens, shutter and pixel): one sample per pixel leaves such a picture
+  noisy. Measured on dof_motion at the defaults: lightcuts 17.6% relative RMSE in 42 s (0.01×
+  Cycles at equal error), mdlc 3.4% in 82 s (0.05×).
 - **lights** (the total point-light budget): for lightcuts 300K with indirect light, 100K
   without (soft shadows of area lights, environment light); MRCS renders every light at each of
   its rows, so 100K and 30K; brute force 10K. Measured on the Cornell box (issue 15): lightcuts at
@@ -107,8 +111,12 @@ def resolve(scene, settings):
     chosen = {}
     s = settings
     if s.method is None or s.method == "auto":
-        s = dataclasses.replace(s, method=DEFAULT_METHOD)
-        chosen["method"] = DEFAULT_METHOD
+        blur = scene.camera is not None and scene.camera.aperture_radius > 0 or scene.motion is not None
+        method = "mdlc" if blur else DEFAULT_METHOD
+        s = dataclasses.replace(s, method=method)
+        chosen["method"] = method
+        if blur:
+            chosen["method_reason"] = "depth of field or motion blur: gather samples over the lens and shutter"
     if s.lights is None:
         with_gi, direct = BUDGET.get(s.method, BUDGET["lightcuts"])
         s = dataclasses.replace(s, lights=with_gi if s.bounces > 0 else direct)

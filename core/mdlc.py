@@ -254,13 +254,13 @@ def cut_pixels(ctx, pts, pm, gt, npix):
     vis = np.full(len(gnode), -1, np.int8)
     intensity = forest.intensity32
 
-    def evaluate(gnode, lnode, vis):
-        pt = representatives(gt, gnode, forest.rep[lnode])
+    def evaluate(gnode, lnode, vis, pt):
         mgv, r = lightcuts._evaluate(ctx, pts, pm, forest, pt, lnode, vis, _whole(leaf_table, forest, pt, lnode))
         return mgv * intensity[lnode] * gt.weight[gnode].astype(np.float32)[:, None], r
 
     bound = _pair_bounds(ctx, gt, rows, forest, gnode, lnode, pm.any_glossy)
-    est, rays = evaluate(gnode, lnode, vis)
+    grep = representatives(gt, gnode, forest.rep[lnode])  # each pair's representative gather point
+    est, rays = evaluate(gnode, lnode, vis, grep)
     lum = est.astype(np.float64) @ LUMA
     total = np.bincount(pix, weights=lum, minlength=npix)
     size = np.bincount(pix, minlength=npix)
@@ -284,8 +284,8 @@ def cut_pixels(ctx, pts, pm, gt, npix):
         busy[pix[want]] = True
         busy &= size < s.max_cut
         keep = retire(~busy[pix])
-        gnode, lnode, pix, vis, est, lum, bound, want = (x[keep] for x in (gnode, lnode, pix, vis, est, lum,
-                                                                             bound, want))
+        gnode, lnode, pix, vis, est, lum, bound, want, grep = (x[keep] for x in (gnode, lnode, pix, vis, est, lum,
+                                                                                   bound, want, grep))
         if not np.any(want):
             break
         cand = np.nonzero(want)[0]
@@ -313,16 +313,20 @@ def cut_pixels(ctx, pts, pm, gt, npix):
         kl = np.concatenate([np.where(keeps_a, la, lb), np.where(keeps_a, lb, la)])
         kvis = np.concatenate([vis[cand], np.full(len(cand), -1, np.int8)])
         kpix = np.concatenate([cp, cp])
+        # the keeping child's representative is its parent's; the other's is drawn afresh
+        m = len(cand)
+        krep = np.concatenate([grep[cand], representatives(gt, kg[m:], forest.rep[kl[m:]])])
         nb = _pair_bounds(ctx, gt, rows, forest, kg, kl, pm.any_glossy)
-        kest, r = evaluate(kg, kl, kvis)
+        kest, r = evaluate(kg, kl, kvis, krep)
         rays += r
         klum = kest.astype(np.float64) @ LUMA
         total += np.bincount(kpix, weights=klum, minlength=npix) - np.bincount(cp, weights=lum[cand],
                                                                               minlength=npix)
         size += np.bincount(cp, minlength=npix)
         gnode, lnode, pix = (np.concatenate([x[keep], y]) for x, y in ((gnode, kg), (lnode, kl), (pix, kpix)))
-        vis, est, lum, bound = (np.concatenate([x[keep], y]) for x, y in ((vis, kvis), (est, kest), (lum, klum),
-                                                                            (bound, nb)))
+        vis, est, lum, bound, grep = (np.concatenate([x[keep], y]) for x, y in ((vis, kvis), (est, kest),
+                                                                                  (lum, klum), (bound, nb),
+                                                                                  (grep, krep)))
     retire(np.ones(len(gnode), bool))
     lum = out_rgb @ LUMA
     err = np.where(lum > 0, out_slack / np.maximum(lum, 1e-30), np.where(out_slack > 0, 1e30, 0.0))

@@ -17,7 +17,7 @@ SCENES = os.path.join(ROOT, "blend_scenes")
 BUNDLED = ["cornell_box", "kitchen", "tableau", "hall", "glossy", "dof_motion", "textured"]
 # What each scene is allowed to say: the features it uses on purpose that the core does not model
 # (or reads as Blender bakes it).
-EXPECTED_WARNINGS = {"dof_motion": ["motion blur is not modelled"], "textured": ["Blender baked it"]}
+EXPECTED_WARNINGS = {"textured": ["Blender baked it"]}
 
 
 def open_scene(bpy, name):
@@ -44,14 +44,14 @@ def test_scene_has_its_script_and_a_reference_of_its_own_size(bpy, name):
     assert img.shape[:2] == (meta["height"], meta["width"]) and np.all(np.isfinite(img)) and img.mean() > 0
 
 
-@pytest.mark.parametrize("method", ["lightcuts", "mrcs"])
+@pytest.mark.parametrize("method", ["lightcuts", "mrcs", "mdlc"])
 @pytest.mark.parametrize("name", BUNDLED)
 def test_scene_renders_with_the_scalable_methods_and_only_its_expected_warnings(bpy, name, method):
     from manylights_addon.engine import Hooks
     scene = open_scene(bpy, name)
     scene.render.resolution_percentage = 20
     s = scene.manylights
-    s.method, s.light_budget, s.samples = method, min(s.light_budget, 3000), 1
+    s.method, s.light_budget, s.samples = method, min(s.light_budget, 3000), 4 if method == "mdlc" else 1
     passes = bs.render_passes(scene)
     assert Hooks.last_error is None
     rgb = passes["Combined"][..., :3]

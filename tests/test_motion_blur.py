@@ -78,6 +78,31 @@ def test_motion_blur_agrees_with_cycles(bpy, what):
     assert still["rel_rmse"] > 5 * c["rel_rmse"], (still, c)
 
 
+def test_multidimensional_lightcuts_with_lens_and_shutter_agree_with_cycles(bpy):
+    """The sliding box seen through a wide lens (f/0.4, focused before the stage), 2 000 lights
+    of an area light and a sun, one bounce: the automatic method (multidimensional lightcuts,
+    its 32 gather samples over pixel, lens and shutter) against Cycles at 2 × 512 samples.
+    Measured mean 1.002, relative RMSE 1.7%; asserted at the issue's 2% / 5%."""
+    scene = _moving_stage(bpy, "object")
+    bs.light("AREA", location=(0.3, -0.5, 2.0), energy=120.0, size=0.8)
+    cam = scene.camera.data
+    cam.dof.use_dof, cam.dof.aperture_fstop, cam.dof.focus_distance = True, 0.4, 3.0
+    pair = []
+    for seed in (0, 1):
+        bs.cycles_reference.configure(scene, 512, seed, 1)
+        pair.append(bs.cycles_reference.render_to_array(scene))
+    scene.render.engine = "MANYLIGHTS"
+    s = scene.manylights
+    s.method, s.samples = "auto", 1
+    from manylights_addon.engine import Hooks
+    out = bs.render_manylights(scene, lights=2000, bounces=1, method="auto")
+    assert Hooks.last_frame.stats["method"] == "mdlc" and Hooks.last_frame.stats["settings"]["samples"] == 32
+    c = bs.compare(out["Combined"], *pair)
+    print("mdlc", {k: round(float(v), 4) for k, v in c.items()})
+    assert abs(c["mean_ratio"] - 1) <= 0.02, c
+    assert c["rel_rmse"] <= 0.05, c
+
+
 def test_nothing_moving_renders_as_without_motion_blur(bpy):
     """Motion blur on in a still scene changes nothing, to the bit, and warns of nothing."""
     from manylights_addon.engine import Hooks
