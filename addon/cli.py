@@ -83,7 +83,7 @@ SCENE_FLAGS = {"threshold": ("threshold", None), "max_cut": ("max_cut", None),
                "indirect_share": ("indirect_fraction", "use_auto_indirect_fraction"),
                "clamp": ("clamp", "use_auto_clamp"),
                "compensation": ("compensation", "use_auto_compensation"),
-               "rows": ("rows", None), "columns": ("columns", None), "samples": ("samples", None),
+               "rows": ("rows", None), "columns": ("columns", None), "samples": ("samples", "use_auto_samples"),
                "seed": ("seed", None)}
 
 
@@ -117,7 +117,8 @@ def parser() -> argparse.ArgumentParser:
                    help="bias compensation rays per pixel (0 = off), or auto")
     r.add_argument("--rows", type=_positive(int), help="MRCS rows")
     r.add_argument("--columns", type=_positive(int), help="MRCS columns")
-    r.add_argument("--samples", type=_positive(int), help="gather samples per pixel")
+    r.add_argument("--samples", type=_auto_or(_positive(int)),
+                   help="gather samples per pixel, or auto (1; multidimensional lightcuts 32)")
     r.add_argument("--resolution", type=_resolution, help="WIDTHxHEIGHT (at 100%%)")
     r.add_argument("--frame", type=int, help="frame number")
     r.add_argument("--seed", type=_non_negative_int, help="random seed")

@@ -137,3 +137,15 @@ def deformation_warning(ob, warn):
             (original.parent is not None and original.parent.type == "ARMATURE"):
         warn(f"object '{original.name}': deformation motion blur is not modelled; it is blurred only as "
              "its transform moves")
+
+
+class SceneFrames:
+    """A stand-in for the RenderEngine outside a render (scripts, benchmarks): `frame_set`
+    through the scene itself, so `export.export(depsgraph, SceneFrames(scene))` sees the motion
+    steps as a render does."""
+
+    def __init__(self, scene):
+        self.scene = scene
+
+    def frame_set(self, frame: int, subframe: float):
+        self.scene.frame_set(frame, subframe=subframe)

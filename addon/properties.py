@@ -74,9 +74,11 @@ class ManyLightsSettings(bpy.types.PropertyGroup):
                               description="Rays per pixel that restore the energy clamping removes (0 = off)")
     rows: IntProperty(name="Rows", default=300, min=1, description="MRCS: sampled pixels (rows)")
     columns: IntProperty(name="Columns", default=900, min=1, description="MRCS: rendered light clusters (columns)")
+    use_auto_samples: BoolProperty(name="Automatic Gather Samples", default=True,
+                                   description="1 per pixel; 32 for Multidimensional Lightcuts")
     samples: IntProperty(name="Gather Samples", default=1, min=1, max=4096,
                          description="Eye samples per pixel, spread by the Film panel's pixel filter "
-                                     "as Cycles spreads its samples")
+                                     "as Cycles spreads its samples, over the lens and the shutter")
     seed: IntProperty(name="Seed", default=0, min=0, description="Seed for every random choice")
 
 
@@ -112,7 +114,8 @@ def core_settings(scene) -> manylights.Settings:
         clamp=None if is_auto(s, "use_auto_clamp", "clamp") else s.clamp,
         compensation=None if is_auto(s, "use_auto_compensation", "compensation") else s.compensation,
         rows=s.rows,
-        columns=s.columns, samples=s.samples, seed=s.seed, threads=threads)
+        columns=s.columns, samples=None if is_auto(s, "use_auto_samples", "samples") else s.samples,
+        seed=s.seed, threads=threads)
 
 
 # What the automatic mode chose in the last render of each scene (by name), for the panel.

@@ -5,7 +5,7 @@ from .properties import is_auto, last_choice
 
 AUTO_SWITCHES = {"light_budget": "use_auto_lights", "indirect_fraction": "use_auto_indirect_fraction",
                  "clamp": "use_auto_clamp", "compensation": "use_auto_compensation",
-                 "glossy_samples": "use_auto_glossy_samples"}
+                 "glossy_samples": "use_auto_glossy_samples", "samples": "use_auto_samples"}
 
 ENGINE = "MANYLIGHTS"
 # Blender's own panels that make sense for this engine (output, dimensions, colour management,
@@ -42,6 +42,7 @@ class RENDER_PT_manylights(_Panel, bpy.types.Panel):
         _auto_row(layout, s, "indirect_fraction")
         _auto_row(layout, s, "clamp")
         _auto_row(layout, s, "compensation")
+        _auto_row(layout, s, "samples")
         layout.prop(s, "seed")
         chosen = last_choice.get(context.scene.name)
         if chosen:
@@ -53,7 +54,7 @@ class RENDER_PT_manylights(_Panel, bpy.types.Panel):
 
 _NAMES = {"method": "Method", "lights": "Light Budget", "indirect_fraction": "Indirect Share",
           "clamp": "Clamp (median)", "compensation": "Bias Compensation",
-          "glossy_samples": "Glossy Samples", "method_reason": "Because"}
+          "glossy_samples": "Glossy Samples", "samples": "Gather Samples", "method_reason": "Because"}
 
 
 def chosen_lines(chosen: dict) -> list[str]:
@@ -108,8 +109,6 @@ class RENDER_PT_manylights_lightcuts(_Panel, bpy.types.Panel):
         self.layout.use_property_split = True
         self.layout.prop(s, "threshold")
         self.layout.prop(s, "max_cut")
-        if s.method == "mdlc":
-            self.layout.prop(s, "samples")
 
 
 class RENDER_PT_manylights_mrcs(_Panel, bpy.types.Panel):

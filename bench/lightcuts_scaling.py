@@ -31,13 +31,14 @@ sys.path.insert(0, HERE)
 
 def export(path, resolution):
     import bpy
-    from manylights_addon import export as ex
+    from manylights_addon import export as ex, motion_export
     bpy.ops.wm.open_mainfile(filepath=path)
     scene = bpy.context.scene
-    aspect = scene.render.resolution_y / scene.render.resolution_x
-    scene.render.resolution_x, scene.render.resolution_y = resolution, max(1, int(round(resolution * aspect)))
-    scene.render.resolution_percentage = 100
-    return ex.export(bpy.context.evaluated_depsgraph_get())
+    if resolution:
+        aspect = scene.render.resolution_y / scene.render.resolution_x
+        scene.render.resolution_x, scene.render.resolution_y = resolution, max(1, int(round(resolution * aspect)))
+        scene.render.resolution_percentage = 100
+    return ex.export(bpy.context.evaluated_depsgraph_get(), motion_export.SceneFrames(scene))
 
 
 def heat_maps(resolution, out_dir):

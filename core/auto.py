@@ -121,10 +121,11 @@ def resolve(scene, settings):
         with_gi, direct = BUDGET.get(s.method, BUDGET["lightcuts"])
         s = dataclasses.replace(s, lights=with_gi if s.bounces > 0 else direct)
         chosen["lights"] = s.lights
-    if s.method == "mdlc" and s.samples == 1:  # one gather point a pixel would be lightcuts
+    if s.samples is None:  # one gather point a pixel would make mdlc lightcuts
         from .mdlc import SAMPLES
-        s = dataclasses.replace(s, samples=SAMPLES)
-        chosen["samples"] = SAMPLES
+        s = dataclasses.replace(s, samples=SAMPLES if s.method == "mdlc" else 1)
+        if s.method == "mdlc":
+            chosen["samples"] = SAMPLES
     if s.indirect_fraction is None:
         s = dataclasses.replace(s, indirect_fraction=INDIRECT_SHARE if s.bounces > 0 else 0.0)
         chosen["indirect_fraction"] = s.indirect_fraction

@@ -55,7 +55,7 @@ class Settings:
     compensation: int | None = None  # bias compensation samples per pixel for clamped VPLs (0 = off)
     rows: int = 300  # MRCS
     columns: int = 900  # MRCS
-    samples: int = 1  # gather samples per pixel
+    samples: int | None = None  # gather samples per pixel (automatic: 1; multidimensional lightcuts 32)
     seed: int = 0
     threads: int = 0  # 0 = every core
     processes: bool | None = None  # tiles in worker processes (None: when the render is large enough)
@@ -83,6 +83,8 @@ class Settings:
             raise RenderError(f"the indirect fraction must be in [0, 1), got {self.indirect_fraction}")
         if (self.clamp or 0) < 0 or (self.compensation or 0) < 0:
             raise RenderError("clamp and compensation samples must be 0 or more")
+        if self.samples is not None and self.samples < 1:
+            raise RenderError(f"gather samples must be at least 1, got {self.samples}")
         if self.tile_size < 1:
             raise RenderError(f"the tile size must be at least 1, got {self.tile_size}")
         return self

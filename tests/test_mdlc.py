@@ -143,13 +143,19 @@ def test_the_image_does_not_depend_on_tiles():
     assert np.array_equal(a.rgb, b.rgb) and np.array_equal(a.cut_size, b.cut_size)
 
 
-def test_gather_samples_one_becomes_the_methods_default():
-    """Chosen with Gather Samples at 1, the method takes 32 (said in the stats); set higher, as set."""
+def test_automatic_gather_samples_and_method():
+    """Automatic Gather Samples: 32 for mdlc (said in the stats), 1 for the others; set, as set.
+    The automatic method is mdlc where the camera has an aperture, lightcuts where not."""
     s = cornell_scene(16, 16)
     f = ml.render(s, ml.Settings(method="mdlc", lights=200, threads=1, processes=False))
     assert f.stats["automatic"]["samples"] == mdlc.SAMPLES == f.stats["settings"]["samples"]
-    g = ml.render(s, ml.Settings(method="mdlc", lights=200, samples=4, threads=1, processes=False))
-    assert "samples" not in g.stats["automatic"] and g.stats["settings"]["samples"] == 4
+    g = ml.render(s, ml.Settings(method="mdlc", lights=200, samples=1, threads=1, processes=False))
+    assert "samples" not in g.stats["automatic"] and g.stats["settings"]["samples"] == 1
+    h = ml.render(s, ml.Settings(lights=200, threads=1, processes=False))
+    assert h.stats["method"] == "lightcuts" and h.stats["settings"]["samples"] == 1
+    s.camera.aperture_radius = 0.02
+    k = ml.render(s, ml.Settings(lights=200, threads=1, processes=False))
+    assert k.stats["method"] == "mdlc" and "lens" in k.stats["automatic"]["method_reason"]
 
 
 def test_emitters_the_world_and_glossy_paths_are_added():

@@ -93,7 +93,7 @@ def test_multidimensional_lightcuts_with_lens_and_shutter_agree_with_cycles(bpy)
         pair.append(bs.cycles_reference.render_to_array(scene))
     scene.render.engine = "MANYLIGHTS"
     s = scene.manylights
-    s.method, s.samples = "auto", 1
+    s.method, s.use_auto_samples = "auto", True
     from manylights_addon.engine import Hooks
     out = bs.render_manylights(scene, lights=2000, bounces=1, method="auto")
     assert Hooks.last_frame.stats["method"] == "mdlc" and Hooks.last_frame.stats["settings"]["samples"] == 32
