@@ -83,7 +83,8 @@ SCENE_FLAGS = {"threshold": ("threshold", None), "max_cut": ("max_cut", None),
                "indirect_share": ("indirect_fraction", "use_auto_indirect_fraction"),
                "clamp": ("clamp", "use_auto_clamp"),
                "compensation": ("compensation", "use_auto_compensation"),
-               "rows": ("rows", None), "columns": ("columns", None), "samples": ("samples", "use_auto_samples"),
+               "rows": ("rows", None), "columns": ("columns", None),
+               "samples": ("samples", "use_auto_samples"),
                "seed": ("seed", None)}
 
 

@@ -36,7 +36,8 @@ def export(path, resolution):
     scene = bpy.context.scene
     if resolution:
         aspect = scene.render.resolution_y / scene.render.resolution_x
-        scene.render.resolution_x, scene.render.resolution_y = resolution, max(1, int(round(resolution * aspect)))
+        scene.render.resolution_x = resolution
+        scene.render.resolution_y = max(1, int(round(resolution * aspect)))
         scene.render.resolution_percentage = 100
     return ex.export(bpy.context.evaluated_depsgraph_get(), motion_export.SceneFrames(scene))
 

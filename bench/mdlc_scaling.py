@@ -3,8 +3,8 @@
     .venv/bin/python bench/mdlc_scaling.py [--samples 1,8,32,256] [--lightcuts-up-to 32]
 
 On a window of the bundled dof_motion scene (320×240, depth of field and a ball flying across
-the shutter; the window holds the ball's streak, the focused ball and the blurred foreground),
-at the defaults (the automatic light budget, clamp and compensation): multidimensional
+the shutter; the window holds the ball's streak and the focused ball), rendered through the
+engine at the defaults (the automatic light budget, clamp and compensation): multidimensional
 lightcuts with n gather samples per pixel, and lightcuts with the same n samples (n lightcuts
 per pixel, averaged), one after the other in one process. Each render's error against the
 scene's committed converged Cycles reference (relative RMSE, the reference's noise subtracted;
@@ -18,7 +18,6 @@ import argparse
 import csv
 import os
 import sys
-import time
 
 import numpy as np
 
@@ -27,10 +26,9 @@ ROOT = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
 sys.path.insert(0, os.path.join(ROOT, "blend_scenes"))
 from chart import rel_rmse  # noqa: E402
-from lightcuts_scaling import export  # noqa: E402
 from settings_chart import flip_error, load_reference  # noqa: E402
 
-WINDOW = (96, 40, 224, 136)  # x0, y0, x1, y1 of the full frame, row 0 at the top: 128 × 96
+WINDOW = (0.3, 0.7, 0.45, 0.85)  # render border (min x, max x, min y, max y): the streak, the focused ball
 
 
 def main(argv=None):
@@ -38,36 +36,45 @@ def main(argv=None):
     p.add_argument("--samples", default="1,8,32,256")
     p.add_argument("--lightcuts-up-to", type=int, default=32)
     a = p.parse_args(argv)
-    import manylights as ml
-    scene = export(os.path.join(ROOT, "blend_scenes", "dof_motion.blend"), None)
-    scene.border = WINDOW
+    import bpy
+    import manylights_addon
+    from manylights_addon import engine
+    import cycles_reference as cr
+    from settings_chart import RESET
+    manylights_addon.register()
     ref, meta = load_reference("dof_motion")
-    x0, y0, x1, y1 = WINDOW
-    ref = ref[y0:y1, x0:x1]
     noise = meta.get("noise_mse_luminance", 0.0)
     rows = []
     for n in map(int, a.samples.split(",")):
         for method in ("mdlc", "lightcuts"):
             if method == "lightcuts" and n > a.lightcuts_up_to:
                 continue
-            st = ml.Settings(method=method, samples=n)
-            t0 = time.perf_counter()
-            f = ml.render(scene, st)
-            t = time.perf_counter() - t0
-            img = f.rgb.astype(np.float64)
-            row = {"method": method, "samples": f.stats["settings"]["samples"], "seconds": round(t, 2),
-                   "mean_cut": round(float(f.cut_size.mean()), 1), "lights": f.stats["lights"],
-                   "rel_rmse": rel_rmse(img, ref, noise), "flip": flip_error(ref, img)}
+            bpy.ops.wm.open_mainfile(filepath=os.path.join(ROOT, "blend_scenes", "dof_motion.blend"))
+            scene = bpy.context.scene
+            scene.render.engine = "MANYLIGHTS"
+            s = scene.manylights
+            for prop in RESET:
+                s.property_unset(prop)
+            s.method, s.use_auto_samples, s.samples = method, False, n
+            window = border_window(scene, ref)
+            img = cr.render_to_array(scene)[..., :3].astype(np.float64)
+            st = engine.Hooks.last_frame.stats
+            row = {"method": method, "samples": n, "seconds": round(st["seconds"], 2),
+                   "mean_cut": round(float(st["mean_cut_size"]), 1), "lights": st["lights"],
+                   "rel_rmse": rel_rmse(img, window, noise), "flip": flip_error(window, img)}
             rows.append(row)
             print(row, flush=True)
-    base = next(r["seconds"] for r in rows if r["method"] == "mdlc" and r["samples"] == rows[0]["samples"])
-    md = [f"dof_motion, window {WINDOW} (x0, y0, x1, y1) of 320×240, defaults (automatic budget, clamp, "
-          f"compensation), {rows[0]['lights']:,} lights; this machine ({os.cpu_count()} cores), one run, "
-          "one render after the other. Command: `.venv/bin/python bench/mdlc_scaling.py`.", "",
-          "| method | samples | s | cost over mdlc at the first count | mean cut | rel. RMSE | HDR-FLIP |",
+    base = next(r["seconds"] for r in rows if r["method"] == "mdlc")
+    md = [f"dof_motion (320×240), render border {WINDOW} (min x, max x, min y, max y), every other "
+          f"setting at the defaults (automatic budget, clamp, compensation), {rows[0]['lights']:,} lights; "
+          "this machine "
+          f"({os.cpu_count()} cores), one run, one render after the other, times from the render's stats. "
+          "Error against the committed Cycles reference's window. "
+          "Command: `.venv/bin/python bench/mdlc_scaling.py`.", "",
+          "| method | samples | s | over mdlc at 1 | mean cut | rel. RMSE | HDR-FLIP |",
           "|---|---|---|---|---|---|---|"]
-    md += [f"| {r['method']} | {r['samples']} | {r['seconds']:.1f} | {r['seconds'] / base:.2f}× | {r['mean_cut']:.0f} | "
-           f"{100 * r['rel_rmse']:.2f}% | {r['flip']:.4f} |" for r in rows]
+    md += [f"| {r['method']} | {r['samples']} | {r['seconds']:.1f} | {r['seconds'] / base:.2f}× | "
+           f"{r['mean_cut']:.0f} | {100 * r['rel_rmse']:.2f}% | {r['flip']:.4f} |" for r in rows]
     out = os.path.join(HERE, "results", "mdlc_scaling")
     with open(out + ".md", "w") as fh:
         fh.write("\n".join(md) + "\n")
@@ -76,6 +83,18 @@ def main(argv=None):
         w.writeheader()
         w.writerows(rows)
     print("\n".join(md))
+
+
+def border_window(scene, ref):
+    """Set the cropped render border WINDOW; the reference's pixels there (Blender's rounding)."""
+    x0, x1, y0, y1 = WINDOW
+    r = scene.render
+    r.use_border, r.use_crop_to_border = True, True
+    r.border_min_x, r.border_max_x, r.border_min_y, r.border_max_y = x0, x1, y0, y1
+    h, w = ref.shape[:2]
+    f = np.float32
+    px0, px1, py0, py1 = (int(f(a) * f(b)) for a, b in ((x0, w), (x1, w), (y0, h), (y1, h)))
+    return ref[h - py1:h - py0, px0:px1]
 
 
 if __name__ == "__main__":

@@ -4,7 +4,7 @@
 
 For each scene (blend_scenes/*.blend at its own resolution, against its committed converged
 Cycles reference): Cycles at 4…256 spp (and 1024 when a method gets closer than 256 did), then
-lightcuts and MRCS once each
+lightcuts and MRCS (--methods: also mdlc) once each
 - at the **defaults**: every Many Lights setting reset to what a new user gets (automatic method
   parameters, budget, indirect share, clamp and compensation; ε 2%, max cut 1000, 300 rows,
   900 columns, one sample), only the method chosen;
@@ -38,7 +38,7 @@ SCENES = "cornell_box,kitchen,tableau,hall,glossy,dof_motion,uplit_room,window_r
 RESET = ("method", "threshold", "max_cut", "light_budget", "use_auto_lights", "indirect_fraction",
          "use_auto_indirect_fraction", "clamp", "use_auto_clamp", "compensation", "use_auto_compensation",
          "rows", "columns", "samples", "seed", "bounces", "glossy_bounces", "glossy_samples",
-         "use_auto_glossy_samples")
+         "use_auto_glossy_samples", "use_auto_samples")
 
 
 def flip_error(ref_rgb, img_rgb):
@@ -75,7 +75,7 @@ def equal_quality(rows, row, key):
     return float(np.exp(np.interp(np.log(target), np.log(errs[order]), np.log(times[order]))) / row["seconds"])
 
 
-def run_scene(name, modes):
+def run_scene(name, modes, methods=("lightcuts", "mrcs")):
     import bpy
     import cycles_reference as cr
     ref, meta = load_reference(name)
@@ -108,7 +108,7 @@ def run_scene(name, modes):
         rows[-1]["spp"] = spp
     from manylights_addon import engine
     for mode in modes:
-        for method in ("lightcuts", "mrcs"):
+        for method in methods:
             scene = open_scene()
             scene.render.engine = "MANYLIGHTS"
             s = scene.manylights
@@ -171,13 +171,14 @@ def main(argv=None):
     p.add_argument("--scenes", default=SCENES)
     p.add_argument("--settings", default="defaults,stored")
     p.add_argument("--out", default="settings_chart", help="results file name in bench/results (no suffix)")
+    p.add_argument("--methods", default="lightcuts,mrcs", help="e.g. lightcuts,mrcs,mdlc")
     a = p.parse_args(argv)
     import manylights_addon
     manylights_addon.register()
     out_dir = os.path.join(HERE, "results")
     rows = []
     for name in a.scenes.split(","):
-        rows += run_scene(name, a.settings.split(","))
+        rows += run_scene(name, a.settings.split(","), a.methods.split(","))
         write(rows, out_dir, a.out)
     print(open(os.path.join(out_dir, f"{a.out}.md")).read())
 

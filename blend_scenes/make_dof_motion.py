@@ -5,9 +5,10 @@ Rerun with:  .venv/bin/python blend_scenes/make_dof_motion.py [OUT.blend]
 
 A row of spheres and boxes receding across a diffuse floor before a wall, seen through a 50 mm
 lens at f/1.4 focused on the third object (depth of field: Many Lights samples the lens with its
-gather samples, 4 per pixel here, over 2 000 lights). A ball flies across the frame between frames 1 and 2, with
-motion blur on (shutter 0.5): Many Lights does not model motion blur yet and says so; the
-Cycles reference shows the blur. An area light and a low sun, one diffuse bounce.
+gather samples, 4 per pixel here, over 2 000 lights). A ball flies across the frame between
+frames 1 and 2, with motion blur on (shutter 0.5, centred on frame 1: the ball rests for the
+shutter's first half, its keyframe's ease-in, then moves): the gather samples spread over the
+shutter too. An area light and a low sun, one diffuse bounce.
 """
 import math
 import os

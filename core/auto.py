@@ -116,7 +116,8 @@ def resolve(scene, settings):
         s = dataclasses.replace(s, method=method)
         chosen["method"] = method
         if blur:
-            chosen["method_reason"] = "depth of field or motion blur: gather samples over the lens and shutter"
+            chosen["method_reason"] = ("depth of field or motion blur: gather samples over the lens and "
+                                       "shutter")
     if s.lights is None:
         with_gi, direct = BUDGET.get(s.method, BUDGET["lightcuts"])
         s = dataclasses.replace(s, lights=with_gi if s.bounces > 0 else direct)

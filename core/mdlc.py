@@ -255,7 +255,8 @@ def cut_pixels(ctx, pts, pm, gt, npix):
     intensity = forest.intensity32
 
     def evaluate(gnode, lnode, vis, pt):
-        mgv, r = lightcuts._evaluate(ctx, pts, pm, forest, pt, lnode, vis, _whole(leaf_table, forest, pt, lnode))
+        whole = _whole(leaf_table, forest, pt, lnode)
+        mgv, r = lightcuts._evaluate(ctx, pts, pm, forest, pt, lnode, vis, whole)
         return mgv * intensity[lnode] * gt.weight[gnode].astype(np.float32)[:, None], r
 
     bound = _pair_bounds(ctx, gt, rows, forest, gnode, lnode, pm.any_glossy)
@@ -284,8 +285,8 @@ def cut_pixels(ctx, pts, pm, gt, npix):
         busy[pix[want]] = True
         busy &= size < s.max_cut
         keep = retire(~busy[pix])
-        gnode, lnode, pix, vis, est, lum, bound, want, grep = (x[keep] for x in (gnode, lnode, pix, vis, est, lum,
-                                                                                   bound, want, grep))
+        gnode, lnode, pix, vis, est, lum, bound, want, grep = (
+            x[keep] for x in (gnode, lnode, pix, vis, est, lum, bound, want, grep))
         if not np.any(want):
             break
         cand = np.nonzero(want)[0]
@@ -378,7 +379,8 @@ def _per_instant(ctx, pts, fn):
             idx = np.nonzero(pts.instant == j)[0]
             sub = pts.take(idx)
             sub.instant, sub.pixel = None, np.arange(len(idx))
-            ctx.scene, ctx.tracer, ctx.tile_pixels = motion.scene_at(scene, int(j)), tracer.at(int(j)), keys[idx]
+            ctx.scene, ctx.tracer = motion.scene_at(scene, int(j)), tracer.at(int(j))
+            ctx.tile_pixels = keys[idx]
             out.append(fn(sub, idx))
     finally:
         ctx.scene, ctx.tracer, ctx.tile_pixels = scene, tracer, keys
@@ -426,8 +428,8 @@ def render_tile(ctx, tile):
             ctx.settings = one
             try:
                 sub = pts.take(first)
-                for (comp, r), idx in zip(_per_instant(ctx, sub, lambda q, idx: compensate(q, ctx.tile_pixels, ctx)),
-                                          _groups(sub)):
+                done = _per_instant(ctx, sub, lambda q, idx: compensate(q, ctx.tile_pixels, ctx))
+                for (comp, r), idx in zip(done, _groups(sub)):
                     extra[first[idx]] += comp * (n / S)
                     rays += r
             finally:
@@ -456,8 +458,8 @@ def render_tile(ctx, tile):
     rgb[bad] = 0.0
     h, w_ = ty1 - ty0, tx1 - tx0
     f = np.float32
-    return (rgb.reshape(h, w_, 3).astype(f), (cover / n).reshape(h, w_).astype(f), cut.reshape(h, w_).astype(f),
-            err.reshape(h, w_).astype(f), int(rays), int(bad.sum()))
+    return (rgb.reshape(h, w_, 3).astype(f), (cover / n).reshape(h, w_).astype(f),
+            cut.reshape(h, w_).astype(f), err.reshape(h, w_).astype(f), int(rays), int(bad.sum()))
 
 
 def _groups(pts):

@@ -113,10 +113,10 @@ def interpolate_transforms(step_offsets, matrices, offsets) -> np.ndarray:
     parts = [_decompose(np.asarray(m, np.float64)) for m in matrices]
     out = np.tile(np.eye(4), (len(offsets), 1, 1))
     for i, t in enumerate(np.asarray(offsets, np.float64)):  # a handful of instants, not pixels
-        k = int(np.clip(np.searchsorted(steps, t, side="right") - 1, 0, len(steps) - 2)) if len(steps) > 1 else 0
         if len(steps) == 1:
             f, (ta, qa, sa), (tb, qb, sb) = 0.0, parts[0], parts[0]
         else:
+            k = int(np.clip(np.searchsorted(steps, t, side="right") - 1, 0, len(steps) - 2))
             f = float(np.clip((t - steps[k]) / max(steps[k + 1] - steps[k], 1e-12), 0, 1))
             (ta, qa, sa), (tb, qb, sb) = parts[k], parts[k + 1]
         out[i, :3, :3] = _rotation(_slerp(qa, qb, f)) @ ((1 - f) * sa + f * sb)
@@ -202,4 +202,5 @@ def rigid(scene, groups, times, cameras=None) -> Motion | None:
                 out[j, k, :, :3] = t4[..., :3] @ a.T
                 out[j, k, :, 3] = t4[..., 3]
         at += len(tris)
-    return Motion(times=times, triangles=ids, vertices=verts, normals=norms, tangents=tangents, cameras=cameras)
+    return Motion(times=times, triangles=ids, vertices=verts, normals=norms, tangents=tangents,
+                  cameras=cameras)

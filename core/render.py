@@ -254,7 +254,8 @@ def _eye_samples(scene, settings, pixel_ids):
         jitter = 0.5 + pixel_filter.offsets(cam.pixel_filter, cam.filter_width, u[:, :2])
         instant = None
         if motion is not None:
-            ut = ((mult_t * k + off_t) % n + sampling.pixel_random(settings.seed, f"eye/time/{k}", pixel_ids, 1)) / n
+            jit = sampling.pixel_random(settings.seed, f"eye/time/{k}", pixel_ids, 1)
+            ut = ((mult_t * k + off_t) % n + jit) / n
             instant = _instants(motion, ut)
         yield jitter, (sampling.square_to_disk(u[:, 2:]) if aperture else None), instant
 
@@ -285,7 +286,8 @@ def render_tile(ctx, tile):
     ys, xs = np.mgrid[ty0:ty1, tx0:tx1]
     xs, ys = xs.ravel(), ys.ravel()
     ids = ys * scene.width + xs
-    out = {k: np.zeros((len(xs), 3) if k == "rgb" else len(xs), np.float64) for k in ("rgb", "cut", "err", "cover")}
+    out = {k: np.zeros((len(xs), 3) if k == "rgb" else len(xs), np.float64)
+           for k in ("rgb", "cut", "err", "cover")}
     rays = 0
     tracer = ctx.tracer
     try:
@@ -427,7 +429,8 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
         if procs is not None:
             if settings.method == "mrcs" and len(lights):  # its clusters, once, on every core here
                 rays += ctx.cache("mrcs", lambda: mrcs.prepare(ctx)).pop("row_rays", 0)
-            scalable = settings.method in ("lightcuts", "mdlc") or (settings.method == "mrcs" and settings.compensation)
+            scalable = (settings.method in ("lightcuts", "mdlc")
+                        or (settings.method == "mrcs" and settings.compensation))
             try:
                 procs.init({"scene": scene, "settings": settings, "lights": lights, "n_vpl": n_vpl,
                             "cache": {k: v for k, v in ctx._cache.items() if k != "forest"},  # rebuilt there

@@ -160,7 +160,8 @@ class Tracer:
             u[s] = r["u"]
             v[s] = r["v"]
             if self._moving is not None:  # the moving triangles, where they are nearer
-                m = self._moving.run(o[s], d[s], dists=np.array(t[s], np.float32), query="INTERSECT", output=1)
+                m = self._moving.run(o[s], d[s], dists=np.array(t[s], np.float32), query="INTERSECT",
+                                     output=1)
                 near = (m["primID"] >= 0) & (m["tfar"] < dist[s])
                 if np.any(near):
                     i = np.nonzero(near)[0] + s.start

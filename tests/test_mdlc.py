@@ -55,8 +55,8 @@ def test_the_pair_bound_holds_for_every_gather_point_and_light(kind):
         lo, hi = np.array([lc - lh]), np.array([lc + lh])  # (1, 3), not broadcast views
         if kind == "directional":
             lo, hi = np.array([laxis]), np.array([laxis])
-        Cn = bounds.node_rows(lo, hi, np.array([laxis]), np.array([np.cos(lcone)]), np.array([intensity.sum(0)]),
-                              np.zeros(1), np.array([np.inf]), np.zeros(1))
+        Cn = bounds.node_rows(lo, hi, np.array([laxis]), np.array([np.cos(lcone)]),
+                              np.array([intensity.sum(0)]), np.zeros(1), np.array([np.inf]), np.zeros(1))
         if kind != "directional":
             Cn[bounds.H] += gh[:, None].astype(np.float32)
             Cn[bounds.RAD] = np.sqrt((Cn[bounds.H] ** 2).sum(0))
@@ -74,7 +74,8 @@ def _pair(scene, n, bounces=1, **kw):
     """(brute force, mdlc) over the same gather points and 3 000 lights, no clamp."""
     args = dict(lights=3000, bounces=bounces, samples=n, threads=1, processes=False, clamp=0, compensation=0,
                 seed=1, **kw)
-    return ml.render(scene, ml.Settings(method="brute", **args)), ml.render(scene, ml.Settings(method="mdlc", **args))
+    return (ml.render(scene, ml.Settings(method="brute", **args)),
+            ml.render(scene, ml.Settings(method="mdlc", **args)))
 
 
 def _figures(b, m):
@@ -82,8 +83,9 @@ def _figures(b, m):
     lit = yb > 1e-6
     rel = np.abs(ym - yb)[lit] / yb[lit]
     cert = (np.abs(ym - yb) <= m.error * ym * (1 + 1e-4) + 1e-7)[lit]
-    return {"eps": float(np.mean(rel <= 0.02)), "2eps": float(np.mean(rel <= 0.04)), "cert": float(cert.mean()),
-            "mean": float(ym.mean() / yb.mean()), "cut": float(m.cut_size[lit].mean())}
+    return {"eps": float(np.mean(rel <= 0.02)), "2eps": float(np.mean(rel <= 0.04)),
+            "cert": float(cert.mean()), "mean": float(ym.mean() / yb.mean()),
+            "cut": float(m.cut_size[lit].mean())}
 
 
 def test_the_product_cut_is_lightcuts_per_pixel():
@@ -164,7 +166,8 @@ def test_emitters_the_world_and_glossy_paths_are_added():
     v = quad((-3, -3, 0), (3, -3, 0), (3, 3, 0), (-3, 3, 0)) + quad((-0.5, -0.5, 0.5), (0.5, -0.5, 0.5),
                                                                       (0.5, 0.5, 0.5), (-0.5, 0.5, 0.5))
     v += quad((1, -0.5, 0.2), (2, -0.5, 0.2), (2, 0.5, 0.2), (1, 0.5, 0.2))
-    mats = ml.Materials.make([{"base_color": (0.7, 0.7, 0.7)}, {"base_color": (0, 0, 0), "emission": (3, 2, 1)},
+    mats = ml.Materials.make([{"base_color": (0.7, 0.7, 0.7)},
+                              {"base_color": (0, 0, 0), "emission": (3, 2, 1)},
                               {"base_color": (1, 1, 1), "metallic": 1.0, "roughness": 0.0}])
     cam = np.eye(4)
     cam[:3, 3] = (0.3, 0, 4.0)

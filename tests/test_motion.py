@@ -80,7 +80,8 @@ def _pixel_x(scene):
 
 
 def _render(scene, **kw):
-    return ml.render(scene, ml.Settings(method="brute", lights=1, threads=1, processes=False, **kw)).rgb[..., 0]
+    settings = ml.Settings(method="brute", lights=1, threads=1, processes=False, **kw)
+    return ml.render(scene, settings).rgb[..., 0]
 
 
 def test_tracer_at_an_instant():
