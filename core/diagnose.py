@@ -4,6 +4,9 @@ Each method knows where it breaks down, from what it measured while rendering:
 - lightcuts: a pixel whose cut reached the maximum has neither met the error threshold nor
   saved anything over brute force; over a large share of the image (CUT_FULL_SHARE) the light is
   mostly blocked in ways the bounds cannot see (a room lit through a window: its sun and sky).
+- multidimensional lightcuts: the same share of pixels whose cut of (gather, light) pairs hit
+  the maximum — one cut covers all the pixel's gather points, so many samples want a larger one
+  (dof_motion at the defaults, a window: 44% at 32 samples; the error 8.2% there, 7.7% at 4 000).
 - MRCS: its Error AOV estimates the relative standard error per pixel; its RMS weighted by
   brightness, each pixel's counted at most ERROR_CAP (the variance model blows up at a few
   pixels: on window_room 1% of them predict thousands), above MRCS_ERROR says the columns are
@@ -25,7 +28,7 @@ ERROR_CAP = 0.5
 
 def figures(method: str, frame, settings) -> dict:
     """The figures the verdict rests on, for the stats."""
-    if method == "lightcuts":
+    if method in ("lightcuts", "mdlc"):
         shaded = frame.cut_size > 0
         full = (frame.cut_size >= settings.max_cut) & shaded
         return {"cut_full_share": float(full.sum() / max(int(shaded.sum()), 1))}
@@ -41,7 +44,11 @@ def figures(method: str, frame, settings) -> dict:
 def warnings(method: str, found: dict, settings) -> list[str]:
     out = []
     share = found.get("cut_full_share", 0.0)
-    if share >= CUT_FULL_SHARE:
+    if share >= CUT_FULL_SHARE and method == "mdlc":
+        out.append(f"the multidimensional cut reached its maximum ({settings.max_cut} pairs) at "
+                   f"{100 * share:.0f}% of pixels, which share it among {settings.samples} gather samples "
+                   "each: raise Max Cut for the error threshold to hold there")
+    elif share >= CUT_FULL_SHARE:
         out.append(f"lightcuts' cut reached its maximum ({settings.max_cut}) at {100 * share:.0f}% of "
                    "pixels: there it is neither within the error threshold nor faster than brute force, "
                    "as where most light is blocked (a room lit through a window); render with MRCS, "

@@ -179,3 +179,13 @@ def test_emitters_the_world_and_glossy_paths_are_added():
     yb, ym = b.rgb @ LUMA, m.rgb @ LUMA
     assert abs(ym.mean() / yb.mean() - 1) < 0.01
     assert np.sqrt(np.mean((ym - yb) ** 2)) / yb.mean() < 0.03
+
+
+def test_a_full_cut_is_said():
+    """Where most pixels' cut of pairs hits the maximum, the render says to raise Max Cut."""
+    s = cornell_scene(16, 16)
+    f = ml.render(s, ml.Settings(method="mdlc", lights=500, bounces=1, samples=8, max_cut=20, threads=1,
+                                 processes=False))
+    assert f.stats["cut_full_share"] > 0.25
+    assert any("multidimensional cut reached its maximum (20 pairs)" in w for w in f.stats["warnings"])
+    assert not any("render with MRCS" in w for w in f.stats["warnings"])
