@@ -47,6 +47,7 @@ SAMPLES = 32  # gather samples per pixel when the method is chosen with Gather S
 # points (lightcuts' per-pixel target: 95%); at 0.5 ε 95.9% (40²: 95.4%, within 2ε 98.5%); at
 # 0.35 ε 98.1% (40²: 96.8%, 2ε 99.9%), the cut 383 pairs instead of 194 (0.25 ε: 98.9%, 477).
 REFINE = 0.35
+PIXELS_PER_JOB = 1024  # pixels whose cuts run together (memory: up to max cut pairs each)
 
 
 def full_rows(forest) -> np.ndarray:
@@ -410,9 +411,8 @@ def render_tile(ctx, tile):
             pm = ctx.materials.shade(pts)
         w = np.full(len(pts), 1.0 / n)
         lobe = pm.glossy | pm.mirror | pm.sharp
-        gt = build_gather(pts, pm, w, gpix, keys, ~lobe, s.seed)
         with glossy.sharpening(ctx, 1):
-            c, cut, e, rays = cut_pixels(ctx, pts, pm, gt, len(xs))
+            c, cut, e, rays = _cut_in_jobs(ctx, pts, pm, w, gpix, keys, ~lobe, len(xs))
         rgb += c * n  # sums of weights 1/n: the mean is taken below with the rest
         err = e * n
         extra = np.zeros((len(pts), 3))
@@ -460,6 +460,26 @@ def render_tile(ctx, tile):
     f = np.float32
     return (rgb.reshape(h, w_, 3).astype(f), (cover / n).reshape(h, w_).astype(f),
             cut.reshape(h, w_).astype(f), err.reshape(h, w_).astype(f), int(rays), int(bad.sum()))
+
+
+def _cut_in_jobs(ctx, pts, pm, w, gpix, keys, clusterable, npix):
+    """`cut_pixels` over PIXELS_PER_JOB pixels at a time, each job with its own gather trees, so
+    a job's wavefront stays within max cut pairs per pixel of a few hundred pixels. A pixel's
+    result does not depend on its job (its tree and cut are its own)."""
+    rgb, cut, err, rays = np.zeros((npix, 3)), np.zeros(npix, np.float32), np.zeros(npix, np.float32), 0
+    order = np.argsort(gpix, kind="stable")  # keeps each pixel's gather points in their order
+    edges = np.searchsorted(gpix[order], np.arange(0, npix + PIXELS_PER_JOB, PIXELS_PER_JOB))
+    for k, a in enumerate(range(0, npix, PIXELS_PER_JOB)):
+        b = min(a + PIXELS_PER_JOB, npix)
+        idx = order[edges[k]:edges[k + 1]]
+        if len(idx) == 0:
+            continue
+        sub, sub_pm = pts.take(idx), pm.take(idx)
+        gt = build_gather(sub, sub_pm, w[idx], gpix[idx] - a, keys[idx], clusterable[idx], ctx.settings.seed)
+        c, cs, e, r = cut_pixels(ctx, sub, sub_pm, gt, b - a)
+        rgb[a:b], cut[a:b], err[a:b] = c, cs, e
+        rays += r
+    return rgb, cut, err, rays
 
 
 def _groups(pts):
