@@ -6,7 +6,7 @@ On a window of the bundled dof_motion scene (320×240, depth of field and a ball
 the shutter; the window holds the ball's streak and the focused ball), rendered through the
 engine at the defaults (the automatic light budget, clamp and compensation): multidimensional
 lightcuts with n gather samples per pixel, and lightcuts with the same n samples (n lightcuts
-per pixel, averaged), one after the other in one process. Each render's error against the
+per pixel, averaged), one after the other in one process, with the reference's pixel filter. Each render's error against the
 scene's committed converged Cycles reference (relative RMSE, the reference's noise subtracted;
 HDR-FLIP), its time and its mean cut (pairs per pixel for mdlc, nodes per sample for
 lightcuts). Lightcuts above --lightcuts-up-to samples is not rendered (its time grows as n).
@@ -40,7 +40,7 @@ def main(argv=None):
     import manylights_addon
     from manylights_addon import engine
     import cycles_reference as cr
-    from settings_chart import RESET
+    from settings_chart import RESET, film_as_reference
     manylights_addon.register()
     ref, meta = load_reference("dof_motion")
     noise = meta.get("noise_mse_luminance", 0.0)
@@ -56,6 +56,7 @@ def main(argv=None):
             for prop in RESET:
                 s.property_unset(prop)
             s.method, s.use_auto_samples, s.samples = method, False, n
+            film_as_reference(scene, meta)
             window = border_window(scene, ref)
             img = cr.render_to_array(scene)[..., :3].astype(np.float64)
             st = engine.Hooks.last_frame.stats

@@ -62,6 +62,16 @@ def load_reference(name):
     return exr.read_pass(path, "Combined")[..., :3].astype(np.float64), meta
 
 
+def film_as_reference(scene, meta):
+    """The Film panel's pixel filter as the reference was rendered with (its JSON): gather
+    samples are spread by it, and a file's own (Blender's default Blackman-Harris 1.5) would
+    blur what the reference renders at pixel centres (dof_motion, mdlc at the defaults: 3.2%
+    relative RMSE with the file's filter, 2.0% with the reference's)."""
+    if "pixel_filter" in meta:
+        scene.cycles.pixel_filter_type = meta["pixel_filter"]
+        scene.cycles.filter_width = meta["filter_width"]
+
+
 def equal_quality(rows, row, key):
     """Cycles' time to reach row's error under `key`, log–log between its samples, over row's time."""
     cyc = sorted((r[key], r["seconds"]) for r in rows if r["method"] == "cycles")
@@ -111,6 +121,7 @@ def run_scene(name, modes, methods=("lightcuts", "mrcs")):
         for method in methods:
             scene = open_scene()
             scene.render.engine = "MANYLIGHTS"
+            film_as_reference(scene, meta)
             s = scene.manylights
             if mode == "defaults":
                 for prop in RESET:

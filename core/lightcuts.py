@@ -231,10 +231,7 @@ def cut_points(ctx, pts, forest, strict=False, tally=None):
             tally["inner"] = tally.get("inner", 0) + int(inner.sum())
             tally["dark"] = tally.get("dark", 0) + int((inner & (lum[d] <= 0)).sum())
         if len(d):
-            e = est[d].astype(np.float64)
-            for c in range(3):
-                out_rgb[:, c] += np.bincount(pt[d], weights=e[:, c], minlength=K)
-            out_slack[:] += np.bincount(pt[d], weights=bound[d], minlength=K)
+            add_up(out_rgb, out_slack, pt[d], est[d], bound[d])
         return ~mask
 
     for _ in range(4 * forest.depth + 8 if not strict else s.max_cut + 8):  # rounds, not nodes
@@ -301,12 +298,23 @@ def cut_points(ctx, pts, forest, strict=False, tally=None):
         lum = np.concatenate([lum[keep], klum])
         bound = np.concatenate([bound[keep], nb])
     retire(np.ones(len(pt), bool))
-    rgb = out_rgb
+    return out_rgb, size.astype(np.float32), relative_error(out_rgb, out_slack), rays
+
+
+def add_up(rgb, slack, owner, est, bound):
+    """Add finished cut entries (estimates (n, 3), bounds (n,)) into their owners' sums."""
+    e = est.astype(np.float64)
+    for c in range(3):
+        rgb[:, c] += np.bincount(owner, weights=e[:, c], minlength=len(rgb))
+    slack += np.bincount(owner, weights=bound, minlength=len(slack))
+
+
+def relative_error(rgb, slack) -> np.ndarray:
+    """The Error AOV: summed bounds over the estimate's luminance (float32); a black estimate
+    with a positive bound has an unbounded relative error, reported as huge (1e30)."""
     lum = rgb @ LUMA
-    slack = out_slack
-    # a black estimate with a positive bound has an unbounded relative error: report it as huge
     err = np.where(lum > 0, slack / np.maximum(lum, 1e-30), np.where(slack > 0, 1e30, 0.0))
-    return rgb, size.astype(np.float32), np.minimum(err, 1e30).astype(np.float32), rays
+    return np.minimum(err, 1e30).astype(np.float32)
 
 
 def forest(ctx) -> Forest:

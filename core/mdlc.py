@@ -271,10 +271,7 @@ def cut_pixels(ctx, pts, pm, gt, npix):
     def retire(mask):
         d = np.nonzero(mask)[0]
         if len(d):
-            e = est[d].astype(np.float64)
-            for c in range(3):
-                out_rgb[:, c] += np.bincount(pix[d], weights=e[:, c], minlength=npix)
-            out_slack[:] += np.bincount(pix[d], weights=bound[d], minlength=npix)
+            lightcuts.add_up(out_rgb, out_slack, pix[d], est[d], bound[d])
         return ~mask
 
     depth = forest.depth + int(np.ceil(np.log2(max(2, s.samples)))) + 2  # of the product tree
@@ -330,9 +327,7 @@ def cut_pixels(ctx, pts, pm, gt, npix):
                                                                                   (lum, klum), (bound, nb),
                                                                                   (grep, krep)))
     retire(np.ones(len(gnode), bool))
-    lum = out_rgb @ LUMA
-    err = np.where(lum > 0, out_slack / np.maximum(lum, 1e-30), np.where(out_slack > 0, 1e30, 0.0))
-    return out_rgb, size.astype(np.float32), np.minimum(err, 1e30).astype(np.float32), rays
+    return out_rgb, size.astype(np.float32), lightcuts.relative_error(out_rgb, out_slack), rays
 
 
 def gather(ctx, xs, ys, ids):
