@@ -102,7 +102,8 @@ def parser() -> argparse.ArgumentParser:
     r = sub.add_parser("render", help="render a .blend file to a multilayer EXR")
     r.add_argument("scene", help="the .blend file")
     r.add_argument("-o", "--output", help="output EXR (default: SCENE.exr beside the .blend)")
-    r.add_argument("--method", help=f"one of: {methods} (auto: the scene's best, today lightcuts)")
+    r.add_argument("--method", help=f"one of: {methods} (auto: mdlc with depth of field or motion "
+                                        "blur, else lightcuts or, where its pilot fails, mrcs)")
     r.add_argument("--threshold", type=_positive(float), help="lightcuts error threshold (default 0.02)")
     r.add_argument("--max-cut", type=_positive(int), help="lightcuts maximum cut size (default 1000)")
     r.add_argument("--lights", type=_auto_or(_positive(int)), help="total point-light budget, or auto")

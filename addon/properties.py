@@ -7,7 +7,8 @@ from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty
 import manylights
 
 _LABELS = {
-    "auto": ("Automatic", "The method that serves this scene best (today: Lightcuts)"),
+    "auto": ("Automatic", "Multidimensional Lightcuts with depth of field or motion blur, else Lightcuts "
+                           "(MRCS where a pilot shows its cut degenerating)"),
     "brute": ("Brute Force", "Every light at every pixel, one shadow ray each: the exact reference"),
     "lightcuts": ("Lightcuts", "Per-pixel cuts through a light tree, with an error bound"),
     "mdlc": ("Multidimensional Lightcuts", "Lightcuts over gather points and lights together"),
