@@ -108,7 +108,7 @@ def test_one_sample_sees_its_instant():
     scene.motion = _sweep(scene)
     img = _render(scene)
     ids = np.arange(scene.width * scene.height)
-    instant = next(_eye_samples(scene, ml.Settings(), ids))[2].reshape(scene.height, scene.width)
+    instant = next(_eye_samples(scene, ml.Settings(samples=1), ids))[2].reshape(scene.height, scene.width)
     x_c = -0.5 + (instant + 0.5) / 16
     covered = np.abs(_pixel_x(scene)[None, :] - x_c) < HALF
     assert np.array_equal(img < 0.5, covered)
