@@ -58,6 +58,8 @@ def test_scene_renders_with_the_scalable_methods_and_only_its_expected_warnings(
     assert np.all(np.isfinite(rgb)) and rgb.mean() > 0
     assert passes["channels"]["ViewLayer.CutSize.X"].max() > 0
     allowed = EXPECTED_WARNINGS.get(name, [])
+    if method == "mdlc":  # one cut for all of a pixel's samples: textured's is full at 65% of pixels here
+        allowed = allowed + ["multidimensional cut reached its maximum"]
     unexpected = [w for w in Hooks.last_warnings if not any(a in w for a in allowed)]
     assert unexpected == [], unexpected
 
