@@ -36,7 +36,7 @@ import numpy as np
 from . import glossy, lightcuts, motion, sampling
 from .bounds import BETA, H, NODE_ROWS, RAD, bound_rows, node_rows, point_rows, whole_rows
 from .brute import Cancelled
-from .camera import ShadingPoints, eye_rays, shade_hits
+from .camera import ShadingPoints
 from .lighttree import LUMA
 from .materials import reflect
 
@@ -188,7 +188,7 @@ def representatives(gt, node, light):
     return gt.rep[node]
 
 
-def _pair_bounds(ctx, gt, rows, forest, gnode, lnode, glossy_any):
+def _pair_bounds(gt, rows, forest, gnode, lnode, glossy_any):
     """W_G × the bound (n,) of each (gather node, light node) pair; 0 where both are leaves."""
     out = np.zeros(len(gnode), np.float32)
     exact = (gt.left[gnode] < 0) & forest.leaf[lnode]
@@ -245,8 +245,6 @@ def cut_pixels(ctx, pts, pm, gt, npix):
     s = ctx.settings
     forest = lightcuts.forest(ctx)
     rows = ctx.cache("mdlc_rows", lambda: full_rows(forest))
-    R = reflect(pts.wo.astype(np.float64), pm.n_spec.astype(np.float64))
-    leaf_table = point_rows(pts.P, pts.N, R, pm.kd * np.float32(1 / np.pi), pm.alpha, pm.spec_k, pm.n_spec)
     lroots = np.array(forest.roots, np.int64)
     groots = gt.roots
     gnode = np.repeat(groots, len(lroots))
@@ -256,11 +254,11 @@ def cut_pixels(ctx, pts, pm, gt, npix):
     intensity = forest.intensity32
 
     def evaluate(gnode, lnode, vis, pt):
-        whole = _whole(leaf_table, forest, pt, lnode)
+        whole = _whole(gt.table, forest, pt, lnode)  # pt are leaves: their columns are the points' rows
         mgv, r = lightcuts._evaluate(ctx, pts, pm, forest, pt, lnode, vis, whole)
         return mgv * intensity[lnode] * gt.weight[gnode].astype(np.float32)[:, None], r
 
-    bound = _pair_bounds(ctx, gt, rows, forest, gnode, lnode, pm.any_glossy)
+    bound = _pair_bounds(gt, rows, forest, gnode, lnode, pm.any_glossy)
     grep = representatives(gt, gnode, forest.rep[lnode])  # each pair's representative gather point
     est, rays = evaluate(gnode, lnode, vis, grep)
     lum = est.astype(np.float64) @ LUMA
@@ -315,7 +313,7 @@ def cut_pixels(ctx, pts, pm, gt, npix):
         # the keeping child's representative is its parent's; the other's is drawn afresh
         m = len(cand)
         krep = np.concatenate([grep[cand], representatives(gt, kg[m:], forest.rep[kl[m:]])])
-        nb = _pair_bounds(ctx, gt, rows, forest, kg, kl, pm.any_glossy)
+        nb = _pair_bounds(gt, rows, forest, kg, kl, pm.any_glossy)
         kest, r = evaluate(kg, kl, kvis, krep)
         rays += r
         klum = kest.astype(np.float64) @ LUMA
@@ -334,7 +332,7 @@ def gather(ctx, xs, ys, ids):
     """The gather points of a tile's pixels: (points — `pixel` their own index, `instant` where
     the scene moves —, tile pixel (G,), sample number (G,), what the camera sees directly per
     pixel (summed over samples, (P, 3)), coverage per pixel (summed), rays)."""
-    from .render import _passes
+    from .render import _passes, camera_hits
     scene, s = ctx.scene, ctx.settings
     npx = scene.width * scene.height
     seen = np.zeros((len(xs), 3))
@@ -342,17 +340,11 @@ def gather(ctx, xs, ys, ids):
     parts, pixels, samples = [], [], []
     everything = np.arange(len(xs))
     for j, k, sel, key, jitter, lens in _passes(scene, s, ids):
-        sc, tr = motion.scene_at(scene, j), ctx.tracer.at(j)
         idx = everything[sel]
-        o, d, far = eye_rays(sc.camera, sc.width, sc.height, xs[idx], ys[idx], jitter, lens)
-        prim, dist, u, v = tr.intersect(o, d, far)
-        hit, pts = shade_hits(sc, prim, u, v, o, d, dist)
-        np.add.at(seen, idx[pts.pixel], ctx.materials.emission_at(pts))
-        if not sc.world.transparent and not sc.world.is_black:
-            miss = np.nonzero(~hit)[0]
-            jm = None if jitter is None else jitter[miss]
-            np.add.at(seen, idx[miss], sc.world.seen(d[miss], xs[idx[miss]], ys[idx[miss]], jm))
-        np.add.at(cover, idx, (hit | (not sc.world.transparent)).astype(np.float64))
+        pts, direct, covered = camera_hits(motion.scene_at(scene, j), ctx.tracer.at(j), ctx.materials,
+                                           xs[idx], ys[idx], jitter, lens)
+        np.add.at(seen, idx, direct)
+        np.add.at(cover, idx, covered)
         sample = np.full(len(pts), k) if j is None else (key[pts.pixel] - ids[idx[pts.pixel]]) // npx
         if j is not None:
             pts.instant = np.full(len(pts), j, np.int64)
@@ -365,9 +357,11 @@ def gather(ctx, xs, ys, ids):
 
 
 def _per_instant(ctx, pts, fn):
-    """fn(points, idx) over the points of each motion instant, with the context at that instant."""
+    """[(idx, fn(points idx, idx))] over the points of each motion instant, with the context at
+    that instant."""
     if pts.instant is None:
-        return [fn(pts, np.arange(len(pts)))]
+        idx = np.arange(len(pts))
+        return [(idx, fn(pts, idx))]
     scene, tracer, keys = ctx.scene, ctx.tracer, ctx.tile_pixels
     out = []
     try:
@@ -377,7 +371,7 @@ def _per_instant(ctx, pts, fn):
             sub.instant, sub.pixel = None, np.arange(len(idx))
             ctx.scene, ctx.tracer = motion.scene_at(scene, int(j)), tracer.at(int(j))
             ctx.tile_pixels = keys[idx]
-            out.append(fn(sub, idx))
+            out.append((idx, fn(sub, idx)))
     finally:
         ctx.scene, ctx.tracer, ctx.tile_pixels = scene, tracer, keys
     return out
@@ -404,16 +398,15 @@ def render_tile(ctx, tile):
     if len(pts) and len(ctx.lights):
         with glossy.sharpening(ctx, 1):
             pm = ctx.materials.shade(pts)
-        w = np.full(len(pts), 1.0 / n)
-        lobe = pm.glossy | pm.mirror | pm.sharp
-        with glossy.sharpening(ctx, 1):
+            lobe = pm.glossy | pm.mirror | pm.sharp
+            w = np.full(len(pts), 1.0 / n)
             c, cut, e, rays = _cut_in_jobs(ctx, pts, pm, w, gpix, keys, ~lobe, len(xs))
         rgb += c * n  # sums of weights 1/n: the mean is taken below with the rest
         err = e * n
         extra = np.zeros((len(pts), 3))
         if ctx.materials.may_be_sharp() and glossy.any_unseen(ctx.lights):
-            for (u, r), idx in zip(_per_instant(ctx, pts, lambda sub, idx: glossy.unseen_specular(
-                    sub, pm.take(idx), ctx)), _groups(pts)):
+            for idx, (u, r) in _per_instant(ctx, pts, lambda sub, idx: glossy.unseen_specular(
+                    sub, pm.take(idx), ctx)):
                 extra[idx] += u
                 rays += r
         S = min(s.compensation or 0, n)
@@ -423,8 +416,8 @@ def render_tile(ctx, tile):
             ctx.settings = one
             try:
                 sub = pts.take(first)
-                done = _per_instant(ctx, sub, lambda q, idx: compensate(q, ctx.tile_pixels, ctx))
-                for (comp, r), idx in zip(done, _groups(sub)):
+                comp_at = lambda q, idx: compensate(q, ctx.tile_pixels, ctx)  # noqa: E731
+                for idx, (comp, r) in _per_instant(ctx, sub, comp_at):
                     extra[first[idx]] += comp * (n / S)
                     rays += r
             finally:
@@ -438,7 +431,7 @@ def render_tile(ctx, tile):
                     with glossy.sharpening(ctx, 1):
                         q = ctx.materials.shade(sub)
                     return glossy.reflect(sub, q, ctx, shade, light=light[idx])
-                for (g, gcut, gerr, r), idx in zip(_per_instant(ctx, pts, paths), _groups(pts)):
+                for idx, (g, gcut, gerr, r) in _per_instant(ctx, pts, paths):
                     extra[idx] += g
                     np.add.at(cut, gpix[idx], gcut)
                     np.add.at(err, gpix[idx], gerr / np.maximum((rgb[gpix[idx]] / n) @ LUMA, 1e-30))
@@ -476,9 +469,3 @@ def _cut_in_jobs(ctx, pts, pm, w, gpix, keys, clusterable, npix):
         rays += r
     return rgb, cut, err, rays
 
-
-def _groups(pts):
-    """The index sets `_per_instant` visits, in its order."""
-    if pts.instant is None:
-        return [np.arange(len(pts))]
-    return [np.nonzero(pts.instant == j)[0] for j in np.unique(pts.instant)]

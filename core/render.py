@@ -331,23 +331,30 @@ def _passes(scene, settings, ids):
                None if jitter is None else jitter[ks, ps], None if lens is None else lens[ks, ps])
 
 
-def _sample(ctx, xs, ys, jitter, lens):
-    """One pass: an eye ray per entry of (xs, ys) (the context set for them: ctx.scene at their
-    instant, ctx.tile_pixels their random keys): ({rgb, cut, err, cover} per entry, rays)."""
-    scene, settings = ctx.scene, ctx.settings
+def camera_hits(scene, tracer, materials, xs, ys, jitter, lens):
+    """An eye ray per entry of (xs, ys) in `scene` (at one motion instant) traced by `tracer`:
+    (the shading points where they hit, what the camera sees directly per entry — emitting
+    surfaces, and the world where rays miss — (n, 3), and coverage (n,) for alpha)."""
     o, d, far = eye_rays(scene.camera, scene.width, scene.height, xs, ys, jitter, lens)
-    prim, dist, u, v = ctx.tracer.intersect(o, d, far)
+    prim, dist, u, v = tracer.intersect(o, d, far)
     hit, pts = shade_hits(scene, prim, u, v, o, d, dist)
-    part = np.zeros((len(xs), 3), np.float64)
-    cut = np.zeros(len(xs), np.float64)
-    err = np.zeros(len(xs), np.float64)
-    rays = 0
-    # What the camera sees directly: emitting surfaces, and the world where rays miss.
-    part[pts.pixel] += ctx.materials.emission_at(pts)
+    seen = np.zeros((len(xs), 3), np.float64)
+    seen[pts.pixel] += materials.emission_at(pts)
     if not scene.world.transparent and not scene.world.is_black:
         miss = ~hit
         jm = None if jitter is None else jitter[miss]
-        part[miss] += scene.world.seen(d[miss], xs[miss], ys[miss], jm)
+        seen[miss] += scene.world.seen(d[miss], xs[miss], ys[miss], jm)
+    return pts, seen, (hit | (not scene.world.transparent)).astype(np.float64)
+
+
+def _sample(ctx, xs, ys, jitter, lens):
+    """One pass: an eye ray per entry of (xs, ys) (the context set for them: ctx.scene at their
+    instant, ctx.tile_pixels their random keys): ({rgb, cut, err, cover} per entry, rays)."""
+    settings = ctx.settings
+    pts, part, cover = camera_hits(ctx.scene, ctx.tracer, ctx.materials, xs, ys, jitter, lens)
+    cut = np.zeros(len(xs), np.float64)
+    err = np.zeros(len(xs), np.float64)
+    rays = 0
     if len(pts):
         with glossy.sharpening(ctx, 1):
             c, cs, e, r = shade(pts, ctx)
@@ -361,7 +368,6 @@ def _sample(ctx, xs, ys, jitter, lens):
         np.add.at(cut, pts.pixel, cs)
         np.add.at(err, pts.pixel, e)
         rays += r
-    cover = (hit | (not scene.world.transparent)).astype(np.float64)
     return {"rgb": part, "cut": cut, "err": err, "cover": cover}, rays
 
 
