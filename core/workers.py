@@ -140,11 +140,16 @@ class Pool:
 
 def serve():
     """A worker's life: build the context from the parent's message, then render tiles until
-    the pipe closes."""
+    the pipe closes, or stop in the middle of one when the parent has died (killed, or Blender
+    gone): an orphan must not go on using a core for nobody."""
     import signal
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle: it stops us
     inp, out = sys.stdin.buffer, sys.stdout.buffer
     sys.stdout = sys.stderr  # anything printed must not mix with the replies
+    parent = os.getppid()
+
+    def orphaned():
+        return os.getppid() != parent
 
     def reply(msg):
         out.write(pickle.dumps(msg, protocol=5))
@@ -160,7 +165,7 @@ def serve():
         tracer = Tracer(scene.vertices, scene.size, 1, cutout.of_scene(scene), scene.motion)
         table = MaterialTable(scene.materials, scene.tex_coords, scene.colors)
         ctx = R.Context(scene, settings, tracer, lights, table, far=4 * scene.size,
-                        cancelled=lambda: False, pool=None, threads=1, n_vpl=p["n_vpl"])
+                        cancelled=orphaned, pool=None, threads=1, n_vpl=p["n_vpl"])
         ctx._cache.update(p["cache"])
         if p["forest"]:  # the light trees lightcuts would build on first use, built now
             importlib.import_module(__package__ + ".lightcuts").forest(ctx)
@@ -172,6 +177,8 @@ def serve():
                 return
             reply(("done", R.render_tile(ctx, tile)))
     except Exception as exc:  # noqa: BLE001 - said to the parent, which reports it
+        if orphaned():
+            return  # nobody to tell
         import traceback
         name = type(exc).__name__
         reply(("error", name, str(exc) if name == "RenderError" else traceback.format_exc(limit=6)))

@@ -1,6 +1,10 @@
 """Worker processes (core/workers.py): the same image as one process, a clean fallback when they
 cannot start, a cancel that stops them, a worker's error said in one line."""
 import importlib
+import os
+import signal
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -41,6 +45,54 @@ def test_cancel_stops_the_workers_at_once():
         ml.render(s, ml.Settings(method="brute", lights=200_000, threads=2, processes=True, tile_size=16),
                   cancelled=lambda: time.perf_counter() - t0 > 1.5)
     assert time.perf_counter() - t0 < 6  # a full render here takes minutes
+
+
+LONG_RENDER = """
+import sys
+sys.path.insert(0, sys.argv[1])
+import manylights as ml
+from scenes import cornell_scene
+ml.render(cornell_scene(96, 96), ml.Settings(method="brute", lights=200_000, threads=2, processes=True,
+                                             tile_size=16))
+"""
+
+
+def _children(pid):
+    """Process ids whose parent is pid (Linux /proc)."""
+    out = []
+    for d in os.listdir("/proc"):
+        try:
+            with open(f"/proc/{d}/stat") as f:
+                if d.isdigit() and int(f.read().rsplit(")", 1)[1].split()[1]) == pid:
+                    out.append(int(d))
+        except OSError:
+            pass
+    return out
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="reads /proc")
+def test_workers_stop_when_the_render_process_is_killed():
+    """A render killed outright (SIGKILL: Blender crashing, a pipeline's timeout) leaves no
+    worker using a core for nobody: each notices its parent is gone at its next cancel check."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    p = subprocess.Popen([sys.executable, "-c", LONG_RENDER, here])
+    try:
+        t0 = time.monotonic()
+        while len(_children(p.pid)) < 2 and time.monotonic() - t0 < 60:
+            time.sleep(0.2)
+        kids = _children(p.pid)
+        assert len(kids) == 2, "the render did not start its two workers"
+        time.sleep(2)  # into their first tiles (a tile takes tens of seconds here)
+    finally:
+        p.kill()
+        p.wait()
+    t0 = time.monotonic()
+    while any(os.path.exists(f"/proc/{k}") for k in kids) and time.monotonic() - t0 < 15:
+        time.sleep(0.2)
+    left = [k for k in kids if os.path.exists(f"/proc/{k}")]
+    for k in left:
+        os.kill(k, signal.SIGKILL)
+    assert not left, "workers outlived their render by 15 s"
 
 
 DIES_ON_SECOND_TILE = """
