@@ -54,7 +54,7 @@ class ManyLightsSettings(bpy.types.PropertyGroup):
                                             "setting")
     use_auto_glossy_samples: BoolProperty(name="Automatic Glossy Samples", default=True,
                                           description="Choose the reflection paths per glossy point")
-    glossy_samples: IntProperty(name="Glossy Samples", default=4, min=1, max=256,
+    glossy_samples: IntProperty(name="Glossy Samples", default=8, min=1, max=256,
                                 description="Reflection paths traced from each glossy shading point (a "
                                             "mirror takes one), each with 16 rays for the light seen "
                                             "through mirrors and sharp reflections")

@@ -31,7 +31,11 @@ Light reaches a glossy lobe two ways, and each is counted once:
   polished floor seeing a light's shape in a mirror, a sharp lobe seeing an area light) is
   the noisiest part of its paths and the cheapest: rays, no cut. `sight` estimates it with its
   own `sight_samples` directions per point (automatic: 16 per path), following each through
-  mirrors and sharp lobes; the eye paths from that point leave that part out (`quiet`).
+  mirrors and sharp lobes; the eye paths from that point leave that part out (`quiet`). Deeper
+  glossy vertices get sight_samples / samples rays each (one path's share).
+- **primary points**: what the camera sees through mirrors only is sampled as the camera's own
+  points are (`samples` paths, all the sight rays): a mirror's path is one direction, so one
+  path at the sphere it shows would leave those pixels samples-times noisier.
 
 Cost: every path vertex is one more shading point for the method (a cut, a column sum, a row
 of brute force), so a glossy pixel costs about 1 + samples pixels — less with lightcuts, whose
@@ -258,34 +262,43 @@ def _seeing_materials(ctx):
     return t.mirror | (t.glossy & (t.alpha < t.sharp_alpha))
 
 
-def sight(pts, pm, idx, ctx):
-    """Light seen directly from glossy camera points `idx` (K, 3), and the rays cast:
-    `sight_samples` lobe directions per point, each followed while it meets lobes that see
-    light directly (mirrors, sharp lobes; their own lobe directions), up to the glossy bounces.
+def sight(pts, pm, idx, ctx, depth: int = 1, rays_each: int | None = None, path=None):
+    """Light seen directly from glossy points `idx` at path depth `depth` (K, 3), and the rays
+    cast: `rays_each` (default `sight_samples`) lobe directions per point — per path, numbered
+    `path` (K,), where a pixel has several such points — each followed while it meets lobes that
+    see light directly (mirrors, sharp lobes; their own lobe directions), up to the glossy bounces.
     Along each ray from such a lobe — and from the point itself if its lobe is sharp — what the
     ray sees is added: light shapes, emitters, the world. This is the noisiest part of a glossy
     path (a polished floor sees a light's shape in a mirror along few directions) and the
     cheapest (rays only, no cut), so it gets its own, larger, sample count; the eye paths
     (`reflect`) leave it out."""
-    s, E = ctx.settings, ctx.settings.sight_samples
+    s = ctx.settings
+    E = s.sight_samples if rays_each is None else rays_each
     out = np.zeros((len(pts), 3))
     if not len(idx) or not E:
         return out, 0
-    with sharpening(ctx, 2):
+    with sharpening(ctx, depth + 1):
         seeing_mat = _seeing_materials(ctx)
-    if not np.any(pm.sharp[idx]) and (s.glossy_bounces < 2 or not np.any(seeing_mat)):
+    if not np.any(pm.sharp[idx]) and (s.glossy_bounces - depth < 1 or not np.any(seeing_mat)):
         return out, 0
     rays = 0
     step = max(1, SIGHT_RAYS_PER_BATCH // E)
     for a in range(0, len(idx), step):  # batches of about SIGHT_RAYS_PER_BATCH rays
-        rays += _sight_batch(pts, pm, idx[a:a + step], ctx, out)
+        rays += _sight_batch(pts, pm, idx[a:a + step], ctx, out, depth, E, path)
     return out, rays
 
 
-def _sight_batch(pts, pm, idx, ctx, out):
-    """`sight` for points idx, added into out; returns the rays cast."""
-    s, E = ctx.settings, ctx.settings.sight_samples
-    u = sampling.pixel_random(s.seed, f"glossy-sight/{ctx.sample}", ctx.tile_pixels[pts.pixel[idx]], 2 * E)
+def _sight_batch(pts, pm, idx, ctx, out, depth, E, path):
+    """`sight` for points idx (at path depth `depth`, E rays each), added into out; returns the
+    rays cast."""
+    s = ctx.settings
+    purpose = f"glossy-sight/{ctx.sample}" + (f"/at{depth}" if depth > 1 else "")
+    pixels = ctx.tile_pixels[pts.pixel[idx]]
+    if path is None:
+        u = sampling.pixel_random(s.seed, purpose, pixels, 2 * E)
+    else:  # one set of E per path: columns path·E … path·E + E − 1 of the pixel's
+        j = (np.asarray(path[idx], np.int64)[:, None] * E + np.arange(E)).ravel()
+        u = sampling.pixel_random_pair(s.seed, purpose + "/paths", np.repeat(pixels, E), j)
     u = u.reshape(len(idx), E, 2)
     lobe = SimpleNamespace(n_spec=pm.n_spec[idx], alpha=pm.alpha[idx], mirror=pm.mirror[idx],
                            glossy=pm.glossy[idx] | pm.sharp[idx])
@@ -297,7 +310,7 @@ def _sight_batch(pts, pm, idx, ctx, out):
     thr = None  # the first segment's throughput: only for the rays that need it
     sees = pm.sharp[owner]  # whether what each ray meets is this term's light
     rays = 0
-    for bounce in range(1, s.glossy_bounces + 1):
+    for bounce in range(1, s.glossy_bounces - depth + 2):
         if thr is not None:
             live = np.nonzero(np.any(thr > 0, axis=1))[0]
             owner, wi, thr, o, Ng, sees, k = (x[live] for x in (owner, wi, thr, o, Ng, sees, k))
@@ -308,8 +321,8 @@ def _sight_batch(pts, pm, idx, ctx, out):
         rays += len(ro)
         hit = prim >= 0
         go_on = np.zeros(len(ro), bool)
-        if bounce < s.glossy_bounces:
-            with sharpening(ctx, bounce + 1):
+        if depth + bounce <= s.glossy_bounces:
+            with sharpening(ctx, depth + bounce):
                 go_on[hit] = _seeing_materials(ctx)[ctx.scene.material[prim[hit]]]
         if thr is None:
             need = np.nonzero(sees | go_on)[0]
@@ -324,11 +337,11 @@ def _sight_batch(pts, pm, idx, ctx, out):
         if not len(at):
             break
         _, ys = shade_hits(ctx.scene, prim[at], bu[at], bv[at], ro[at], rd[at], dist[at])
-        with sharpening(ctx, bounce + 1):
+        with sharpening(ctx, depth + bounce):
             pm_y = ctx.materials.shade(ys)
         Ng = ys.Ng.astype(np.float64)
         owner, k = owner[at], k[at]
-        uy = sampling.pixel_random_pair(s.seed, f"glossy-sight/{ctx.sample}/{bounce}",
+        uy = sampling.pixel_random_pair(s.seed, f"{purpose}/{bounce}",
                                         ctx.tile_pixels[pts.pixel[owner]], k)
         wi, t = sample_lobe(pm_y, ys.wo, uy, Ng)
         thr, o = thr[at] * t, ys.P.astype(np.float64)
@@ -336,18 +349,22 @@ def _sight_batch(pts, pm, idx, ctx, out):
     return rays
 
 
-def reflect(pts, pm, ctx, integrate, depth: int = 1, path=None, quiet=None, light=None):
+def reflect(pts, pm, ctx, integrate, depth: int = 1, path=None, quiet=None, light=None, primary=None):
     """Glossy indirect light at points `pts` (with `pm` their materials, shaded at this depth):
     rgb (K, 3), the cut sizes of the path vertices (K,), their throughput-weighted absolute
     errors (K,) and the rays cast. `integrate(points, ctx, purpose)` shades a vertex (the
-    method, plus compensation); depth 1 is the camera's vertex: `samples` paths per glossy
-    point, one per mirror, and the sight rays (`sight`); deeper vertices continue each path
-    once. `path` (K,) is each point's path number within its pixel (None at depth 1), which
-    keeps every path's random numbers its own; `quiet` (K,) where what a point's path sees
-    directly is counted by the sight rays instead. `light` (K,): the luminance each point's
-    pixel is judged by, in the point's units (its own estimate at the camera); a vertex's cut
-    is refined to ε of its pixel's light over the path's throughput, so each depth's cuts add
-    at most ε of the pixel's light over all its paths, not ε of each vertex's own light."""
+    method, plus compensation); depth 1 is the camera's vertex. A *primary* point — the camera's,
+    or one the camera sees through mirrors only (`primary`, (K,) bool; None: all, at depth 1) —
+    takes `samples` paths per glossy lobe, one per mirror, and its sight rays (`sight`): a mirror's
+    path is one direction, so what it shows is sampled as the camera would sample it (in the
+    reflections scene the spheres seen in the mirror were the noisiest pixels, one path each);
+    other vertices continue each path once. `path` (K,) is each point's path number within its
+    pixel (None at depth 1), which keeps every path's random numbers its own; `quiet` (K,) where
+    what a point's path sees directly is counted by an earlier point's sight rays instead.
+    `light` (K,): the luminance each point's pixel is judged by, in the point's units (its own
+    estimate at the camera); a vertex's cut is refined to ε of its pixel's light over the path's
+    throughput, so each depth's cuts add at most ε of the pixel's light over all its paths, not
+    ε of each vertex's own light."""
     s = ctx.settings
     K = len(pts)
     rgb, cut, err = np.zeros((K, 3)), np.zeros(K), np.zeros(K)
@@ -356,29 +373,37 @@ def reflect(pts, pm, ctx, integrate, depth: int = 1, path=None, quiet=None, ligh
     if depth > s.glossy_bounces or not np.any(lobe):
         return rgb, cut, err, 0
     S = max(1, s.glossy_samples or 1)
+    primary = np.ones(K, bool) if primary is None else primary
+    quiet = np.zeros(K, bool) if quiet is None else quiet
     idx = np.nonzero(lobe)[0]
-    seen, sight_rays = np.zeros((K, 3)), 0
-    if depth == 1:
-        count = np.where(pm.mirror[idx], 1, S)
-        owner = np.repeat(idx, count)
-        first = np.cumsum(count) - count
-        path_no = np.arange(len(owner)) - np.repeat(first, count)
-        share = 1.0 / np.repeat(count, count)
-        quiet = (pm.glossy | pm.sharp) & bool(s.sight_samples)
-        seen, sight_rays = sight(pts, pm, np.nonzero(quiet)[0], ctx)
-        quiet_child = quiet[owner]
-    else:
-        owner, path_no, share = idx, path[idx], np.ones(len(idx))
-        quiet_child = quiet[owner] & seeing[owner]
+    # sight rays: a primary point's, and fewer (one path's share) at every other vertex whose
+    # light seen through mirrors would otherwise be one path's; their paths leave that light out
+    # (a sharp lobe on a quiet path is already followed by the rays that made it quiet)
+    mine = (pm.glossy | (pm.sharp & ~quiet)) & bool(s.sight_samples)
+    seen, rays = sight(pts, pm, np.nonzero(mine & primary)[0], ctx, depth)
+    if path is not None and np.any(mine & ~primary):
+        seen2, rays2 = sight(pts, pm, np.nonzero(mine & ~primary)[0], ctx, depth,
+                             max(1, s.sight_samples // S), path)
+        seen, rays = seen + seen2, rays + rays2
+    quiet = quiet | mine
+    count = np.where(primary[idx] & ~pm.mirror[idx], S, 1)
+    owner = np.repeat(idx, count)
+    first = np.cumsum(count) - count
+    path_no = np.arange(len(owner)) - np.repeat(first, count)
+    if path is not None:  # a path going on keeps its number
+        path_no = np.where(primary[owner], path_no, path[owner])
+    share = 1.0 / np.repeat(count, count)
+    quiet_child = mine[owner] | (quiet[owner] & seeing[owner])
+    primary_child = primary[owner] & pm.mirror[owner]
     pixels = ctx.tile_pixels[pts.pixel[owner]]
     u = sampling.pixel_random_pair(s.seed, f"glossy/{ctx.sample}/{depth}", pixels, path_no)
     sub = pm.take(owner)
     wi, thr = sample_lobe(sub, pts.wo[owner], u, pts.Ng[owner].astype(np.float64))
     live = np.nonzero(np.any(thr > 0, axis=1))[0]
     if len(live) == 0:
-        return rgb + seen, cut, err, sight_rays
+        return rgb + seen, cut, err, rays
     owner, path_no, share, wi, thr = owner[live], path_no[live], share[live], wi[live], thr[live]
-    quiet_child = quiet_child[live]
+    quiet_child, primary_child = quiet_child[live], primary_child[live]
     direct = seeing[owner] & ~quiet[owner]
     eps = ctx.tracer.epsilon
     o = (pts.P[owner] + pts.Ng[owner] * eps).astype(np.float32)
@@ -386,7 +411,7 @@ def reflect(pts, pm, ctx, integrate, depth: int = 1, path=None, quiet=None, ligh
     prim, dist, bu, bv = ctx.tracer.intersect(o, d)
     hit, ys = shade_hits(ctx.scene, prim, bu, bv, o, d, dist)
     L = np.zeros((len(o), 3))
-    rays = len(o) + sight_rays
+    rays += len(o)
     if len(ys):
         ys.pixel, at = pts.pixel[owner[ys.pixel]], ys.pixel  # pixel of the tile; path of this level
         if light is not None:
@@ -399,7 +424,8 @@ def reflect(pts, pm, ctx, integrate, depth: int = 1, path=None, quiet=None, ligh
             r = 0
             if len(lit):
                 c[lit], cs[lit], e[lit], r = integrate(ys.take(lit), ctx, f"glossy/{ctx.sample}/{depth}")
-        c2, cs2, e2, r2 = reflect(ys, pm_y, ctx, integrate, depth + 1, path_no[at], quiet_child[at], ys.scale)
+        c2, cs2, e2, r2 = reflect(ys, pm_y, ctx, integrate, depth + 1, path_no[at], quiet_child[at], ys.scale,
+                                  primary_child[at])
         L[at] = c + c2
         np.add.at(cut, owner[at], (cs + cs2) * share[at])
         w_y = (thr[at] @ LUMA) * share[at]

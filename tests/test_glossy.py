@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import manylights as ml
-from manylights import glossy
+from manylights import auto, glossy
 from manylights.materials import MaterialTable, glossy_term
 
 sys.path.insert(0, os.path.dirname(__file__))
@@ -146,7 +146,7 @@ def test_every_method_renders_reflections_of_indirect_light(method):
     f1 = ml.render(scene, base)
     f2 = ml.render(scene, base)
     assert np.array_equal(f1.rgb, f2.rgb)
-    assert np.all(np.isfinite(f1.rgb)) and f1.stats["automatic"]["glossy_samples"] == 4
+    assert np.all(np.isfinite(f1.rgb)) and f1.stats["automatic"]["glossy_samples"] == auto.GLOSSY_SAMPLES
     gain = (f1.rgb - f0.rgb).mean(-1)
     assert gain.mean() > 0.02 * f0.rgb.mean()
     assert np.all(f1.error >= 0) and np.all(np.isfinite(f1.error))
@@ -238,13 +238,9 @@ def test_a_sharp_lobe_under_a_sun_alone_takes_it_from_the_light():
     assert f.rgb.max() > 0 and np.allclose(f.rgb, ref.rgb, rtol=1e-4, atol=1e-6)
 
 
-def test_sight_rays_and_eye_paths_agree_on_a_light_seen_in_a_mirror():
-    """A polished floor (roughness 0.3, not sharp) before a mirror wall, lit only by an area
-    light facing the mirror, so the floor's highlight is the light's image (floor → mirror →
-    light: nine tenths of the floor's light here, 0.017 of 0.171 without it). The sight rays
-    (1024 per point, one eye path) and the eye paths alone (256, no sight rays) are two
-    estimators of it: their means over the floor agree within 3% (measured over two seeds
-    each: 0.1711, 0.1728 and 0.1729, 0.1703)."""
+def _floor_before_a_mirror(width=32, height=24):
+    """A polished floor (roughness 0.3) before a mirror wall, lit by an area light facing the
+    mirror; the camera looks along +y, 30° down, and sees both."""
     v = np.array([[(-5, -5, 0), (5, -5, 0), (5, 5, 0)], [(-5, -5, 0), (5, 5, 0), (-5, 5, 0)],
                   [(-5, 2, 0), (5, 2, 0), (5, 2, 4)], [(-5, 2, 0), (5, 2, 4), (-5, 2, 4)]], float)
     mats = ml.Materials.make([{"base_color": (0.1,) * 3, "specular": 0.5, "roughness": 0.3},
@@ -255,7 +251,17 @@ def test_sight_rays_and_eye_paths_agree_on_a_light_seen_in_a_mirror():
     cam[:3, :3] = [[1, 0, 0], [0, 0.5, -0.866], [0, 0.866, 0.5]]  # looking along +y, 30° down
     cam[:3, 3] = (0, -4.0, 1.8)
     camera = ml.Camera(matrix=cam, lens=35, clip_start=0.01)
-    scene = ml.Scene(v, None, np.array([0, 0, 1, 1]), mats, camera, 32, 24, areas=[light])
+    return ml.Scene(v, None, np.array([0, 0, 1, 1]), mats, camera, width, height, areas=[light])
+
+
+def test_sight_rays_and_eye_paths_agree_on_a_light_seen_in_a_mirror():
+    """A polished floor (roughness 0.3, not sharp) before a mirror wall, lit only by an area
+    light facing the mirror, so the floor's highlight is the light's image (floor → mirror →
+    light: nine tenths of the floor's light here, 0.017 of 0.171 without it). The sight rays
+    (1024 per point, one eye path) and the eye paths alone (256, no sight rays) are two
+    estimators of it: their means over the floor agree within 3% (measured over two seeds
+    each: 0.1711, 0.1728 and 0.1729, 0.1703)."""
+    scene = _floor_before_a_mirror()
     base = dict(method="brute", lights=64, glossy_bounces=2, threads=2)
     one = ml.render(scene, ml.Settings(glossy_samples=1, sight_samples=0, **base))
     floor = one.cut_size < 100  # the floor's path meets the mirror (no cut); the mirror's, the floor
@@ -266,6 +272,25 @@ def test_sight_rays_and_eye_paths_agree_on_a_light_seen_in_a_mirror():
     base["glossy_bounces"] = 1  # no bounce off the mirror: the light's image is gone
     no_image = ml.render(scene, ml.Settings(glossy_samples=1, **base)).rgb[floor].mean()
     assert a - no_image > 0.2 * a
+
+
+def test_what_a_mirror_shows_is_sampled_as_the_camera_would_sample_it():
+    """The floor seen in the mirror takes Glossy Samples paths, as the floor seen directly does
+    (a mirror's path is one direction; with one path there, the spheres seen in the reflections
+    scene's mirror were its noisiest pixels). Pixel noise between two seeds over the mirror's
+    pixels, 16 paths against 1 (brute force, 2048 lights so the lights' own noise is small, no
+    sight rays): measured 0.28 (1/√16 = 0.25); one path behind the mirror whatever the count, as
+    before, gave 0.67. The mean does not move (0.1521, 0.1468 at 1 and 16 paths, both ways)."""
+    scene = _floor_before_a_mirror()
+    base = dict(method="brute", lights=2048, glossy_bounces=3, threads=2, sight_samples=0)
+    mirror = ml.render(scene, ml.Settings(**dict(base, glossy_bounces=0))).rgb.mean(-1) == 0
+    assert mirror.sum() > 300  # the mirror reflects nothing from the lights themselves
+
+    def noise(paths):
+        a, b = (ml.render(scene, ml.Settings(glossy_samples=paths, seed=k, **base)).rgb.mean(-1)[mirror]
+                for k in (0, 1))
+        return np.sqrt(np.mean((a - b) ** 2)) / a.mean()
+    assert noise(16) < 0.4 * noise(1)
 
 
 def test_a_world_hidden_from_glossy_rays_turns_sharp_lobes_off():
