@@ -1,8 +1,8 @@
 """What glossy eye paths cost and buy: lightcuts at the defaults with glossy bounces 0 (no
-reflections of indirect light), and with the scene's glossy bounces at 1, 4 (the automatic
+reflections of indirect light), and with the scene's glossy bounces at 4, 8 (the automatic
 choice) and 16 paths per glossy point, against the scene's committed converged Cycles reference.
 
-    .venv/bin/python bench/glossy_paths.py [--scenes reflections,glossy] [--samples 1,4,16]
+    .venv/bin/python bench/glossy_paths.py [--scenes reflections,glossy] [--samples 4,8,16]
 
 Writes bench/results/glossy_paths.csv and .md: seconds, shadow rays, mean cut (the path
 vertices' cuts included), relative RMSE (the reference's noise subtracted) and HDR-FLIP.
@@ -77,7 +77,7 @@ def write(rows):
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--scenes", default="reflections,glossy")
-    p.add_argument("--samples", default="1,4,16")
+    p.add_argument("--samples", default="4,8,16")
     p.add_argument("--method", default="lightcuts")
     a = p.parse_args(argv)
     import manylights_addon

@@ -41,12 +41,12 @@ summary line and the Render Properties panel.
 - **glossy samples**: GLOSSY_SAMPLES eye paths per glossy shading point (glossy.py; a mirror
   takes one), and SIGHT_PER_PATH sight rays per path (rays only, no cut: on the reflections
   scene's polished floor beside the copper sphere 0, 64 and 256 sight rays left 109%, 29% and
-  16% relative RMSE in the same time, 17–19 s for the crop). Paths against time, lightcuts at
-  the defaults, whole frames, one run each on an idle machine: glossy 4 / 8 / 16 paths 6.57% /
-  4.74% / 3.36% in 124 / 143 / 249 s (error² × time 0.54 / 0.32 / 0.28), reflections 18.0% /
-  12.5% / 9.5% in 58 / 77 / 127 s (1.88 / 1.20 / 1.14): the camera's own cut is a fixed cost
-  the paths share, so 4 paths spent too little beside it; 16 buys little more than 8 per second
-  and takes twice as long.
+  16% relative RMSE in the same time, 17–19 s for the crop). Paths against time
+  (`bench/glossy_paths.py`, lightcuts at the defaults, whole frames, idle machine): glossy 4 /
+  8 / 16 paths 6.13% / 4.37% / 3.07% in 89 / 142 / 245 s (error² × time 0.33 / 0.27 / 0.23),
+  reflections 17.4% / 12.1% / 9.1% in 50 / 78 / 129 s (1.51 / 1.14 / 1.07): the camera's own
+  cut is a fixed cost the paths share, so 4 paths spent too little beside it; 16 buys a little
+  more per second than 8 and takes 1.7× as long.
 - **sharp lobes**: GGX α below SHARP_ALPHA (roughness 0.1) takes the lights that rays can see
   from its paths (glossy.py). Measured on crops of the reflections scene, lightcuts at the
   defaults, relative RMSE with the line at α = 0 / 0.005 / 0.01 / 0.03 / 0.1: gold sphere
