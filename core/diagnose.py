@@ -30,7 +30,11 @@ def figures(method: str, frame, settings) -> dict:
     """The figures the verdict rests on, for the stats."""
     if method in ("lightcuts", "mdlc"):
         shaded = frame.cut_size > 0
-        full = (frame.cut_size >= settings.max_cut) & shaded
+        cap = settings.max_cut
+        if method == "mdlc":
+            from .mdlc import max_pairs
+            cap = max_pairs(settings)
+        full = (frame.cut_size >= cap) & shaded
         return {"cut_full_share": float(full.sum() / max(int(shaded.sum()), 1))}
     if method == "mrcs":
         y = np.maximum(frame.rgb.astype(np.float64) @ LUMA, 0)
@@ -45,9 +49,10 @@ def warnings(method: str, found: dict, settings) -> list[str]:
     out = []
     share = found.get("cut_full_share", 0.0)
     if share >= CUT_FULL_SHARE and method == "mdlc":
-        out.append(f"the multidimensional cut reached its maximum ({settings.max_cut} pairs) at "
-                   f"{100 * share:.0f}% of pixels, which share it among {settings.samples} gather samples "
-                   "each: raise Max Cut for the error threshold to hold there")
+        from .mdlc import max_pairs
+        out.append(f"the multidimensional cut reached its maximum ({max_pairs(settings)} pairs: Max Cut × "
+                   f"√{settings.samples} gather samples) at {100 * share:.0f}% of pixels: raise Max Cut "
+                   "for the error threshold to hold there")
     elif share >= CUT_FULL_SHARE:
         out.append(f"lightcuts' cut reached its maximum ({settings.max_cut}) at {100 * share:.0f}% of "
                    "pixels: there it is neither within the error threshold nor faster than brute force, "

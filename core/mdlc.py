@@ -47,7 +47,22 @@ SAMPLES = 32  # gather samples per pixel when the method is chosen with Gather S
 # points (lightcuts' per-pixel target: 95%); at 0.5 ε 95.9% (40²: 95.4%, within 2ε 98.5%); at
 # 0.35 ε 98.1% (40²: 96.8%, 2ε 99.9%), the cut 383 pairs instead of 194 (0.25 ε: 98.9%, 477).
 REFINE = 0.35
+# A pixel's pairs err with random signs, so their errors add as √pairs: past PAIRS_SPREAD pairs
+# each one's share of ε shrinks as 1/√(pairs / PAIRS_SPREAD). dof_motion 64² window, 32
+# samples, 3 000 lights, against brute force over the same gather points: without it 87.2% of
+# pixels within ε (95.5% within 2ε), cut 506, 8.6 s — the misses were the big cuts on curved,
+# self-shadowing spheres (under 400 pairs 99.9% within ε); with 100 and the cut allowed to grow
+# (max cut 4 000 / 16 000) 98.0% / 98.7% within ε, 99.7% / 100% within 2ε, cut 1 225 / 1 437,
+# 16 / 19 s; with 25, 100% / 100%, cut 3 433, 44 s. Lightcuts per gather point: 97.4%, 77 s.
+PAIRS_SPREAD = 100
 PIXELS_PER_JOB = 1024  # pixels whose cuts run together (memory: up to max cut pairs each)
+
+
+def max_pairs(settings) -> int:
+    """A pixel's most (gather, light) pairs: Max Cut × √(gather samples). Lightcuts allows Max
+    Cut per gather point; a pixel's n points share one cut here, and its pairs' errors add as
+    √n (see PAIRS_SPREAD), so √n of Max Cut keeps the threshold reachable where lightcuts' is."""
+    return int(round(settings.max_cut * np.sqrt(max(1, settings.samples or 1))))
 
 
 def full_rows(forest) -> np.ndarray:
@@ -272,14 +287,16 @@ def cut_pixels(ctx, pts, pm, gt, npix):
             lightcuts.add_up(out_rgb, out_slack, pix[d], est[d], bound[d])
         return ~mask
 
+    cap = max_pairs(s)
     depth = forest.depth + int(np.ceil(np.log2(max(2, s.samples)))) + 2  # of the product tree
     for _ in range(4 * depth + 8):  # rounds, not nodes
         if ctx.cancelled():
             raise Cancelled()
-        want = (bound > REFINE * s.threshold * total[pix]) & (bound > 0)
+        spread = np.sqrt(np.maximum(1.0, size / PAIRS_SPREAD))
+        want = (bound > REFINE * s.threshold * (total / spread)[pix]) & (bound > 0)
         busy = np.zeros(npix, bool)
         busy[pix[want]] = True
-        busy &= size < s.max_cut
+        busy &= size < cap
         keep = retire(~busy[pix])
         gnode, lnode, pix, vis, est, lum, bound, want, grep = (
             x[keep] for x in (gnode, lnode, pix, vis, est, lum, bound, want, grep))
@@ -287,7 +304,7 @@ def cut_pixels(ctx, pts, pm, gt, npix):
             break
         cand = np.nonzero(want)[0]
         cp = pix[cand]
-        room = s.max_cut - size[cp]
+        room = cap - size[cp]
         if np.any(np.bincount(cp, minlength=npix)[cp] > room):  # largest bounds first, within the budget
             order = np.lexsort((-bound[cand], cp))
             cand, cp, room = cand[order], cp[order], room[order]

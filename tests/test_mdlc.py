@@ -91,9 +91,9 @@ def _figures(b, m):
 def test_the_product_cut_is_lightcuts_per_pixel():
     """Cornell box, 8 gather samples a pixel (pixel filter), one bounce, 3 000 lights, ε 2%:
     against brute force over the same gather points × lights, per pixel (lit pixels), as the
-    issue asks of lightcuts: measured 96.8% within ε, 99.9% within 2ε, certificate 100%,
-    mean 1.001 (mean cut 392 pairs); asserted at the issue's 95% / 99% / 99.9%, mean within
-    0.5%."""
+    issue asks of lightcuts: measured 100% within ε, 100% within 2ε, certificate 100%,
+    mean 1.001 (mean cut 872 pairs; 96.8% / 99.9% with 392 pairs before the pairs shared ε as
+    √pairs); asserted at the issue's 95% / 99% / 99.9%, mean within 0.5%."""
     f = _figures(*_pair(_scene(), 8))
     print("mdlc", f)
     assert f["eps"] >= 0.95 and f["2eps"] >= 0.99 and f["cert"] >= 0.999, f
@@ -103,16 +103,15 @@ def test_the_product_cut_is_lightcuts_per_pixel():
 def test_depth_of_field_and_motion_against_brute_force():
     """The same with a wide lens (8 cm aperture: most pixels' gather points spread over a few
     centimetres and two surfaces) and a block sliding over the shutter, 32 samples: measured
-    94.5% within ε, 98.3% within 2ε, certificate 100%, mean 1.002 (cut 492 pairs). Short of
-    the 95% / 99% lightcuts is held to (at 48², a third of the pixels outside ε had their cut at
-    the maximum, 1000 pairs for 32 gather points); asserted at what was measured, less a point
-    within ε and half a point within 2ε, so a regression shows."""
+    99.6% within ε, 100% within 2ε, certificate 100%, mean 1.001 (cut 1168 pairs; before the
+    pairs shared ε as √pairs and the cut could grow past Max Cut, 94.5% / 98.3% with 492);
+    asserted at the issue's 95% / 99% / 99.9%."""
     s = _scene(dof=0.08)
     times = motion.instant_times(0.5, "CENTER", 16)
     s.motion = motion.rigid(s, [(np.arange(10, 12), [_move(0.4 * t) for t in times])], times)
     f = _figures(*_pair(s, 32))
     print("mdlc dof+motion", f)
-    assert f["eps"] >= 0.935 and f["2eps"] >= 0.978 and f["cert"] >= 0.999, f
+    assert f["eps"] >= 0.95 and f["2eps"] >= 0.99 and f["cert"] >= 0.999, f
     assert abs(f["mean"] - 1) <= 0.005, f
 
 
@@ -124,8 +123,9 @@ def _move(x):
 
 def test_the_cut_grows_slowly_with_gather_points():
     """One pixel's cut over 32 gather points is far below 32 lightcuts (the point of the method):
-    measured with a wide lens, lightcuts at 1 sample against 32 gather points: 3.3× the nodes,
-    where 32 lightcuts cost 32×; asserted below 4×."""
+    measured with a wide lens, lightcuts at 1 sample against 32 gather points: 7.9× the nodes,
+    where 32 lightcuts cost 32×; asserted below 10×. (3.3× before a pixel's pairs shared ε as
+    √pairs, mdlc.PAIRS_SPREAD: that cut missed ε at 13% of dof_motion's pixels, this one at 1.5%.)"""
     s = _scene(dof=0.08)
     kw = dict(lights=3000, bounces=1, threads=1, processes=False, clamp=0, compensation=0, seed=1)
     one = ml.render(s, ml.Settings(method="lightcuts", samples=1, **kw))
@@ -133,7 +133,7 @@ def test_the_cut_grows_slowly_with_gather_points():
     lit = one.cut_size > 0
     ratio = many.cut_size[lit].mean() / one.cut_size[lit].mean()
     print("cut ratio", ratio)
-    assert ratio < 4
+    assert ratio < 10
 
 
 def test_the_image_does_not_depend_on_tiles():
@@ -187,5 +187,6 @@ def test_a_full_cut_is_said():
     f = ml.render(s, ml.Settings(method="mdlc", lights=500, bounces=1, samples=8, max_cut=20, threads=1,
                                  processes=False))
     assert f.stats["cut_full_share"] > 0.25
-    assert any("multidimensional cut reached its maximum (20 pairs)" in w for w in f.stats["warnings"])
+    said = "multidimensional cut reached its maximum (57 pairs: Max Cut × √8"  # 20 × √8 samples
+    assert any(said in w for w in f.stats["warnings"])
     assert not any("render with MRCS" in w for w in f.stats["warnings"])
