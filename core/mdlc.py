@@ -54,6 +54,8 @@ REFINE = 0.35
 # self-shadowing spheres (under 400 pairs 99.9% within ε); with 100 and the cut allowed to grow
 # (max cut 4 000 / 16 000) 98.0% / 98.7% within ε, 99.7% / 100% within 2ε, cut 1 225 / 1 437,
 # 16 / 19 s; with 25, 100% / 100%, cut 3 433, 44 s. Lightcuts per gather point: 97.4%, 77 s.
+# With one gather point a pixel the cut is lightcuts' and is left as it is (with the rule, its
+# cut ran to Max Cut at every pixel of dof_motion).
 PAIRS_SPREAD = 100
 PIXELS_PER_JOB = 1024  # pixels whose cuts run together (memory: up to max cut pairs each)
 
@@ -292,7 +294,8 @@ def cut_pixels(ctx, pts, pm, gt, npix):
     for _ in range(4 * depth + 8):  # rounds, not nodes
         if ctx.cancelled():
             raise Cancelled()
-        spread = np.sqrt(np.maximum(1.0, size / PAIRS_SPREAD))
+        # one gather point a pixel is lightcuts, whose ε holds without it (dof_motion: 100%)
+        spread = np.sqrt(np.maximum(1.0, size / PAIRS_SPREAD)) if s.samples > 1 else 1.0
         want = (bound > REFINE * s.threshold * (total / spread)[pix]) & (bound > 0)
         busy = np.zeros(npix, bool)
         busy[pix[want]] = True
