@@ -421,16 +421,24 @@ def _light_path_warnings(scene, mats, warn):
              "is left out (as with Light Paths → Caustics → Reflective off)")
 
 
-def _motion(out, steps, moving, kept, camera_ob):
-    """The core's Motion from the moving instances' triangle ranges (before cleaning), or None."""
+def _motion(out, steps, moving, kept, camera_ob, warn):
+    """The core's Motion from the moving instances' triangle ranges (before cleaning), or None;
+    as many instants as the travel on the frame asks for (motion_export.instants)."""
     groups = []
-    for first, count, delta in moving:
+    for first, count, key, matrix in moving:
         pre = np.arange(first, first + count)
         pos = np.searchsorted(kept, pre)
         ok = (pos < len(kept)) & (kept[np.minimum(pos, len(kept) - 1)] == pre)
-        groups.append((pos[ok], delta))
-    cams = motion_export.camera_matrices(steps, camera_ob.name_full) if camera_ob is not None else None
-    return core_motion.rigid(out, groups, steps.times, cams)
+        if np.any(ok):
+            groups.append((pos[ok], key, matrix))
+    name = camera_ob.name_full if camera_ob is not None else None
+    if not groups and (name is None or motion_export.camera_matrices(steps, name, steps.offsets) is None):
+        return None
+    times = core_motion.instant_times(steps.shutter, steps.position,
+                                      motion_export.instants(steps, out, groups, name, warn))
+    cams = motion_export.camera_matrices(steps, name, times) if name is not None else None
+    parts = [(tris, motion_export.deltas(steps, key, matrix, times)) for tris, key, matrix in groups]
+    return core_motion.rigid(out, parts, times, cams)
 
 
 def export(depsgraph, engine=None) -> manylights.Scene:
@@ -447,7 +455,7 @@ def export(depsgraph, engine=None) -> manylights.Scene:
     mat_index: dict = {}
     textures = TextureExport(warn)
     verts, norms, mats, terms, coords = [], [], [], [], []
-    moving = []  # (first triangle before cleaning, count, (T, 4, 4) deltas) per moving instance
+    moving = []  # (first triangle before cleaning, count, key, matrix at the frame) per moving instance
     out = manylights.Scene(np.zeros((0, 3, 3)), np.zeros((0, 3, 3)), np.zeros(0), manylights.Materials.make([]),
                            camera, width, height, border=border(scene, width, height), frame=scene.frame_current)
 
@@ -476,7 +484,7 @@ def export(depsgraph, engine=None) -> manylights.Scene:
             continue
         key = motion_export.instance_key(inst) if steps is not None else None
         if ob.type == "LIGHT":
-            if key is not None and motion_export.deltas(steps, key, m) is not None:
+            if key is not None and motion_export.moving(steps, key):
                 warn(f"light '{ob.name}': its motion is not blurred; it shines from where it is at the frame")
             export_light(ob, m, out, warn)
             continue
@@ -493,11 +501,9 @@ def export(depsgraph, engine=None) -> manylights.Scene:
             warn(f"object '{ob.name}' reaches beyond {MAX_COORD:g} m, too far to render in float32; skipped")
             continue
         nm = np.linalg.inv(m[:3, :3]).T if abs(np.linalg.det(m[:3, :3])) > 1e-30 else m[:3, :3]
-        if key is not None:
-            delta = motion_export.deltas(steps, key, m)
-            if delta is not None:
-                moving.append((sum(len(x) for x in verts), len(v), delta))
-                motion_export.deformation_warning(ob, warn)
+        if key is not None and motion_export.moving(steps, key):
+            moving.append((sum(len(x) for x in verts), len(v), key, m))
+            motion_export.deformation_warning(ob, warn)
         verts.append(v.astype(np.float32))
         norms.append((n.astype(np.float64) @ nm.T).astype(np.float32))
         mats.append(lut[np.clip(slot, 0, len(lut) - 1)])
@@ -520,7 +526,7 @@ def export(depsgraph, engine=None) -> manylights.Scene:
     nc, nt = len(tex_coords), len(tangents)
     out.tex_coords, out.tangents, out.colors = channels[:nc], channels[nc:nc + nt], channels[nc + nt:]
     if steps is not None:
-        out.motion = _motion(out, steps, moving, kept, scene.camera)
+        out.motion = _motion(out, steps, moving, kept, scene.camera, warn)
     textures.run_bakes()
     out.materials = manylights.Materials.make(materials, textures=textures.textures)
     _light_path_warnings(scene, out.materials, warn)

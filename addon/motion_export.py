@@ -31,10 +31,11 @@ def _matrix(m) -> np.ndarray:
 
 class Steps:
     """World matrices at the motion steps: `offsets` (S,) from the frame in frames; `instances`
-    key → (S, 4, 4); `camera` (S, 4, 4) or None; `count` instants and the shutter's times."""
+    key → (S, 4, 4); `camera` (S, 4, 4) or None; the shutter (frames) and its position."""
 
-    def __init__(self, offsets, instances, camera, times, steps_of, held):
-        self.offsets, self.instances, self.camera, self.times = offsets, instances, camera, times
+    def __init__(self, offsets, instances, camera, shutter, position, steps_of, held):
+        self.offsets, self.instances, self.camera = offsets, instances, camera
+        self.shutter, self.position = shutter, position
         self.steps_of = steps_of  # object name → its own Steps setting (a subset of the offsets)
         self.held = held  # names of objects whose Motion Blur is off: held where they are at the frame
 
@@ -90,8 +91,7 @@ def collect(engine, depsgraph, warn) -> Steps | None:
     finally:
         engine.frame_set(frame, sub)
     instances = {k: np.array(v) for k, v in instances.items()}
-    times = motion.instant_times(float(r.motion_blur_shutter), position)
-    return Steps(offsets, instances, np.array(cams), times, steps_of, held)
+    return Steps(offsets, instances, np.array(cams), float(r.motion_blur_shutter), position, steps_of, held)
 
 
 def _curve_not_flat(mapping) -> bool:
@@ -102,25 +102,31 @@ def _curve_not_flat(mapping) -> bool:
         return False
 
 
-def deltas(steps: Steps, key, matrix) -> np.ndarray | None:
-    """(T, 4, 4) transforms taking an instance from `matrix` (where it is at the frame) to where
-    it is at each instant, or None if it does not move."""
+def moving(steps: Steps, key) -> bool:
+    """Whether an instance moves over the shutter (and its Motion Blur is on)."""
     if key[0] in steps.held:
+        return False
+    own = steps.of(key)
+    return own is not None and motion.moves(own[1])
+
+
+def deltas(steps: Steps, key, matrix, times) -> np.ndarray | None:
+    """(T, 4, 4) transforms taking an instance from `matrix` (where it is at the frame) to where
+    it is at each of `times` (offsets from the frame), or None if it does not move."""
+    if not moving(steps, key):
         return None
     own = steps.of(key)
-    if own is None or not motion.moves(own[1]):
-        return None
-    at = motion.interpolate_transforms(own[0], own[1], steps.times)
+    at = motion.interpolate_transforms(own[0], own[1], times)
     return at @ np.linalg.inv(matrix)
 
 
-def camera_matrices(steps: Steps, camera_name: str) -> np.ndarray | None:
-    """(T, 4, 4) camera-to-world at the instants (scale removed, as Blender's projection
-    ignores it), or None if the camera does not move."""
+def camera_matrices(steps: Steps, camera_name: str, times) -> np.ndarray | None:
+    """(T, 4, 4) camera-to-world at `times` (scale removed, as Blender's projection ignores
+    it), or None if the camera does not move."""
     if steps.camera is None or camera_name in steps.held or not motion.moves(steps.camera):
         return None
     stride = 2 ** (steps.finest - steps.steps_of.get(camera_name, 1))
-    at = motion.interpolate_transforms(steps.offsets[::stride], steps.camera[::stride], steps.times)
+    at = motion.interpolate_transforms(steps.offsets[::stride], steps.camera[::stride], times)
     at[:, :3, :3] /= np.maximum(np.linalg.norm(at[:, :3, :3], axis=1, keepdims=True), 1e-30)
     return at
 
@@ -149,3 +155,32 @@ class SceneFrames:
 
     def frame_set(self, frame: int, subframe: float):
         self.scene.frame_set(frame, subframe=subframe)
+
+
+TRACK_POINTS = 1 << 16  # triangle corners whose travel on the frame is measured (a stride over them)
+
+
+def instants(steps: Steps, scene, groups, camera_name, warn) -> int:
+    """How many instants the render takes (`manylights.motion.instant_count`): from the travel on
+    the frame, over the motion steps, of the moving triangles' corners — `groups` (triangle
+    indices into `scene`, instance key, its matrix at the frame) — and, when the camera moves,
+    of every triangle's."""
+    tracks = []
+    for tris, key, matrix in groups:
+        d = deltas(steps, key, matrix, steps.offsets)  # (S, 4, 4): the frame → each step
+        pick = tris[::max(1, 3 * len(tris) // TRACK_POINTS)]
+        v = scene.vertices[pick].reshape(-1, 3).astype(np.float64)
+        tracks.append(np.einsum("sij,pj->spi", d[:, :3, :3], v) + d[:, None, :3, 3])
+    cams = camera_matrices(steps, camera_name, steps.offsets) if camera_name is not None else None
+    if cams is not None:  # a moving camera: everything travels on the frame
+        n = len(scene.vertices)
+        v = scene.vertices[::max(1, 3 * n // TRACK_POINTS)].reshape(-1, 3).astype(np.float64)
+        tracks.append(np.broadcast_to(v, (len(steps.offsets),) + v.shape))
+    if not tracks:
+        return motion.MIN_INSTANTS
+    px = motion.travel(scene.camera, scene.width, scene.height, np.concatenate(tracks, axis=1), cams)
+    count, want = motion.instant_count(px, sum(len(t) for t, _, _ in groups))
+    if count < want:
+        warn(f"motion blur: {count} instants where what moves travels {px:.0f} pixels and asks for {want} "
+             "(memory: many moving triangles); a fast streak may show as separate copies")
+    return count

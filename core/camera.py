@@ -125,6 +125,29 @@ def eye_rays(cam: Camera, width: int, height: int, xs: np.ndarray, ys: np.ndarra
     return o.astype(np.float32), d.astype(np.float32), np.asarray(far, np.float32)
 
 
+def project(cam: Camera, width: int, height: int, points: np.ndarray, matrix: np.ndarray | None = None):
+    """Where world points (n, 3) land on the frame: pixel coordinates (n, 2), x to the right and y
+    down from the frame's top-left corner (a pixel's centre at +0.5), the inverse of `eye_rays`'
+    pinhole; NaN for points on or behind the camera's plane. `matrix` (4, 4): the camera-to-world
+    to use instead of the camera's own (a moving camera at one instant)."""
+    hx, hy = _plane_extent(cam, width, height)
+    fit_full = 2 * max(hx, hy) if cam.sensor_fit == "AUTO" else (2 * hx if cam.sensor_fit == "HORIZONTAL" else 2 * hy)
+    m = np.asarray(cam.matrix if matrix is None else matrix, np.float64)
+    rot = m[:3, :3] / np.maximum(np.linalg.norm(m[:3, :3], axis=0, keepdims=True), 1e-30)
+    local = (np.asarray(points, np.float64) - m[:3, 3]) @ rot  # world → camera axes
+    if cam.type == "ORTHO":
+        px, py = local[:, 0], local[:, 1]
+        px = np.where(local[:, 2] < 0, px, np.nan)
+    else:
+        depth = -local[:, 2]
+        ok = depth > 1e-12
+        px = np.where(ok, local[:, 0] / np.where(ok, depth, 1), np.nan)
+        py = local[:, 1] / np.where(ok, depth, 1)
+    px = px - cam.shift_x * fit_full
+    py = py - cam.shift_y * fit_full
+    return np.stack([(px / hx + 1) / 2 * width, (1 - py / hy) / 2 * height], axis=1)
+
+
 def shade_hits(scene, prim, u, v, origins, directions, dist) -> tuple[np.ndarray, ShadingPoints]:
     """Shading points for the rays that hit. Returns (hit mask, points in pixel order)."""
     hit = prim >= 0

@@ -20,7 +20,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-INSTANTS = 16  # instants over the shutter: its motion blur is a blend of this many positions
+INSTANTS = 16  # instants over the shutter where no travel is known (a Motion built by hand)
+# How many instants a render takes (`instant_count`): one per pixel the fastest point of what
+# moves travels on the frame over the shutter, so a streak is a blend of copies at most a pixel
+# apart — inside Blender's default pixel filter (Blackman-Harris, 1.5 px), which blurs them into
+# one streak; 16 fixed instants left a ball crossing 116 px of a 1080p frame as 16 copies 7 px
+# apart. At least MIN_INSTANTS (a slow mover's shadow may move faster than the mover), at most
+# MAX_INSTANTS, and at most TRIANGLE_INSTANTS moving triangles × instants (each instant stores
+# its moving triangles and an Embree scene of them: ~100 bytes a triangle-instant).
+PIXELS_PER_INSTANT = 1.0
+MIN_INSTANTS, MAX_INSTANTS = 4, 64
+TRIANGLE_INSTANTS = 1 << 24
 
 
 @dataclass
@@ -55,6 +65,29 @@ def instant_times(shutter: float, position: str = "CENTER", count: int = INSTANT
     on it (CENTER), as Blender's Shutter and Position set it."""
     u = (np.arange(count) + 0.5) / count
     return shutter * (u - {"START": 0.0, "END": 1.0}.get(position, 0.5))
+
+
+def travel(camera, width: int, height: int, tracks: np.ndarray, cameras: np.ndarray | None = None) -> float:
+    """The longest path (pixels) on the frame of points at the motion steps: `tracks` (S, P, 3)
+    world positions at the S steps, `cameras` (S, 4, 4) the camera-to-world there (None: still).
+    Steps where a point is behind the camera do not count."""
+    from .camera import project
+    tracks = np.asarray(tracks, np.float64)
+    if tracks.ndim != 3 or len(tracks) < 2 or tracks.shape[1] == 0:
+        return 0.0
+    pix = np.stack([project(camera, width, height, tracks[s], None if cameras is None else cameras[s])
+                    for s in range(len(tracks))])  # a loop over the few motion steps
+    seg = np.linalg.norm(np.diff(pix, axis=0), axis=2)
+    total = np.nansum(seg, axis=0)
+    return float(total.max()) if len(total) else 0.0
+
+
+def instant_count(travel_px: float, moving_triangles: int) -> tuple[int, int]:
+    """(instants, what the travel asked for): PIXELS_PER_INSTANT of travel per instant, within
+    [MIN_INSTANTS, MAX_INSTANTS] and the TRIANGLE_INSTANTS memory budget."""
+    want = int(np.clip(np.ceil(max(travel_px, 0.0) / PIXELS_PER_INSTANT), MIN_INSTANTS, MAX_INSTANTS))
+    room = max(MIN_INSTANTS, TRIANGLE_INSTANTS // max(1, int(moving_triangles)))
+    return min(want, room), want
 
 
 def step_times(shutter: float, position: str = "CENTER", steps: int = 1) -> np.ndarray:

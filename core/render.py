@@ -506,7 +506,8 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
         "shadow_rays": int(rays), "shadow_rays_per_pixel": rays / max(npx, 1),
         "mean_cut_size": float(frame.cut_size.mean()) if npx else 0.0,
         "max_cut_size": float(frame.cut_size.max()) if npx else 0.0,
-        "triangles": scene.triangle_count, "threads": threads, "processes": len(procs.procs) if procs else 0,
+        "triangles": scene.triangle_count, "motion_instants": scene.motion.count if scene.motion is not None else 0,
+        "threads": threads, "processes": len(procs.procs) if procs else 0,
         "settings": asdict(settings), "automatic": chosen, **found, **ctx.stats,
         "warnings": warnings,
     }

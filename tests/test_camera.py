@@ -91,3 +91,22 @@ def test_jitter_moves_the_sample_within_its_pixel():
     corner = eye_rays(c, 16, 12, np.array([0.0]), np.array([0.0]), jitter=np.array([[0.0, 0.0]]))[1]
     centre_of_next = eye_rays(c, 16, 12, np.array([-0.5]), np.array([-0.5]))[1]
     assert np.allclose(corner, centre_of_next, atol=1e-6)
+
+
+@pytest.mark.parametrize("kind", ["PERSP", "ORTHO"])
+def test_projection_inverts_the_eye_rays(kind):
+    """Points along each pixel's pinhole ray land on that pixel's centre (shift and a vertical fit
+    included); a point behind a perspective camera has no pixel."""
+    from manylights.camera import project
+    m = np.eye(4)
+    m[:3, :3] = [[1, 0, 0], [0, 0, -1], [0, 1, 0]]  # looking along +Y
+    m[:3, 3] = [0.5, -3, 1]
+    cam = ml.Camera(matrix=m, type=kind, lens=35, sensor_fit="VERTICAL", shift_x=0.1, shift_y=-0.05,
+                    ortho_scale=4.0)
+    xs, ys = np.array([0.0, 10, 47, 23]), np.array([0.0, 31, 5, 12])
+    o, d, _ = eye_rays(cam, 48, 32, xs, ys)
+    for depth in (1.0, 7.5):
+        p = project(cam, 48, 32, o.astype(np.float64) + depth * d)
+        assert np.allclose(p, np.stack([xs + 0.5, ys + 0.5], 1), atol=1e-3)
+    if kind == "PERSP":
+        assert np.all(np.isnan(project(cam, 48, 32, np.array([[0.5, -5.0, 1.0]]))[:, 0]))

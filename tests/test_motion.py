@@ -165,3 +165,33 @@ def test_instants_do_not_depend_on_tiles():
     assert all(np.array_equal(a[40:], b) for a, b in zip(whole, part))
     per_pixel = np.stack(whole, 1)  # 8 samples: 8 different strata of 16 instants, 2 each
     assert np.all(np.sort(per_pixel // 2, axis=1) == np.arange(8))
+
+
+def _ortho_down(width=32, size=2.0):
+    """An orthographic camera looking straight down at z = 0, `size` metres over `width` pixels."""
+    cam = np.eye(4)
+    cam[2, 3] = 3.0
+    return ml.Camera(matrix=cam, type="ORTHO", ortho_scale=size), width, width
+
+
+def test_instants_follow_the_travel_on_the_frame():
+    """A point sliding 1 m under a camera of 16 px a metre travels 16 px, along every step (a
+    there-and-back path counts both ways): one instant per pixel of travel, within the least
+    and most counts and the memory budget of moving triangles × instants. A camera moving over a
+    still point is the same travel."""
+    cam, w, h = _ortho_down()
+    line = np.array([[[x, 0.0, 0.0]] for x in (-0.5, 0.0, 0.5)])  # (steps, points, 3)
+    assert motion.travel(cam, w, h, line) == pytest.approx(16.0)
+    back = np.array([[[x, 0.0, 0.0]] for x in (-0.5, 0.5, -0.5)])
+    assert motion.travel(cam, w, h, back) == pytest.approx(32.0)
+    still = np.zeros((3, 1, 3))
+    assert motion.travel(cam, w, h, still) == 0.0
+    cams = np.array([_move(x, 0, 3) for x in (0.5, 0.0, -0.5)])
+    assert motion.travel(cam, w, h, still, cams) == pytest.approx(16.0)
+    assert motion.instant_count(16.0, 100) == (16, 16)
+    assert motion.instant_count(16.2, 100) == (17, 17)
+    assert motion.instant_count(0.3, 100) == (motion.MIN_INSTANTS, motion.MIN_INSTANTS)
+    assert motion.instant_count(1e6, 100) == (motion.MAX_INSTANTS, motion.MAX_INSTANTS)
+    many = motion.TRIANGLE_INSTANTS // 8  # room for 8 instants only
+    assert motion.instant_count(40.0, many) == (8, 40)
+    assert motion.instant_count(40.0, 10 ** 12)[0] == motion.MIN_INSTANTS

@@ -55,10 +55,11 @@ def _moving_stage(bpy, what):
 @pytest.mark.parametrize("what", ["object", "rotation", "camera"])
 def test_motion_blur_agrees_with_cycles(bpy, what):
     """A box sliding 1 m over the shutter (12 pixels), the same box turning 60°, and the camera
-    sliding: sun-lit, its shadow blurred too. 64 gather samples a pixel over 16 instants
-    (Cycles: every sample at its own time, 256 per render, two seeds). The instants are 0.75
-    pixel of travel apart, so their steps stay below the pixel; measured mean 1.000 and relative
-    RMSE 0.48% (sliding), 0.56% (turning), 0.76% (camera); asserted at the issue's 2% / 5%.
+    sliding: sun-lit, its shadow blurred too. 64 gather samples a pixel over an instant per pixel
+    of travel (Cycles: every sample at its own time, 256 per render, two seeds), so the steps
+    stay below the pixel; measured mean 1.000 and relative RMSE 0.63% (sliding, 13 instants),
+    0.66% (turning), 0.67% (camera) — with 16 fixed instants 0.48%, 0.56%, 0.76%; asserted at
+    the issue's 2% / 5%.
     Without motion blur the same render is 7.7%, 8.0% and 11.7% off: asserted at 5× the error
     with it, so the blur is what agrees."""
     scene = _moving_stage(bpy, what)
@@ -101,6 +102,29 @@ def test_multidimensional_lightcuts_with_lens_and_shutter_agree_with_cycles(bpy)
     print("mdlc", {k: round(float(v), 4) for k, v in c.items()})
     assert abs(c["mean_ratio"] - 1) <= 0.02, c
     assert c["rel_rmse"] <= 0.05, c
+
+
+def test_instants_follow_what_moves_on_the_frame(bpy):
+    """The sliding box crosses about 12 of the stage's 64 pixels: one instant per pixel of travel
+    (its corners travel a little more than its centre), reported in the stats; twice the
+    resolution, twice the instants; a still scene with motion blur on has none."""
+    from manylights_addon.engine import Hooks
+    scene = _moving_stage(bpy, "object")
+    scene.manylights.samples = 1
+    counts = []
+    for percent in (100, 200):
+        scene.render.resolution_percentage = percent
+        bs.render_manylights(scene, lights=1)
+        counts.append(Hooks.last_frame.stats["motion_instants"])
+    print("instants", counts)
+    assert 12 <= counts[0] <= 20, counts
+    assert abs(counts[1] - 2 * counts[0]) <= 2, counts
+    scene.render.resolution_percentage = 100
+    box = bpy.data.objects["Box"]
+    box.animation_data_clear()
+    box.location = (-0.4, 0.3, 0.4)
+    bs.render_manylights(scene, lights=1)
+    assert Hooks.last_frame.stats["motion_instants"] == 0
 
 
 def test_nothing_moving_renders_as_without_motion_blur(bpy):
