@@ -84,6 +84,13 @@ def _plane_extent(cam: Camera, width: int, height: int) -> tuple[float, float]:
     return full / 2 * width / height, full / 2
 
 
+def _fit_extent(cam: Camera, hx: float, hy: float) -> float:
+    """The image plane's full extent along the fit axis: what shift is a fraction of."""
+    if cam.sensor_fit == "AUTO":
+        return 2 * max(hx, hy)
+    return 2 * hx if cam.sensor_fit == "HORIZONTAL" else 2 * hy
+
+
 def eye_rays(cam: Camera, width: int, height: int, xs: np.ndarray, ys: np.ndarray,
              jitter: np.ndarray | None = None, lens: np.ndarray | None = None):
     """World-space rays through pixels (xs, ys) of a width×height frame: through their centres,
@@ -95,7 +102,7 @@ def eye_rays(cam: Camera, width: int, height: int, xs: np.ndarray, ys: np.ndarra
     already on the near clipping plane (pinhole) or on the lens.
     """
     hx, hy = _plane_extent(cam, width, height)
-    fit_full = 2 * max(hx, hy) if cam.sensor_fit == "AUTO" else (2 * hx if cam.sensor_fit == "HORIZONTAL" else 2 * hy)
+    fit_full = _fit_extent(cam, hx, hy)
     jx, jy = (0.5, 0.5) if jitter is None else (jitter[:, 0], jitter[:, 1])
     px = ((xs + jx) / width * 2 - 1) * hx + cam.shift_x * fit_full
     py = (1 - (ys + jy) / height * 2) * hy + cam.shift_y * fit_full
@@ -131,7 +138,7 @@ def project(cam: Camera, width: int, height: int, points: np.ndarray, matrix: np
     pinhole; NaN for points on or behind the camera's plane. `matrix` (4, 4): the camera-to-world
     to use instead of the camera's own (a moving camera at one instant)."""
     hx, hy = _plane_extent(cam, width, height)
-    fit_full = 2 * max(hx, hy) if cam.sensor_fit == "AUTO" else (2 * hx if cam.sensor_fit == "HORIZONTAL" else 2 * hy)
+    fit_full = _fit_extent(cam, hx, hy)
     m = np.asarray(cam.matrix if matrix is None else matrix, np.float64)
     rot = m[:3, :3] / np.maximum(np.linalg.norm(m[:3, :3], axis=0, keepdims=True), 1e-30)
     local = (np.asarray(points, np.float64) - m[:3, 3]) @ rot  # world → camera axes
