@@ -84,6 +84,7 @@ PILOT_DARK = 0.5
 GLOSSY_SAMPLES = 8
 SIGHT_PER_PATH = 16
 SHARP_ALPHA = 0.01
+ROUGH_ALPHA = 0.25  # GGX α (roughness 0.5) from which VPLs light a glossy lobe and it takes no paths
 
 
 def local_clamp(pos: np.ndarray, ratio: float = None) -> np.ndarray:
@@ -143,6 +144,8 @@ def resolve(scene, settings):
         s = dataclasses.replace(s, sight_samples=SIGHT_PER_PATH * s.glossy_samples)
     if s.sharp_alpha is None:
         s = dataclasses.replace(s, sharp_alpha=SHARP_ALPHA)
+    if s.rough_alpha is None:
+        s = dataclasses.replace(s, rough_alpha=ROUGH_ALPHA)
     return s, chosen
 
 

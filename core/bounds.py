@@ -47,9 +47,11 @@ HALF_PI = np.float32(np.pi / 2)
 MARGIN = np.float32(1 + 1e-4)
 # rows of a receiver: position, shading normal, mirror direction, diffuse albedo / π (RGB),
 # GGX alpha, glossy factor (the lobes' weights / (4 Nr·wo), 0 where not glossy), the specular
-# lobes' normal Nr (materials.valid_specular_normal)
+# lobes' normal Nr (materials.valid_specular_normal), 1 where the glossy lobe is rough (VPL light
+# reaches it too: glossy.py)
 P, N, R, KD, ALPHA, SPEC_K, NR = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12), 12, 13, slice(14, 17)
-POINT_ROWS = 17
+ROUGH = 17
+POINT_ROWS = 18
 # rows of a node: box centre, half-extent, bounding-sphere radius, cone axis and half-angle,
 # intensity's luminance terms (LUMA_c I_c, RGB), least softening, largest clamp, 1 if every
 # light is a VPL, widest spot half-angle
@@ -58,9 +60,9 @@ SOFT2, CLAMP, INDIRECT, REACH = 14, 15, 16, 17
 NODE_ROWS = 18
 
 
-def point_rows(x, n, r, kd, alpha, spec_k, n_spec=None) -> np.ndarray:
+def point_rows(x, n, r, kd, alpha, spec_k, n_spec=None, rough=None) -> np.ndarray:
     """(POINT_ROWS, k) float32 rows of k receivers; kd (k, 3) diffuse albedo / π; n_spec
-    defaults to n."""
+    defaults to n; rough (k,) bool, default none."""
     k = len(x)
     out = np.empty((POINT_ROWS, k), np.float32)
     out[P], out[N], out[R] = np.asarray(x).T, np.asarray(n).T, np.asarray(r).T
@@ -68,6 +70,7 @@ def point_rows(x, n, r, kd, alpha, spec_k, n_spec=None) -> np.ndarray:
     out[KD] = np.asarray(kd).T
     out[ALPHA] = 0 if alpha is None else alpha
     out[SPEC_K] = 0 if spec_k is None else spec_k
+    out[ROUGH] = 0 if rough is None else rough
     return out
 
 
@@ -199,7 +202,8 @@ def bound_rows(kind: str, X: np.ndarray, Cn: np.ndarray, glossy: bool, spots: bo
     if glossy:
         a2 = X[ALPHA] * X[ALPHA]
         lobe = ggx_d(np.cos(np.minimum(theta_r, np.float32(np.pi)) * np.float32(0.5)), a2) * X[SPEC_K]
-        M = M + np.where((cos_g > 0) & (Cn[INDIRECT] == 0), lobe, np.float32(0)) * (iy[0] + iy[1] + iy[2])
+        vpl_ok = (Cn[INDIRECT] == 0) | (X[ROUGH] > 0)  # VPL light reaches rough lobes only
+        M = M + np.where((cos_g > 0) & vpl_ok, lobe, np.float32(0)) * (iy[0] + iy[1] + iy[2])
     with np.errstate(invalid="ignore", over="ignore"):
         out = M * G * MARGIN
     return np.where(M > 0, out, np.float32(0)).astype(np.float32)

@@ -12,7 +12,17 @@ Light reaches a glossy lobe two ways, and each is counted once:
   the pdf) is added, over the samples. y's own emission is direct light and is not added. At a y
   with a glossy lobe the path goes on (one direction), up to the scene's glossy bounces. VPL
   light reaches a glossy lobe through its diffuse part only (vpl.py), so VPLs never count
-  glossy indirect light a second time.
+  glossy indirect light a second time — except at a **rough** lobe (below).
+- a **rough** lobe (a dielectric one, no metal in it, with GGX α ≥ `rough_alpha`, automatic
+  0.25 = roughness 0.5; only with glossy bounces) takes no eye paths: the VPLs light its glossy
+  part as they light its diffuse part, in every method and in the bounds (`bounds.ROUGH`), so
+  its indirect light is counted once, by the VPLs. Measured (`bench/rough_line.py`: a room lit
+  only indirectly, plastic and metal spheres at roughness 0.3–0.8, against Cycles): on plastic
+  the VPLs' error falls below the paths' from roughness 0.5 (2.65% / 1.85% / 2.27% at 0.5 / 0.6
+  / 0.8 against 2.85% / 2.84% / 3.29%; at 0.3 / 0.4 3.03% / 3.05% against 2.50% / 2.93%), the
+  mean ~1% lower. Metals stay with paths: lit by VPLs they came out 22–27% dark at every
+  roughness — in Cycles a glossy bounce does not use up a diffuse one, so a glossy lobe sees one
+  diffuse bounce deeper than the VPLs reach; a dielectric lobe's few % make that ~1%.
 - a **mirror** (α² ≤ 1e-7) has no lobe for lights (Cycles evaluates none either), so its one
   path (the mirror direction, throughput F) also adds what it sees directly: emitting surfaces,
   area lights' shapes, point lights with a radius (a disk of radiance P/(4π²r²) facing the
@@ -187,13 +197,15 @@ def sharpening(ctx, depth: int):
     glossy bounces): there a lobe narrower than `sharp_alpha` takes the lights that rays can see
     from its paths instead (see the module's note); at the last depth every lobe takes them all."""
     table = ctx.materials
-    before = table.sharp_alpha
+    before = table.sharp_alpha, table.rough_alpha
     s = ctx.settings
     table.sharp_alpha = (s.sharp_alpha or 0.0) if depth <= s.glossy_bounces else 0.0
+    # without glossy bounces no lobe takes indirect light (Cycles' Glossy 0): none is rough
+    table.rough_alpha = s.rough_alpha if s.glossy_bounces and s.rough_alpha else np.inf
     try:
         yield
     finally:
-        table.sharp_alpha = before
+        table.sharp_alpha, table.rough_alpha = before
 
 
 UNSEEN_MAX = 1024  # more lights that no ray sees (a world hidden from glossy rays): no sharp lobes
@@ -369,7 +381,7 @@ def reflect(pts, pm, ctx, integrate, depth: int = 1, path=None, quiet=None, ligh
     K = len(pts)
     rgb, cut, err = np.zeros((K, 3)), np.zeros(K), np.zeros(K)
     seeing = pm.mirror | pm.sharp  # lobes whose paths add the light they see directly
-    lobe = pm.glossy | seeing
+    lobe = (pm.glossy & ~pm.rough) | seeing  # a rough lobe takes its light from the VPLs
     if depth > s.glossy_bounces or not np.any(lobe):
         return rgb, cut, err, 0
     S = max(1, s.glossy_samples or 1)

@@ -162,7 +162,8 @@ def _evaluate(ctx, pts, pm, forest, pt, node, vis, whole):
         if pm.any_glossy:
             gl = pm.glossy[p]
             if kind == "oriented":
-                gl = gl & (ctx.lights.ori_indirect[light] == 0)  # VPL light: diffuse lobe only (vpl.py)
+                # VPL light: through the diffuse lobe only (vpl.py), but at rough lobes (glossy.py)
+                gl = gl & ((ctx.lights.ori_indirect[light] == 0) | pm.rough[p])
             g = np.nonzero(gl)[0]
             if len(g):
                 lobe = glossy_term(pm.take(p[g]), pts.wo[p[g]], wi[g][:, None, :])[:, 0]
@@ -207,7 +208,8 @@ def cut_points(ctx, pts, forest, strict=False, tally=None):
     K = len(pts)
     pm = ctx.materials.shade(pts)
     R = reflect(pts.wo.astype(np.float64), pm.n_spec.astype(np.float64))
-    point_table = point_rows(pts.P, pts.N, R, pm.kd * np.float32(1 / np.pi), pm.alpha, pm.spec_k, pm.n_spec)
+    point_table = point_rows(pts.P, pts.N, R, pm.kd * np.float32(1 / np.pi), pm.alpha, pm.spec_k, pm.n_spec,
+                             pm.rough)
     roots = np.array(forest.roots, np.int64)
     scale = pts.scale  # a path vertex: ε of its pixel's light, not of its own (glossy.py)
     pt = np.repeat(np.arange(K), len(roots))

@@ -269,6 +269,7 @@ class MaterialTable:
         self.alpha = np.minimum(self.alpha, ggx_alpha(r_lo))  # the narrowest lobe a point may have
         self._E_avg = None
         self.sharp_alpha = 0.0  # lobes narrower than this are sharp at the points being shaded (glossy.py)
+        self.rough_alpha = np.inf  # dielectric lobes this wide or wider: VPLs light them (glossy.py)
         # Diffuse albedo of a light path's bounce (VPLs), for Cycles with reflective caustics off
         # (the references' setting): after a diffuse bounce Cycles builds no specular closure,
         # so nothing attenuates the diffuse layer — base colour × (1 − metallic).
@@ -361,10 +362,12 @@ class MaterialTable:
             below = np.where(diel, below * np.clip(1 - albedo.max(1), 0, 1), below)
             w_d = np.where(multi, sd, 1) * np.where(diel, 1 - m, 0)[:, None]
         kd = (base * below[:, None]).astype(f)
+        # rough: a wide dielectric lobe (no metal in it), lit by the VPLs instead of eye paths (glossy.py)
+        wide = glossy & (alpha >= self.rough_alpha) & ~np.any(w_m > 0, axis=1)
         spec_k = np.where(glossy, (w_m.max(1) + w_d.max(1)) / (4 * np.maximum(cos_o, 1e-4)), 0)
         return PointMaterial(kd, alpha, glossy, Nr, cos_o, w_m.astype(f), w_d.astype(f),
                              metal_f0, metal_b, self.f0t[i], self.eta[i], self.f0_real[i],
-                             spec_k.astype(f), mirror & (cos_o > 0), sharp)
+                             spec_k.astype(f), mirror & (cos_o > 0), sharp, wide)
 
     def may_be_sharp(self) -> bool:
         """Whether any material has a lobe that is sharp at the current `sharp_alpha`."""
@@ -375,16 +378,18 @@ class PointMaterial:
     """The model's coefficients at K shading points (see `MaterialTable.shading`)."""
 
     FIELDS = ("kd", "alpha", "glossy", "n_spec", "cos_o", "w_metal", "w_dielectric", "metal_f0", "metal_b",
-              "f0t", "eta", "f0_real", "spec_k", "mirror", "sharp")
+              "f0t", "eta", "f0_real", "spec_k", "mirror", "sharp", "rough")
 
     def __init__(self, kd, alpha, glossy, n_spec, cos_o, w_metal, w_dielectric, metal_f0, metal_b, f0t, eta,
-                 f0_real, spec_k, mirror=None, sharp=None):
+                 f0_real, spec_k, mirror=None, sharp=None, rough=None):
         self.kd, self.alpha, self.glossy, self.n_spec, self.cos_o = kd, alpha, glossy, n_spec, cos_o
         self.w_metal, self.w_dielectric, self.metal_f0, self.metal_b = w_metal, w_dielectric, metal_f0, metal_b
         self.f0t, self.eta, self.f0_real, self.spec_k = f0t, eta, f0_real, spec_k
         self.mirror = np.zeros(len(kd), bool) if mirror is None else mirror  # a mirror lobe faces wo
         # a lobe too sharp for the lights' samples: no lobe for lights that glossy rays can see
         self.sharp = np.zeros(len(kd), bool) if sharp is None else sharp
+        # a glossy lobe wide enough for VPL light (glossy.py): no eye paths
+        self.rough = np.zeros(len(kd), bool) if rough is None else rough
         self.any_glossy = bool(np.any(glossy))
 
     def take(self, idx):

@@ -116,7 +116,8 @@ def build_gather(pts, pm, weight, pix, keys, clusterable, seed) -> GatherTree:
     P, Nn = pts.P.astype(np.float64), pts.N.astype(np.float64)
     kd = pm.kd.astype(np.float64) / np.pi
     R = reflect(pts.wo.astype(np.float64), pm.n_spec.astype(np.float64))
-    leaf_rows = point_rows(pts.P, pts.N, R, pm.kd * np.float32(1 / np.pi), pm.alpha, pm.spec_k, pm.n_spec)
+    leaf_rows = point_rows(pts.P, pts.N, R, pm.kd * np.float32(1 / np.pi), pm.alpha, pm.spec_k, pm.n_spec,
+                           pm.rough)
     lo, hi, axis, cone = [P], [P], [Nn], [np.zeros(K)]
     alb, W, rep, pixel = [kd], [weight.astype(np.float64)], [np.arange(K)], [pix]
     left, right = [np.full(K, -1, np.int64)], [np.full(K, -1, np.int64)]
@@ -167,11 +168,11 @@ def build_gather(pts, pm, weight, pix, keys, clusterable, seed) -> GatherTree:
     table[:, :K] = leaf_rows
     inner = slice(K, count)
     centre, half = (LO + HI) / 2, (HI - LO) / 2
-    from .bounds import ALPHA, KD, N, NR, P as PR, R as RR, SPEC_K
+    from .bounds import ALPHA, KD, N, NR, P as PR, R as RR, ROUGH, SPEC_K
     table[PR, inner], table[N, inner], table[RR, inner], table[NR, inner] = (
         centre[K:].T, AX[K:].T, AX[K:].T, AX[K:].T)
     table[KD, inner] = AL[K:].T
-    table[ALPHA, inner], table[SPEC_K, inner] = 1, 0  # diffuse only: no glossy term
+    table[ALPHA, inner], table[SPEC_K, inner], table[ROUGH, inner] = 1, 0, 0  # diffuse only
     half32 = np.zeros((3, count), np.float32)
     half32[:, inner] = half[K:].T
     WW, RP = cat(W), cat(rep)

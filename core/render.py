@@ -50,6 +50,7 @@ class Settings:
     glossy_samples: int | None = None  # paths per glossy shading point
     sight_samples: int | None = None  # rays per glossy camera point for light seen along its lobe
     sharp_alpha: float | None = None  # GGX α below which a lobe sees lights along its paths (glossy.py)
+    rough_alpha: float | None = None  # GGX α from which VPLs light a lobe and it takes no paths (glossy.py)
     indirect_fraction: float | None = None  # share of the light budget spent on indirect VPLs
     clamp: float | None = None  # VPL clamp: the most cos φ/d² (1/m²) a VPL may give, 0 = off
     compensation: int | None = None  # bias compensation samples per pixel for clamped VPLs (0 = off)

@@ -322,3 +322,29 @@ def test_path_vertices_refine_their_cuts_for_their_pixels_light(monkeypatch):
     ratio = (judged.cut_size.sum() - camera) / (own.cut_size.sum() - camera)
     assert ratio < 0.8
     assert np.mean(np.abs(y1 - y0)) < 0.01 * y0.mean()
+
+
+def test_rough_dielectric_lobes_take_vpl_light_instead_of_paths():
+    """A rough plastic floor (roughness 0.6: GGX α 0.36, above auto.ROUGH_ALPHA): at the defaults
+    the VPLs light its glossy lobe and it takes no eye paths (its points' cut is the lights alone,
+    under brute force); with the line moved past every lobe (rough_alpha 2) it takes paths, and
+    the two agree on the floor's mean within 2% (measured 0.7%: the glossy lobe of a dielectric
+    carries a few % of the light, so the bounce the VPLs stop short of — a glossy bounce does not
+    use up a diffuse one in Cycles — is a fraction of a per cent here). Lightcuts with the line
+    agrees with brute force with it (measured 0.13%)."""
+    scene = gloss(40, 30)
+    m = scene.materials
+    m.metallic[0], m.roughness[0], m.specular[0] = 0.0, 0.6, 0.04  # Principled's default F0
+    base = ml.Settings(method="brute", lights=2000, bounces=1, glossy_bounces=2, threads=2)
+    line = ml.render(scene, base)
+    paths = ml.render(scene, ml.Settings(**{**base.__dict__, "rough_alpha": 2.0}))
+    assert line.stats["settings"]["rough_alpha"] == auto.ROUGH_ALPHA
+    lights = line.stats["lights"]
+    floor = paths.cut_size > lights + 0.5  # the floor's points: their paths add cuts
+    assert floor.sum() > 200
+    assert np.all(line.cut_size[floor] <= lights + 0.5)
+    y_line, y_paths = line.rgb.mean(-1), paths.rgb.mean(-1)
+    assert abs(y_line[floor].mean() / y_paths[floor].mean() - 1) < 0.02
+    cuts = ml.render(scene, ml.Settings(**{**base.__dict__, "method": "lightcuts"}))
+    assert np.all(np.isfinite(cuts.rgb))
+    assert abs(cuts.rgb.mean(-1)[floor].mean() / y_line[floor].mean() - 1) < 0.02
