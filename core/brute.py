@@ -121,10 +121,12 @@ def block_terms(ctx, pts, pm, kind, sl):
         spec *= G[glossy][..., None]
         if valid is not None:
             spec *= valid[glossy][..., None]
-        if has_vpls:  # VPL light reaches glossy receivers through the diffuse lobe only (vpl.py),
-            # and rough lobes (glossy.py)
-            keep = np.maximum(1 - ctx.lights.ori_indirect[sl][None, :], pm.rough[glossy][:, None])
-            spec *= keep[..., None]
+        if has_vpls:  # VPL light reaches glossy receivers through the diffuse lobe only (vpl.py)
+            direct = (1 - ctx.lights.ori_indirect[sl])[None, :, None]
+            rough = pm.rough[glossy]
+            if np.any(rough):  # … and rough lobes whole (glossy.py)
+                direct = np.where(rough[:, None, None], np.float32(1), direct)
+            spec *= direct
         live[glossy] |= np.any(spec > 0, axis=2)
     visible, rays = shadow_rays(ctx, pts, wi, dist, live,
                                 ctx.lights.ori_normal[sl] if kind == "oriented" else None)

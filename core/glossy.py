@@ -391,7 +391,7 @@ def reflect(pts, pm, ctx, integrate, depth: int = 1, path=None, quiet=None, ligh
     # sight rays: a primary point's, and fewer (one path's share) at every other vertex whose
     # light seen through mirrors would otherwise be one path's; their paths leave that light out
     # (a sharp lobe on a quiet path is already followed by the rays that made it quiet)
-    mine = (pm.glossy | (pm.sharp & ~quiet)) & bool(s.sight_samples)
+    mine = ((pm.glossy & ~pm.rough) | (pm.sharp & ~quiet)) & bool(s.sight_samples)  # rough: all VPLs
     seen, rays = sight(pts, pm, np.nonzero(mine & primary)[0], ctx, depth)
     if path is not None and np.any(mine & ~primary):
         seen2, rays2 = sight(pts, pm, np.nonzero(mine & ~primary)[0], ctx, depth,
