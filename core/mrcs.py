@@ -7,15 +7,19 @@ The image is a matrix A, one row per pixel, one column per light; it is the sum 
    importance (centres drawn ∝ ‖ρ_j‖, every column to the nearest centre direction ρ̂), the rest
    by splitting the costliest cluster, cost(C) = Σ_{i,j∈C} ‖ρ_i‖‖ρ_j‖‖ρ̂_i − ρ̂_j‖² =
    2(W² − ‖Σ w ρ̂‖²), at the weighted median of a random projection. Above 64 rows, ρ̂ are
-   projected onto 64 random directions first (Johnson–Lindenstrauss).
+   projected onto 64 random directions first (Johnson–Lindenstrauss). Columns the rows see
+   alike (within TIE of the best centre) go to the nearest of those centres in place: a sun's
+   directions share one reduced column wherever it shines, and by similarity alone they all
+   joined one centre (window room: 2 443 of 6 575 in one cluster, a hard-edged sun patch).
 3. Per cluster one light j is drawn ∝ ‖ρ_j‖ and its full column rendered, scaled by
    Σ_C ‖ρ‖ / ‖ρ_j‖: a Monte Carlo estimate, unbiased for the given lights. The columns are
    rendered by brute force over the c representatives, so VPL clamping and the rest apply as is.
 
 Dark columns: lights no sampled row sees (‖ρ_j‖ = 0) would never be drawn, losing what they give
-unsampled pixels. They get clusters of their own, contiguous runs along a Morton order of their
-positions, a tenth of the columns at most, with representatives drawn ∝ intensity (weight
-Σ_C Y(I)/Y(I_j)): still unbiased, just noisier there.
+unsampled pixels. They get clusters of their own, a tenth of the columns at most, shared among
+the kinds of light by their dark counts, each kind's in contiguous runs along a Morton order of
+its positions (directions for distant lights: never mixed with positions), with representatives
+drawn ∝ intensity (weight Σ_C Y(I)/Y(I_j)): still unbiased, just noisier there.
 
 Error AOV: the estimator's standard error relative to the estimate, per pixel. The variance of
 cluster C's term at a pixel is modelled as v_C x_C², x_C the pixel's value of C's column and v_C
@@ -91,9 +95,10 @@ def row_matrix(ctx, pts):
     return R, rays, pm.glossy
 
 
-def cluster(R, c, gen):
+def cluster(R, c, gen, where=None):
     """Cluster the columns of R (r, m) into at most c clusters of lit columns: labels (m,), -1
-    for dark columns, and the number of clusters."""
+    for dark columns, and the number of clusters. `where` (m, 4): each light's place
+    (`_places`), which breaks ties between centres the rows cannot tell apart."""
     w = np.sqrt(np.einsum("km,km->m", R, R, dtype=np.float64))
     lit = np.nonzero(w > 0)[0]
     labels = np.full(R.shape[1], -1, np.int64)
@@ -111,7 +116,7 @@ def cluster(R, c, gen):
     c = min(c, len(lit))
     c1 = max(1, (2 * c) // 3)
     centres = gen.choice(len(lit), size=c1, replace=False, p=wl / wl.sum())
-    lab = np.argmax(X @ X[centres].T, axis=1)
+    lab = _nearest(X, centres, None if where is None else where[lit])
     lab[centres] = np.arange(c1)
     k = c1
     order = np.argsort(lab, kind="stable")
@@ -145,6 +150,47 @@ def cluster(R, c, gen):
     return labels, k, w
 
 
+TIE = 1e-3  # reduced-column cosines closer than this are a tie, broken by where the lights are
+CHUNK = 4096  # columns assigned at a time (an (n, c) similarity matrix)
+
+
+def _places(ls):
+    """(m, 4) float64 where each light is, for tie-breaking: positions over the extent of the
+    lights', directions as unit vectors, and in the fourth column the kind (0: a position,
+    1: a direction), which keeps the two apart."""
+    pos = _positions(ls)
+    n_pos = len(ls.omni_pos) + len(ls.ori_pos)
+    out = np.zeros((len(pos), 4))
+    if n_pos:
+        p = pos[:n_pos]
+        out[:n_pos, :3] = (p - p.min(0)) / max(float(np.ptp(p, axis=0).max()), 1e-12)
+    out[n_pos:, :3] = pos[n_pos:]
+    out[n_pos:, 3] = 1.0
+    return out
+
+
+def _nearest(X, centres, where):
+    """Each row of X (n, d) to the centre of most similar direction; with `where`, among the
+    centres within TIE of the best, to the nearest in place: columns the rows see alike (a sun's
+    directions, lights no row separates) split by where they are instead of all going to the
+    first centre."""
+    C = X[centres].T
+    if where is None:
+        return np.argmax(X @ C, axis=1)
+    G, kind_c = where[centres, :3], where[centres, 3]
+    g2 = np.einsum("cd,cd->c", G, G)
+    out = np.empty(len(X), np.int64)
+    for a in range(0, len(X), CHUNK):
+        S = X[a:a + CHUNK] @ C
+        near = (S >= S.max(axis=1, keepdims=True) - TIE) & (where[a:a + CHUNK, 3:] == kind_c[None, :])
+        d2 = g2[None, :] - 2 * (where[a:a + CHUNK, :3] @ G.T)  # float64: a sun's directions are 1e-5 apart
+        best = np.argmin(np.where(near, d2, np.inf), axis=1)
+        alone = ~near.any(axis=1)  # the best centre is of the other kind: it, then
+        best[alone] = np.argmax(S[alone], axis=1)
+        out[a:a + CHUNK] = best
+    return out
+
+
 def _pick(labels, weight, n_clusters, gen):
     """One member per cluster, ∝ weight: (member index, cluster total weight)."""
     idx = np.nonzero(labels >= 0)[0]
@@ -168,6 +214,25 @@ def _row_points(ctx, r, gen, full_frame=False):
     o, d, far = eye_rays(ctx.scene.camera, ctx.scene.width, ctx.scene.height, px, py)
     prim, dist, u, v = ctx.tracer.intersect(o, d, far)
     return shade_hits(ctx.scene, prim, u, v, o, d, dist)[1]
+
+
+def _dark_labels(ls, dark, c):
+    """c clusters of the dark columns: per kind of light (a direction and a position are not
+    neighbours), c shared among the kinds by their dark counts, each kind's columns in runs of
+    equal count along a Morton order of their positions (directions for distant lights)."""
+    labels = np.full(len(ls), -1, np.int64)
+    offs = kind_offsets(ls)
+    per = {kind: dark[(dark >= a) & (dark < b)] for kind, (a, b) in offs.items()}
+    per = {k: v for k, v in per.items() if len(v)}
+    counts = np.array([len(v) for v in per.values()], np.float64)
+    share = np.maximum(1, np.floor(c * counts / counts.sum())).astype(np.int64)
+    share = np.minimum(share, counts.astype(np.int64))
+    start = 0
+    for (kind, idx), ck in zip(per.items(), share):
+        order = idx[np.argsort(morton_code(_positions(ls)[idx]), kind="stable")]
+        labels[order] = start + np.arange(len(order)) * ck // len(order)
+        start += ck
+    return labels
 
 
 def cluster_variance(Rv, labels, p, totals, fallback):
@@ -206,18 +271,16 @@ def prepare(ctx):
     dark_all = np.all(R == 0, axis=0)
     n_dark = int(dark_all.sum())
     c_dark = 0 if n_dark == 0 else max(1, min(s.columns // 10, n_dark))
-    labels, k, w = cluster(R, max(1, s.columns - c_dark), gen)
+    labels, k, w = cluster(R, max(1, s.columns - c_dark), gen, _places(ls))
     reps, totals = _pick(labels, w, k, gen)
     scale = totals / np.maximum(w[reps], 1e-300)
     prob = w.copy()  # what each column is drawn in proportion to
     fallback = cluster_variance(R, labels, prob, totals, 0.0)  # on the rows it was clustered on
     if c_dark:
         dark = np.nonzero(dark_all)[0]
-        order = dark[np.argsort(morton_code(_positions(ls)[dark]), kind="stable")]
-        dl = np.full(len(w), -1, np.int64)
-        dl[order] = np.arange(len(order)) * c_dark // len(order)
+        dl = _dark_labels(ls, dark, c_dark)
         y = _intensity_luma(ls)
-        dreps, dtot = _pick(dl, y, c_dark, gen)
+        dreps, dtot = _pick(dl, y, int(dl.max()) + 1, gen)
         reps = np.concatenate([reps, dreps])
         scale = np.concatenate([scale, dtot / np.maximum(y[dreps], 1e-300)])
         labels = np.where(dl >= 0, dl + k, labels)

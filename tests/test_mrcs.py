@@ -105,6 +105,49 @@ def test_dark_columns_keep_it_unbiased():
     assert se < 0.02 and abs(m.mean()) <= 3 * se
 
 
+def test_dark_clusters_never_mix_a_direction_with_a_position():
+    """Dark columns (no row sees them) are clustered per kind, the columns shared by the kinds'
+    dark counts: a Morton order over positions and unit directions together put a sky's
+    directions into runs with whatever VPLs sat near the origin (window room: 850 directions a
+    cluster, their representative seen through the window where the rest were not)."""
+    from manylights.lights import LightSet
+    gen = np.random.default_rng(1)
+    d = gen.normal(size=(300, 3))
+    ls = LightSet(ori_pos=gen.uniform(-3, 3, (900, 3)).astype(np.float32),
+                  ori_normal=np.tile([0, 0, 1], (900, 1)).astype(np.float32),
+                  ori_I=np.ones((900, 3), np.float32), ori_clamp=np.full(900, np.inf, np.float32),
+                  ori_indirect=np.ones(900, np.float32), ori_unseen=np.zeros(900, np.float32),
+                  dir_dir=(d / np.linalg.norm(d, axis=1, keepdims=True)).astype(np.float32),
+                  dir_E=np.ones((300, 3), np.float32), dir_unseen=np.zeros(300, np.float32))
+    dark = np.arange(100, 1200)  # 800 VPLs and every direction
+    labels = mrcs._dark_labels(ls, dark, 22)
+    assert np.all(labels[:100] == -1) and np.all(labels[dark] >= 0)
+    vpl_clusters, dir_clusters = set(labels[100:900]), set(labels[900:])
+    assert not vpl_clusters & dir_clusters
+    assert (len(vpl_clusters), len(dir_clusters)) == (16, 6)  # 22 × 800/1100 and × 300/1100
+    for group in (labels[100:900], labels[900:]):  # runs of equal count within a kind
+        sizes = np.bincount(group)[np.unique(group)]
+        assert sizes.max() - sizes.min() <= 1
+
+
+def test_columns_the_rows_see_alike_split_by_place():
+    """A sun's directions give the rows one and the same reduced column; assigned by similarity
+    alone they all went to the first of their centres (window room: one cluster of 2 443 of a
+    sun's 6 575 directions, a hard-edged patch). Ties go to the nearest centre in place."""
+    X = np.ones((400, 8), np.float32) / np.sqrt(8)
+    where = np.zeros((400, 4))
+    where[:, 0] = np.linspace(0, 1, 400)
+    centres = np.array([10, 150, 250, 390])
+    lab = mrcs._nearest(X, centres, where)
+    assert np.array_equal(lab, np.argmin(np.abs(where[:, :1] - where[centres, 0]), axis=1))
+    assert np.all(mrcs._nearest(X, centres, None) == 0)  # what similarity alone does
+    X2 = X.copy()
+    X2[:200, 0] += 1  # the rows do tell the first half apart: similarity first
+    X2 /= np.linalg.norm(X2, axis=1, keepdims=True)
+    lab2 = mrcs._nearest(X2, centres, where)
+    assert np.all(np.isin(lab2[:200], [0, 1])) and np.all(np.isin(lab2[200:], [2, 3]))
+
+
 def test_subset_scales_intensities():
     s = cornell_scene(8, 8)
     from manylights.lights import build_light_set
