@@ -83,7 +83,7 @@ SCENE_FLAGS = {"threshold": ("threshold", None), "max_cut": ("max_cut", None),
                "indirect_share": ("indirect_fraction", "use_auto_indirect_fraction"),
                "clamp": ("clamp", "use_auto_clamp"),
                "compensation": ("compensation", "use_auto_compensation"),
-               "rows": ("rows", "use_auto_rows"), "columns": ("columns", None),
+               "rows": ("rows", None), "columns": ("columns", None),
                "samples": ("samples", "use_auto_samples"),
                "seed": ("seed", None)}
 
@@ -117,7 +117,7 @@ def parser() -> argparse.ArgumentParser:
                    help="largest cos/d² (1/m²) of one VPL (0 = off), or auto")
     r.add_argument("--compensation", type=_auto_or(_non_negative_int),
                    help="bias compensation rays per pixel (0 = off), or auto")
-    r.add_argument("--rows", type=_auto_or(_positive(int)), help="MRCS rows, or auto")
+    r.add_argument("--rows", type=_positive(int), help="MRCS rows")
     r.add_argument("--columns", type=_positive(int), help="MRCS columns")
     r.add_argument("--samples", type=_auto_or(_positive(int)),
                    help="gather samples per pixel, or auto (1; multidimensional lightcuts 32)")

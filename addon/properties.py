@@ -73,8 +73,6 @@ class ManyLightsSettings(bpy.types.PropertyGroup):
                                                     "visible share")
     compensation: IntProperty(name="Bias Compensation", default=0, min=0, max=64,
                               description="Rays per pixel that restore the energy clamping removes (0 = off)")
-    use_auto_rows: BoolProperty(name="Automatic Rows", default=True,
-                                description="300, four times as many where most lights are unseen by them")
     rows: IntProperty(name="Rows", default=300, min=1, description="MRCS: sampled pixels (rows)")
     columns: IntProperty(name="Columns", default=900, min=1, description="MRCS: rendered light clusters (columns)")
     use_auto_samples: BoolProperty(name="Automatic Gather Samples", default=True,
@@ -116,7 +114,7 @@ def core_settings(scene) -> manylights.Settings:
                            else s.indirect_fraction),
         clamp=None if is_auto(s, "use_auto_clamp", "clamp") else s.clamp,
         compensation=None if is_auto(s, "use_auto_compensation", "compensation") else s.compensation,
-        rows=None if is_auto(s, "use_auto_rows", "rows") else s.rows,
+        rows=s.rows,
         columns=s.columns, samples=None if is_auto(s, "use_auto_samples", "samples") else s.samples,
         seed=s.seed, threads=threads)
 

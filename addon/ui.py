@@ -5,8 +5,7 @@ from .properties import is_auto, last_choice
 
 AUTO_SWITCHES = {"light_budget": "use_auto_lights", "indirect_fraction": "use_auto_indirect_fraction",
                  "clamp": "use_auto_clamp", "compensation": "use_auto_compensation",
-                 "glossy_samples": "use_auto_glossy_samples", "samples": "use_auto_samples",
-                 "rows": "use_auto_rows"}
+                 "glossy_samples": "use_auto_glossy_samples", "samples": "use_auto_samples"}
 
 ENGINE = "MANYLIGHTS"
 # Blender's own panels that make sense for this engine (output, dimensions, colour management,
@@ -55,8 +54,7 @@ class RENDER_PT_manylights(_Panel, bpy.types.Panel):
 
 _NAMES = {"method": "Method", "lights": "Light Budget", "indirect_fraction": "Indirect Share",
           "clamp": "Clamp (median)", "compensation": "Bias Compensation",
-          "glossy_samples": "Glossy Samples", "samples": "Gather Samples", "rows": "Rows",
-          "method_reason": "Because"}
+          "glossy_samples": "Glossy Samples", "samples": "Gather Samples", "method_reason": "Because"}
 
 
 def chosen_lines(chosen: dict) -> list[str]:
@@ -124,7 +122,7 @@ class RENDER_PT_manylights_mrcs(_Panel, bpy.types.Panel):
     def draw(self, context):
         s = context.scene.manylights
         self.layout.use_property_split = True
-        _auto_row(self.layout, s, "rows")
+        self.layout.prop(s, "rows")
         self.layout.prop(s, "columns")
 
 

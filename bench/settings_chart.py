@@ -37,7 +37,7 @@ CYCLES_SAMPLES = (4, 16, 64, 256)
 SCENES = "cornell_box,kitchen,tableau,hall,glossy,dof_motion,uplit_room,window_room,hdri_objects"
 RESET = ("method", "threshold", "max_cut", "light_budget", "use_auto_lights", "indirect_fraction",
          "use_auto_indirect_fraction", "clamp", "use_auto_clamp", "compensation", "use_auto_compensation",
-         "rows", "use_auto_rows", "columns", "samples", "seed", "bounces", "glossy_bounces", "glossy_samples",
+         "rows", "columns", "samples", "seed", "bounces", "glossy_bounces", "glossy_samples",
          "use_auto_glossy_samples", "use_auto_samples")
 
 

@@ -54,19 +54,6 @@ summary line and the Render Properties panel.
   (α 0.09) 34 / 34 / 34 / 34 / 77%; floor reflecting the gold sphere 24 / 5.7 / 5.7 / 5.7 /
   6.0%: lobes narrower than about the spacing of an area light's samples are served better by
   rays, wider ones by the lights.
-- **rows** (MRCS): ROWS, and ROW_GROWTH × as many where more than half the lights are dark on
-  them (no row sees them: a room lit through a window, most of whose VPLs are outside and whose
-  sky directions each reach a sliver of the room). Dark lights share a tenth of the columns in
-  big clusters whose representatives, scaled to stand for hundreds, light the few pixels no row
-  saw as lines and wedges. Measured on window_room at the defaults (dark share 0.78 at 300 rows;
-  the scene stopped being held out for MRCS here), seeds 0 / 1 / 2: 300 rows 13.5 / 9.0 / 10.7%
-  relative RMSE, pixels off by more than half the mean 0.48 / 0.29 / 0.37%; 600 rows 15.4 /
-  15.2 / 8.1%, 0.38 / 0.48 / 0.36%; grown to 1 200 (a second grid of 900) 8.9 / 6.2 / 9.5%,
-  0.37 / 0.10 / 0.18% in twice the time (one grid of 1 200: 9.0 / 6.4 / 6.5%, 0.17 / 0.07 /
-  0.04%); 2 400 rows (seed 0) 6.8%, 0.03% in 3.4× the time. What is left is mostly one dark
-  cluster of ~850 sky directions. The kitchen (dark share 0.66) at 1 200 rows: 4.6 / 4.0%
-  against 4.9 / 4.6% in 1.7× the time; the other bundled scenes are below 0.25 (Cornell box 0,
-  hall 0.005, tableau 0.24, hdri_objects 0.12, uplit_room 0.0002).
 - **compensation**: rays that give back what the clamp removed, only where the clamped region is
   wider than COMPENSATE_ABOVE of the scene's size (at the automatic budgets it is a few mm in a
   room, below a pixel: the bias is not worth rays), and never for MRCS, whose compensation rays
@@ -98,8 +85,6 @@ GLOSSY_SAMPLES = 8
 SIGHT_PER_PATH = 16
 SHARP_ALPHA = 0.01
 ROUGH_ALPHA = 0.25  # GGX α (roughness 0.5) from which VPLs light a glossy lobe and it takes no paths
-ROWS = 300  # MRCS's rows (Hašan et al. 2007 report 300 rows × 900 columns among their settings) …
-ROW_GROWTH = 4  # … grown to 4× where more than mrcs.DARK_ROWS of the lights are dark on them
 
 
 def local_clamp(pos: np.ndarray, ratio: float = None) -> np.ndarray:
@@ -161,12 +146,6 @@ def resolve(scene, settings):
         s = dataclasses.replace(s, sharp_alpha=SHARP_ALPHA)
     if s.rough_alpha is None:
         s = dataclasses.replace(s, rough_alpha=ROUGH_ALPHA)
-    if s.rows is None:
-        s = dataclasses.replace(s, rows=ROWS, max_rows=ROWS * ROW_GROWTH)
-        if s.method == "mrcs":
-            chosen["rows"] = ROWS  # MRCS reports the rows it took (mrcs_rows)
-    elif s.max_rows is None:
-        s = dataclasses.replace(s, max_rows=s.rows)
     return s, chosen
 
 
@@ -215,8 +194,6 @@ def fallback(scene, settings, original, chosen: dict, method: str):
         if name in chosen:
             setattr(s, name, getattr(original, name))
             chosen.pop(name)
-    if original.rows is None:
-        s = dataclasses.replace(s, rows=None, max_rows=None)
     s, more = resolve(scene, s)
     chosen.update(more, method=method)
     return s

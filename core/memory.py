@@ -28,8 +28,7 @@ def estimate(scene, settings, workers: int = 1) -> int:
         need += n * PER_LIGHT_TREE * workers
     if settings.method == "mrcs":
         from .mrcs import VALIDATION
-        rows = settings.max_rows or settings.rows or 300  # automatic rows may grow (auto.ROW_GROWTH)
-        need += int(n * rows * (1 + VALIDATION) * 4 * 2)  # the matrix and one working copy
+        need += int(n * settings.rows * (1 + VALIDATION) * 4 * 2)  # the matrix and one working copy
     need += int(scene.triangle_count) * 200 * (1 + workers)  # Embree's BVH and the scene's arrays
     # textures and per-corner data: every worker holds its own copy of the scene
     need += (sum(t.nbytes for t in scene.materials.textures)

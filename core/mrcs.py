@@ -2,9 +2,7 @@
 
 The image is a matrix A, one row per pixel, one column per light; it is the sum of the columns.
 1. Rows: r pixels, one in each cell of a jittered grid over the rendered region, computed fully
-   (every light, with shadow rays): the reduced matrix R (r × m), in luminance. With automatic
-   rows, where more than DARK_ROWS of the lights are dark on them, a second grid takes the rows
-   to `max_rows` (auto.py says why and what it measured).
+   (every light, with shadow rays): the reduced matrix R (r × m), in luminance.
 2. Columns are clustered on their reduced columns ρ_j: about two thirds of the clusters by
    importance (centres drawn ∝ ‖ρ_j‖, every column to the nearest centre direction ρ̂), the rest
    by splitting the costliest cluster, cost(C) = Σ_{i,j∈C} ‖ρ_i‖‖ρ_j‖‖ρ̂_i − ρ̂_j‖² =
@@ -52,7 +50,6 @@ from .lighttree import LUMA, morton_code
 PROJECT_DIM = 64
 VALIDATION = 0.25  # held-out rows, as a share of the rows, that measure the clusters' variance
 CLASS_ROWS = 8  # fewest validation rows of a class (glossy, diffuse) that measure its own variance
-DARK_ROWS = 0.5  # past this share of dark lights on the rows, rows grow to Settings.max_rows (auto.py)
 
 
 def _intensity_luma(ls):
@@ -270,15 +267,8 @@ def prepare(ctx):
     pts = _row_points(ctx, s.rows, gen)
     t0 = time.perf_counter()
     R, rays, _ = row_matrix(ctx, pts)
-    dark_all = np.all(R == 0, axis=0)
-    n_rows = len(pts)
-    if (s.max_rows or 0) > s.rows and dark_all.mean() > DARK_ROWS:
-        # most lights unseen: the rows are too sparse to cluster them (auto.py, rows)
-        more = _row_points(ctx, s.max_rows - s.rows, gen)
-        R2, rays2, _ = row_matrix(ctx, more)
-        R, rays, n_rows = np.concatenate([R, R2]), rays + rays2, n_rows + len(more)
-        dark_all = np.all(R == 0, axis=0)
     t_rows = time.perf_counter() - t0
+    dark_all = np.all(R == 0, axis=0)
     n_dark = int(dark_all.sum())
     c_dark = 0 if n_dark == 0 else max(1, min(s.columns // 10, n_dark))
     labels, k, w = cluster(R, max(1, s.columns - c_dark), gen, _places(ls))
@@ -314,7 +304,7 @@ def prepare(ctx):
     # in the reduced light set's order (subset groups its lights by kind, keeping their order)
     ends = [e for _, e in kind_offsets(ls).values()]
     v = v[np.argsort(np.searchsorted(ends, reps, side="right"), kind="stable")]
-    ctx.stats.update(mrcs_columns=len(reps), mrcs_rows=n_rows, mrcs_validation_rows=len(vpts),
+    ctx.stats.update(mrcs_columns=len(reps), mrcs_rows=len(pts), mrcs_validation_rows=len(vpts),
                      mrcs_rows_seconds=round(t_rows, 4), mrcs_cluster_seconds=round(t_cluster, 4))
     return {"lights": reduced, "columns": len(reps), "variance": v, "row_rays": rays + vrays}
 

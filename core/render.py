@@ -54,8 +54,7 @@ class Settings:
     indirect_fraction: float | None = None  # share of the light budget spent on indirect VPLs
     clamp: float | None = None  # VPL clamp: the most cos φ/d² (1/m²) a VPL may give, 0 = off
     compensation: int | None = None  # bias compensation samples per pixel for clamped VPLs (0 = off)
-    rows: int | None = None  # MRCS's sampled pixels (automatic: auto.ROWS, more where most lights are dark)
-    max_rows: int | None = None  # the most rows MRCS may grow to (set by auto.resolve: rows when given)
+    rows: int = 300  # MRCS
     columns: int = 900  # MRCS
     samples: int | None = None  # gather samples per pixel (automatic: 1; multidimensional lightcuts 32)
     seed: int = 0
@@ -71,7 +70,7 @@ class Settings:
             raise RenderError(f"the light budget must be at least 1, got {self.lights}")
         if not (self.threshold > 0):
             raise RenderError(f"the error threshold must be positive, got {self.threshold}")
-        if (self.rows is not None and self.rows < 1) or self.columns < 1:
+        if self.rows < 1 or self.columns < 1:
             raise RenderError(f"rows and columns must be at least 1, got {self.rows} and {self.columns}")
         if self.max_cut < 1:
             raise RenderError(f"the maximum cut size must be at least 1, got {self.max_cut}")

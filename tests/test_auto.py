@@ -33,26 +33,6 @@ def test_an_explicit_setting_always_wins():
     assert abs(st["vpls"] - 1000) < 150
 
 
-def test_mrcs_rows_grow_only_when_automatic_and_most_lights_are_dark():
-    """Where the rows see fewer than half the lights, automatic rows grow to ROW_GROWTH × ROWS
-    (auto.py: a room lit through a window); rows the user set are what renders."""
-    from test_lightcuts import many_points_scene
-    s = many_points_scene(width=24, height=24, pillars=False)
-    gen = np.random.default_rng(2)
-    below = [ml.PointLight(np.array([x, y, -1.0]), np.ones(3)) for x, y in gen.uniform(-3, 3, (2000, 2))]
-    s = dataclasses.replace(s, points=s.points[:1000] + below)  # two thirds under the floor: dark
-    kw = dict(method="mrcs", lights=3000, columns=200)
-    grown = ml.render(s, ml.Settings(**kw)).stats
-    assert grown["automatic"]["rows"] == auto.ROWS
-    assert grown["settings"]["max_rows"] == auto.ROWS * auto.ROW_GROWTH
-    set_ = ml.render(s, ml.Settings(rows=12, **kw)).stats
-    assert "rows" not in set_["automatic"] and set_["mrcs_rows"] <= 12
-    few = ml.render(s, ml.Settings(rows=12, max_rows=48, **kw)).stats  # as automatic rows run
-    assert 12 < few["mrcs_rows"] <= 48
-    lit = ml.render(cornell_scene(16, 16), ml.Settings(method="mrcs", lights=2000)).stats  # none dark
-    assert lit["mrcs_rows"] <= auto.ROWS
-
-
 def test_brute_force_is_never_clamped_automatically():
     st = ml.render(cornell_scene(12, 12), ml.Settings(method="brute", lights=1000, bounces=1)).stats
     assert st["automatic"]["clamp"] == 0.0 and st["automatic"]["compensation"] == 0

@@ -88,12 +88,11 @@ def test_explicit_flags_win_over_the_automatic_mode(tmp_path, cornell_blend):
     stats = tmp_path / "st.json"
     r = run("render", cornell_blend, "-o", str(tmp_path / "x.exr"), "--resolution", "24x24", "--method", "mrcs",
             "--lights", "2000", "--clamp", "4", "--compensation", "0", "--indirect-share", "0.5",
-            "--bounces", "1", "--rows", "40", "--stats", str(stats))
+            "--bounces", "1", "--stats", str(stats))
     assert r.returncode == 0, r.stderr
     st = json.loads(stats.read_text())
     assert st["automatic"] == {} and st["method"] == "mrcs" and "automatic" not in r.stdout
     assert (st["settings"]["clamp"], st["settings"]["compensation"], st["settings"]["indirect_fraction"]) == (4, 0, 0.5)
-    assert st["settings"]["rows"] == st["settings"]["max_rows"] == 40
     r = run("render", cornell_blend, "-o", str(tmp_path / "x.exr"), "--resolution", "24x24", "--lights", "auto",
             "--clamp", "auto", "--bounces", "1", "--stats", str(stats))
     st = json.loads(stats.read_text())
