@@ -182,11 +182,13 @@ def _nearest(X, centres, where):
     out = np.empty(len(X), np.int64)
     for a in range(0, len(X), CHUNK):
         S = X[a:a + CHUNK] @ C
-        near = (S >= S.max(axis=1, keepdims=True) - TIE) & (where[a:a + CHUNK, 3:] == kind_c[None, :])
-        d2 = g2[None, :] - 2 * (where[a:a + CHUNK, :3] @ G.T)  # float64: a sun's directions are 1e-5 apart
-        best = np.argmin(np.where(near, d2, np.inf), axis=1)
-        alone = ~near.any(axis=1)  # the best centre is of the other kind: it, then
-        best[alone] = np.argmax(S[alone], axis=1)
+        best = np.argmax(S, axis=1)
+        near = (S >= S[np.arange(len(S)), best][:, None] - TIE) & (where[a:a + CHUNK, 3:] == kind_c[None, :])
+        n = near.sum(axis=1)  # centres of the column's own kind within TIE of the best
+        tied = np.nonzero((n > 1) | ((n == 1) & ~near[np.arange(len(S)), best]))[0]
+        if len(tied):
+            d2 = g2[None, :] - 2 * (where[a + tied, :3] @ G.T)  # float64: a sun's directions are 1e-5 apart
+            best[tied] = np.argmin(np.where(near[tied], d2, np.inf), axis=1)
         out[a:a + CHUNK] = best
     return out
 

@@ -146,6 +146,11 @@ def test_columns_the_rows_see_alike_split_by_place():
     X2 /= np.linalg.norm(X2, axis=1, keepdims=True)
     lab2 = mrcs._nearest(X2, centres, where)
     assert np.all(np.isin(lab2[:200], [0, 1])) and np.all(np.isin(lab2[200:], [2, 3]))
+    kinds = where.copy()
+    kinds[200:, 3] = 1  # directions beside positions: a tie never crosses kinds
+    kinds[200:, :3] = [0, 0, 1]
+    lab3 = mrcs._nearest(X, centres, kinds)
+    assert np.all(np.isin(lab3[:200], [0, 1])) and np.all(np.isin(lab3[200:], [2, 3]))
 
 
 def test_subset_scales_intensities():
