@@ -19,7 +19,16 @@ Dark columns: lights no sampled row sees (‖ρ_j‖ = 0) would never be drawn, 
 unsampled pixels. They get clusters of their own, a tenth of the columns at most, shared among
 the kinds of light by their dark counts, each kind's in contiguous runs along a Morton order of
 its positions (directions for distant lights: never mixed with positions), with representatives
-drawn ∝ intensity (weight Σ_C Y(I)/Y(I_j)): still unbiased, just noisier there.
+drawn ∝ intensity (weight Σ_C Y(I)/Y(I_j)): still unbiased, just noisier there. Most dark
+lights light nothing the camera sees (a room lit through a window: the VPLs outside, the sky
+behind its walls), a few light slivers no row fell on; mixed, a cluster of ~850 sky directions
+drew one that a sliver saw and lit it as 850 (lines and wedges along the walls). So a probe
+(`probe`) tests each dark light at a few of PROBE_ROWS × r more pixels, for PROBE_SHARE of the
+rows' shadow rays, and those it sees light a pixel get all but UNSEEN_SHARE of the dark
+clusters (window room at the defaults, seeds 0 / 1 / 2: 3 175 of 77 810 dark lights seen;
+relative RMSE 13.5 / 9.0 / 10.7% → 7.1 / 7.4 / 8.2%, pixels off by more than half the mean
+0.48 / 0.29 / 0.37% → 0.06 / 0.19 / 0.25%; with UNSEEN_SHARE 0.5 7.6 / 7.5 / 8.4%, 0.14 / 0.18 /
+0.26%; kitchen 4.9 / 4.6% → 4.8 / 4.6%).
 
 Error AOV: the estimator's standard error relative to the estimate, per pixel. The variance of
 cluster C's term at a pixel is modelled as v_C x_C², x_C the pixel's value of C's column and v_C
@@ -43,13 +52,18 @@ import time
 import numpy as np
 
 from . import brute, sampling
+from .brute import visible_pairs
 from .camera import eye_rays, shade_hits
-from .lights import LightSet, kind_offsets
+from .lights import LightSet, incident_pairs, kind_offsets
 from .lighttree import LUMA, morton_code
 
 PROJECT_DIM = 64
 VALIDATION = 0.25  # held-out rows, as a share of the rows, that measure the clusters' variance
 CLASS_ROWS = 8  # fewest validation rows of a class (glossy, diffuse) that measure its own variance
+PROBE_ROWS = 4  # the dark lights' probe: pixels, as a multiple of the rows, …
+PROBE_SHARE = 0.5  # … and shadow rays, as a share of the rows' (module docstring, dark columns)
+PROBE_PAIRS = 1 << 21  # (point, light) pairs probed at a time
+UNSEEN_SHARE = 0.1  # of the dark clusters, for the lights the probe did not see either
 
 
 def _intensity_luma(ls):
@@ -218,11 +232,18 @@ def _row_points(ctx, r, gen, full_frame=False):
     return shade_hits(ctx.scene, prim, u, v, o, d, dist)[1]
 
 
-def _dark_labels(ls, dark, c):
+def _dark_labels(ls, dark, c, seen=None):
     """c clusters of the dark columns: per kind of light (a direction and a position are not
     neighbours), c shared among the kinds by their dark counts, each kind's columns in runs of
-    equal count along a Morton order of their positions (directions for distant lights)."""
+    equal count along a Morton order of their positions (directions for distant lights). With
+    `seen` (per dark column: the probe saw it light a pixel), the seen and the unseen are pooled
+    apart, the unseen taking UNSEEN_SHARE of the clusters."""
     labels = np.full(len(ls), -1, np.int64)
+    if seen is not None and seen.any() and not seen.all():
+        c_unseen = max(1, int(round(c * UNSEEN_SHARE)))
+        lab_s = _dark_labels(ls, dark[seen], max(1, c - c_unseen))
+        lab_u = _dark_labels(ls, dark[~seen], c_unseen)
+        return np.where(lab_u >= 0, lab_u + lab_s.max() + 1, lab_s)
     offs = kind_offsets(ls)
     per = {kind: dark[(dark >= a) & (dark < b)] for kind, (a, b) in offs.items()}
     per = {k: v for k, v in per.items() if len(v)}
@@ -235,6 +256,40 @@ def _dark_labels(ls, dark, c):
         labels[order] = start + np.arange(len(order)) * ck // len(order)
         start += ck
     return labels
+
+
+def probe(ctx, dark, n_points, budget, gen):
+    """Which of the dark lights light a pixel of n_points more (a jittered grid), each tested at
+    budget / len(dark) of them drawn at random — a sparse row pass: a pair counts where the light
+    faces the point, the point faces the light, and a shadow ray gets through. Returns (seen per
+    dark light, shadow rays)."""
+    seen = np.zeros(len(dark), bool)
+    pts = _row_points(ctx, n_points, gen)
+    if len(pts) == 0 or len(dark) == 0:
+        return seen, 0
+    ls = ctx.lights
+    per = int(max(1, min(len(pts), budget // len(dark))))
+    rays = 0
+    offs = kind_offsets(ls)
+    step = max(1, PROBE_PAIRS // per)
+    for a in range(0, len(dark), step):  # a loop over chunks of PROBE_PAIRS pairs
+        j = np.repeat(np.arange(a, min(a + step, len(dark))), per)  # index into dark
+        k = gen.integers(0, len(pts), len(j))
+        for kind, (lo, hi) in offs.items():
+            sel = np.nonzero((dark[j] >= lo) & (dark[j] < hi))[0]
+            if len(sel) == 0:
+                continue
+            local = dark[j[sel]] - lo
+            wi, dist, G = incident_pairs(ls, kind, local, np.take(pts.P, k[sel], axis=0), ctx.far)
+            cos = np.einsum("nd,nd->n", np.take(pts.N, k[sel], axis=0), wi)
+            live = np.nonzero((G > 0) & (cos > 0) & ~seen[j[sel]])[0]
+            if len(live) == 0:
+                continue
+            nrm = ls.ori_normal[local[live]] if kind == "oriented" else None
+            vis = visible_pairs(ctx, pts, k[sel][live], wi[live], dist[live], light_normal=nrm)
+            seen[j[sel][live][vis]] = True
+            rays += len(live)
+    return seen, rays
 
 
 def cluster_variance(Rv, labels, p, totals, fallback):
@@ -278,9 +333,16 @@ def prepare(ctx):
     scale = totals / np.maximum(w[reps], 1e-300)
     prob = w.copy()  # what each column is drawn in proportion to
     fallback = cluster_variance(R, labels, prob, totals, 0.0)  # on the rows it was clustered on
+    n_seen = 0
     if c_dark:
         dark = np.nonzero(dark_all)[0]
-        dl = _dark_labels(ls, dark, c_dark)
+        t_probe = time.perf_counter()
+        seen, prays = probe(ctx, dark, PROBE_ROWS * s.rows, int(PROBE_SHARE * len(pts) * len(ls)), gen)
+        rays += prays
+        t_rows += time.perf_counter() - t_probe
+        t0 += time.perf_counter() - t_probe  # (the clustering's time is what remains)
+        n_seen = int(seen.sum())
+        dl = _dark_labels(ls, dark, c_dark, seen)
         y = _intensity_luma(ls)
         dreps, dtot = _pick(dl, y, int(dl.max()) + 1, gen)
         reps = np.concatenate([reps, dreps])
@@ -306,6 +368,7 @@ def prepare(ctx):
     # in the reduced light set's order (subset groups its lights by kind, keeping their order)
     ends = [e for _, e in kind_offsets(ls).values()]
     v = v[np.argsort(np.searchsorted(ends, reps, side="right"), kind="stable")]
+    ctx.stats.update(mrcs_dark_lights=n_dark, mrcs_dark_seen=n_seen)
     ctx.stats.update(mrcs_columns=len(reps), mrcs_rows=len(pts), mrcs_validation_rows=len(vpts),
                      mrcs_rows_seconds=round(t_rows, 4), mrcs_cluster_seconds=round(t_cluster, 4))
     return {"lights": reduced, "columns": len(reps), "variance": v, "row_rays": rays + vrays}

@@ -130,6 +130,29 @@ def test_dark_clusters_never_mix_a_direction_with_a_position():
         assert sizes.max() - sizes.min() <= 1
 
 
+def test_the_probe_finds_the_dark_lights_that_light_a_pixel(monkeypatch):
+    """Lights no row sees are probed at more pixels, a few each (`mrcs.probe`): those it sees
+    light a pixel, and get most of the dark clusters. Here 1 000 lights over a floor, which every
+    floor point sees, and 2 000 under it, which nothing sees."""
+    import dataclasses
+    from manylights import sampling
+    from test_lightcuts import many_points_scene
+    s = many_points_scene(width=24, height=24, pillars=False)
+    gen = np.random.default_rng(2)
+    below = [ml.PointLight(np.array([x, y, -1.0]), np.ones(3)) for x, y in gen.uniform(-3, 3, (2000, 2))]
+    s = dataclasses.replace(s, points=s.points[:1000] + below)
+    grab = {}
+    real = mrcs.prepare
+    monkeypatch.setattr(mrcs, "prepare", lambda ctx: grab.setdefault("ctx", ctx) and real(ctx))
+    st = ml.render(s, ml.Settings(method="mrcs", lights=3000, rows=30, columns=200)).stats
+    assert st["mrcs_dark_lights"] == 2000 and st["mrcs_dark_seen"] == 0  # the rows saw every light above
+    everything = np.arange(3000)  # point lights keep the scene's order: 1 000 above, then below
+    seen, rays = mrcs.probe(grab["ctx"], everything, 40, 3000 * 5, sampling.rng(0, 0, "test"))
+    assert not seen[1000:].any()  # under the floor: never seen (and no shadow ray cast for them)
+    assert seen[:1000].all()  # over it: seen at every one of its 5 floor points
+    assert rays <= 1000 * 5
+
+
 def test_columns_the_rows_see_alike_split_by_place():
     """A sun's directions give the rows one and the same reduced column; assigned by similarity
     alone they all went to the first of their centres (window room: one cluster of 2 443 of a
