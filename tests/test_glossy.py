@@ -124,7 +124,9 @@ GOLDEN = os.path.join(HERE, "data", "glossy_bounces_0.npz")
 
 def test_glossy_bounces_0_renders_the_image_as_before_bit_for_bit():
     """tests/data/glossy_bounces_0.npz was rendered by the code before glossy eye paths existed
-    (commit ebffc52): a near-mirror metal floor and a mirror cube, one diffuse bounce."""
+    (commit ebffc52): a near-mirror metal floor and a mirror cube, one diffuse bounce. Its MRCS
+    image was rendered again when MRCS's dark clusters changed (per kind, probed: mean −0.18%),
+    with glossy bounces 0 as here; brute force's and lightcuts' are still ebffc52's."""
     scene = gloss(40, 30)
     scene.materials.metallic[2], scene.materials.roughness[2] = 1.0, 0.0
     golden = np.load(GOLDEN)
