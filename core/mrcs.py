@@ -27,8 +27,9 @@ drew one that a sliver saw and lit it as 850 (lines and wedges along the walls).
 rows' shadow rays, and those it sees light a pixel get all but UNSEEN_SHARE of the dark
 clusters (window room at the defaults, seeds 0 / 1 / 2: 3 175 of 77 810 dark lights seen;
 relative RMSE 13.5 / 9.0 / 10.7% → 7.1 / 7.4 / 8.2%, pixels off by more than half the mean
-0.48 / 0.29 / 0.37% → 0.06 / 0.19 / 0.25%; with UNSEEN_SHARE 0.5 7.6 / 7.5 / 8.4%, 0.14 / 0.18 /
-0.26%; kitchen 4.9 / 4.6% → 4.8 / 4.6%).
+0.48 / 0.29 / 0.37% → 0.06 / 0.19 / 0.25%, 11.8 → 14.0 s; with UNSEEN_SHARE 0.5 7.6 / 7.5 /
+8.4%, 0.14 / 0.18 / 0.26%; with PROBE_SHARE 0.25 7.3 / 22.4 / 8.3%, a cluster of the unseen
+lit a wall; kitchen 4.9 / 4.6% → 4.8 / 4.6%, 16.7 → 18.0 s).
 
 Error AOV: the estimator's standard error relative to the estimate, per pixel. The variance of
 cluster C's term at a pixel is modelled as v_C x_C², x_C the pixel's value of C's column and v_C
@@ -259,35 +260,32 @@ def _dark_labels(ls, dark, c, seen=None):
 
 
 def probe(ctx, dark, n_points, budget, gen):
-    """Which of the dark lights light a pixel of n_points more (a jittered grid), each tested at
-    budget / len(dark) of them drawn at random — a sparse row pass: a pair counts where the light
-    faces the point, the point faces the light, and a shadow ray gets through. Returns (seen per
-    dark light, shadow rays)."""
+    """Which of the dark lights (sorted global indices) light a pixel of n_points more (a
+    jittered grid), each tested at budget / len(dark) of them drawn at random — a sparse row
+    pass: a pair counts where the light faces the point, the point faces the light, and a shadow
+    ray gets through. Returns (seen per dark light, shadow rays)."""
     seen = np.zeros(len(dark), bool)
     pts = _row_points(ctx, n_points, gen)
     if len(pts) == 0 or len(dark) == 0:
         return seen, 0
     ls = ctx.lights
     per = int(max(1, min(len(pts), budget // len(dark))))
-    rays = 0
-    offs = kind_offsets(ls)
     step = max(1, PROBE_PAIRS // per)
-    for a in range(0, len(dark), step):  # a loop over chunks of PROBE_PAIRS pairs
-        j = np.repeat(np.arange(a, min(a + step, len(dark))), per)  # index into dark
-        k = gen.integers(0, len(pts), len(j))
-        for kind, (lo, hi) in offs.items():
-            sel = np.nonzero((dark[j] >= lo) & (dark[j] < hi))[0]
-            if len(sel) == 0:
-                continue
-            local = dark[j[sel]] - lo
-            wi, dist, G = incident_pairs(ls, kind, local, np.take(pts.P, k[sel], axis=0), ctx.far)
-            cos = np.einsum("nd,nd->n", np.take(pts.N, k[sel], axis=0), wi)
-            live = np.nonzero((G > 0) & (cos > 0) & ~seen[j[sel]])[0]
+    rays = 0
+    for kind, (lo, hi) in kind_offsets(ls).items():
+        a0, a1 = np.searchsorted(dark, [lo, hi])
+        for a in range(a0, a1, step):  # a loop over chunks of PROBE_PAIRS pairs, one kind each
+            j = np.repeat(np.arange(a, min(a + step, a1)), per)  # index into dark
+            k = gen.integers(0, len(pts), len(j))
+            local = dark[j] - lo
+            wi, dist, G = incident_pairs(ls, kind, local, np.take(pts.P, k, axis=0), ctx.far)
+            cos = np.einsum("nd,nd->n", np.take(pts.N, k, axis=0), wi)
+            live = np.nonzero((G > 0) & (cos > 0))[0]
             if len(live) == 0:
                 continue
             nrm = ls.ori_normal[local[live]] if kind == "oriented" else None
-            vis = visible_pairs(ctx, pts, k[sel][live], wi[live], dist[live], light_normal=nrm)
-            seen[j[sel][live][vis]] = True
+            vis = visible_pairs(ctx, pts, k[live], wi[live], dist[live], light_normal=nrm)
+            seen[j[live][vis]] = True
             rays += len(live)
     return seen, rays
 
@@ -339,8 +337,7 @@ def prepare(ctx):
         t_probe = time.perf_counter()
         seen, prays = probe(ctx, dark, PROBE_ROWS * s.rows, int(PROBE_SHARE * len(pts) * len(ls)), gen)
         rays += prays
-        t_rows += time.perf_counter() - t_probe
-        t0 += time.perf_counter() - t_probe  # (the clustering's time is what remains)
+        t_rows += time.perf_counter() - t_probe  # (the clustering's time is what remains)
         n_seen = int(seen.sum())
         dl = _dark_labels(ls, dark, c_dark, seen)
         y = _intensity_luma(ls)
