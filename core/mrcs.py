@@ -246,7 +246,7 @@ def _dark_labels(ls, dark, c, seen=None):
         lab_u = _dark_labels(ls, dark[~seen], c_unseen)
         return np.where(lab_u >= 0, lab_u + lab_s.max() + 1, lab_s)
     offs = kind_offsets(ls)
-    per = {kind: dark[(dark >= a) & (dark < b)] for kind, (a, b) in offs.items()}
+    per = {kind: dark[slice(*np.searchsorted(dark, [a, b]))] for kind, (a, b) in offs.items()}  # sorted
     per = {k: v for k, v in per.items() if len(v)}
     counts = np.array([len(v) for v in per.values()], np.float64)
     share = np.maximum(1, np.floor(c * counts / counts.sum())).astype(np.int64)
@@ -365,8 +365,8 @@ def prepare(ctx):
     # in the reduced light set's order (subset groups its lights by kind, keeping their order)
     ends = [e for _, e in kind_offsets(ls).values()]
     v = v[np.argsort(np.searchsorted(ends, reps, side="right"), kind="stable")]
-    ctx.stats.update(mrcs_dark_lights=n_dark, mrcs_dark_seen=n_seen)
-    ctx.stats.update(mrcs_columns=len(reps), mrcs_rows=len(pts), mrcs_validation_rows=len(vpts),
+    ctx.stats.update(mrcs_dark_lights=n_dark, mrcs_dark_seen=n_seen, mrcs_columns=len(reps),
+                     mrcs_rows=len(pts), mrcs_validation_rows=len(vpts),
                      mrcs_rows_seconds=round(t_rows, 4), mrcs_cluster_seconds=round(t_cluster, 4))
     return {"lights": reduced, "columns": len(reps), "variance": v, "row_rays": rays + vrays}
 
