@@ -15,8 +15,10 @@ Settings that make Cycles comparable with Many Lights, pixel for pixel:
   edges; the Box filter ignores the width and always averages over the whole pixel — measured);
 - no adaptive sampling, no denoising, no light or sample clamping, caustics off;
 - `bounces` sets diffuse bounces (0 = direct light only), glossy bounces are the scene's (capped
-  by its total), max bounces their sum; Filter Glossy 0 (not modelled); transmission, volume
-  and transparent bounces are 0, as the core models none of them.
+  by its total), max bounces their sum; Filter Glossy 0 (not modelled); transmission and volume
+  bounces are 0, as the core models neither; transparent bounces Cycles' default 8 (alpha
+  cut-outs let rays through; with 0 the references of the area-lit scenes came out darker:
+  Cornell box 0.83%, reflections 0.45%, kitchen 0.29%).
 The reference is rendered as two halves with different seeds; the EXR holds their mean, and the
 JSON beside it records every setting, the render time, and the reference's own noise: the mean
 squared error of the mean image, estimated as mean((A − B)²)/4 per channel-averaged pixel, so a

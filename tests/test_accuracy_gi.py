@@ -21,7 +21,8 @@ SCENES = os.path.join(ROOT, "blend_scenes")
 def test_cornell_box_full_diffuse_gi(bpy):
     """Against references/cornell_box_gi.exr (Cycles, 8192 spp, 4 diffuse bounces, 128×128).
     Best configuration measured: 10K lights (80% VPLs), clamp 4 /m², 16 compensation rays: mean
-    −0.4%, relative RMSE 4.1% (100K lights give 4.1% too: compensation noise dominates)."""
+    −0.2%, relative RMSE 4.3% (against the reference before it kept Cycles' 8 transparent bounces,
+    0.8% darker: −0.4%, 4.1%; 100K lights gave 4.1% too: compensation noise dominates)."""
     ref_path = os.path.join(SCENES, "references", "cornell_box_gi.exr")
     meta = json.load(open(ref_path[:-4] + ".json"))
     ref = exr.read_pass(ref_path, "Combined")[..., :3].astype(np.float64).mean(-1)
