@@ -11,15 +11,19 @@ summary line and the Render Properties panel.
   PILOT_DARK of the cut's clusters are dark (bound > 0, estimate 0: light the bounds cannot rule
   out but that is occluded, as the sun and sky outside a room lit through a window), MRCS
   renders instead (with its own budget): it pays for visibility per sampled row, not per
-  cluster. Measured on the bundled scenes (mean pilot cut, dark share): kitchen 637, 0.54 (MRCS
-  1.45× Cycles at equal RMSE, lightcuts 0.63×); hall 640, 0.43 (many lights, each with its own
-  shadows: lightcuts 1.05×, MRCS 0.31×); Cornell box 319, 0.31; tableau 393, 0.44; glossy 349,
-  0.32; uplit_room 308, 0.20. Lightcuts' cost grows with the logarithm of the light count and
-  its Error AOV is a certificate; brute force is the reference, never chosen. Where the camera
-  has depth of field or something moves over the shutter, multidimensional lightcuts (mdlc.py,
-  32 gather samples over lens, shutter and pixel): one sample per pixel leaves such a picture
-  noisy. Measured on dof_motion at the defaults: lightcuts 17.6% relative RMSE in 42 s (0.01×
-  Cycles at equal error), mdlc 3.4% in 82 s (0.05×).
+  cluster. Measured on the bundled scenes at the defaults (mean pilot cut of at most 1 000, dark
+  share; equal-quality speed-up over Cycles in relative RMSE and HDR-FLIP): window_room 990,
+  0.87 (MRCS 3.93× / 0.97×, lightcuts 0.68×: its cut at the maximum, most of it the occluded sun
+  and sky); kitchen 610, 0.57 (lightcuts 2.56% in 42 s, 6.26× / 1.08×; MRCS 4.83% in 17 s,
+  4.10× / 0.77×: lightcuts wins both, so PILOT_FULL lies between the two, at 0.8 — at 0.5 it sent
+  the kitchen to MRCS); hall 640, 0.43 (many lights, each with its own shadows: lightcuts 4.39×,
+  MRCS 0.55×); Cornell box 319, 0.31; tableau 393, 0.44; glossy 349, 0.32; uplit_room 308,
+  0.20. Lightcuts' cost grows with the logarithm of the light count and its Error AOV is a
+  certificate; brute force is the reference, never chosen. Where the camera has depth of field
+  or something moves over the shutter, multidimensional lightcuts (mdlc.py, 32 gather samples
+  over lens, shutter and pixel): one sample per pixel leaves such a picture noisy. Measured on
+  dof_motion at the defaults: lightcuts 17.6% relative RMSE in 42 s (0.01× Cycles at equal
+  error), mdlc 1.29% in 154 s (0.08×).
 - **lights** (the total point-light budget): for lightcuts 300K with indirect light, 100K
   without (soft shadows of area lights, environment light); MRCS renders every light at each of
   its rows, so 100K and 30K; brute force 10K. Measured on the Cornell box (issue 15): lightcuts at
@@ -79,7 +83,7 @@ COMPENSATE_ABOVE = 0.01
 COMPENSATION_RAYS = 8
 DEFAULT_METHOD = "lightcuts"
 PILOT_PIXELS = 256
-PILOT_FULL = 0.5
+PILOT_FULL = 0.8
 PILOT_DARK = 0.5
 GLOSSY_SAMPLES = 8
 SIGHT_PER_PATH = 16

@@ -58,6 +58,24 @@ def room(width=64, height=48, cube=(0.0, 0.2), scale=1.0, light_at=(0.0, 0.0, 2.
     return _scene([(walls, 0), (c, 1)], [GREY, {"base_color": (0.7, 0.3, 0.2)}], cam, width, height, points=[light])
 
 
+def window_room(width=48, height=36):
+    """A closed 4×4×3 room lit only through a window in its +x wall (1.2 m × 1 m) by a low sun
+    and a uniform sky: most light paths end outside and most sky directions are behind the walls,
+    so lightcuts' cut runs to its maximum on light it cannot rule out but cannot see (auto.py's
+    pilot sends such a scene to MRCS)."""
+    walls = box((-2, -2, 0), (2, 2, 3))
+    walls = [t for t in walls if not np.allclose([v[0] for v in t], 2)]  # the +x wall, rebuilt:
+    wy, wz = (-0.6, 0.6), (1.0, 2.0)
+    around = [((-2, 2), (0, wz[0])), ((-2, 2), (wz[1], 3)), ((-2, wy[0]), wz), ((wy[1], 2), wz)]
+    for (y0, y1), (z0, z1) in around:
+        walls += quad((2, y0, z0), (2, y1, z0), (2, y1, z1), (2, y0, z1))
+    cam = _camera((-1.8, -1.8, 1.7), (1.0, 0.6, 0.8), lens=18)
+    d = np.array([0.8, 0.2, 0.55])
+    sun = ml.SunLight(d / np.linalg.norm(d), np.array([6.0, 5.6, 5.0]))
+    return _scene([(walls, 0)], [GREY], cam, width, height, suns=[sun],
+                  world=ml.World(color=np.array([0.3, 0.4, 0.6], np.float32)))
+
+
 def slats(width=64, height=48):
     """An area light above a grating of thin slats: stripes of shadow and penumbra on the floor."""
     floor = quad((-3, -3, 0), (3, -3, 0), (3, 3, 0), (-3, 3, 0))

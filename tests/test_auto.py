@@ -8,6 +8,7 @@ import pytest
 import manylights as ml
 from manylights import auto, memory
 
+import hard_scenes
 from scenes import cornell_scene
 
 
@@ -32,6 +33,18 @@ def test_an_explicit_setting_always_wins():
     assert st["settings"]["clamp"] == 0.0 and st["settings"]["indirect_fraction"] == 0.5
     assert abs(st["vpls"] - 1000) < 150
 
+
+def test_the_pilot_sends_a_room_lit_through_a_window_to_mrcs():
+    """Sun and sky through a window: lightcuts' pilot cut runs to the maximum (measured 952 of
+    1 000 at 20K lights, 91% of it occluded; auto.PILOT_FULL is 80%), so MRCS renders and says
+    why; the Cornell box keeps lightcuts (test above)."""
+    scene = hard_scenes.window_room(24, 18)
+    a = ml.render(scene, ml.Settings(bounces=2, lights=20000)).stats
+    assert a["method"] == a["automatic"]["method"] == "mrcs"
+    assert "pilot pixels" in a["automatic"]["method_reason"] and "occluded" in a["automatic"]["method_reason"]
+    assert a["automatic"] == ml.render(scene, ml.Settings(bounces=2, lights=20000)).stats["automatic"]
+    pinned = ml.render(scene, ml.Settings(method="lightcuts", bounces=2, lights=20000)).stats
+    assert pinned["method"] == "lightcuts" and "method" not in pinned["automatic"]
 
 def test_brute_force_is_never_clamped_automatically():
     st = ml.render(cornell_scene(12, 12), ml.Settings(method="brute", lights=1000, bounces=1)).stats
