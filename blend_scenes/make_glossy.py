@@ -38,9 +38,9 @@ def build():
     world((0, 0, 0))
     camera((0.5, -5.2, 1.7), (78, 0, 4), lens=32.0)
     render_settings(scene, 320, 240, bounces=2, glossy=4)
-    if hasattr(scene, "manylights"):
-        scene.manylights.clamp = 4.0
-        scene.manylights.compensation = 4
+    # Many Lights' own settings are left automatic: at the defaults lightcuts reached 4.37%
+    # relative RMSE against Cycles in 102 s, where the clamp 4 and 4 compensation rays this file
+    # stored before gave 4.85% in 236 s (one after the other on the F12 path).
     return scene
 
 

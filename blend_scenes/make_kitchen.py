@@ -97,12 +97,9 @@ def build():
     cam = camera((2.55, -2.2, 1.65), (0, 0, 0), lens=20.0)
     aim(cam, (-1.2, 1.0, 1.0))
     render_settings(scene, 320, 240, bounces=2)
-    if hasattr(scene, "manylights"):
-        # VPL corners clamped, their energy given back by 2 rays per pixel, 8 000 lights: the
-        # F12 render with lightcuts stays under a minute at 320 × 240 on two cores.
-        scene.manylights.clamp = 4.0
-        scene.manylights.compensation = 2
-        scene.manylights.light_budget = 8000
+    # Many Lights' own settings are left automatic: at the defaults lightcuts reached 2.56%
+    # relative RMSE against Cycles in 42.0 s, where the 8 000 lights, clamp 4 and 2 compensation
+    # rays this file stored before gave 7.03% in 38.9 s (bench/settings_chart.py).
     return scene
 
 

@@ -64,25 +64,27 @@ def test_scene_renders_with_the_scalable_methods_and_only_its_expected_warnings(
     assert unexpected == [], unexpected
 
 
-# Brute force over each scene's own lights (its stored budget, clamp and compensation: the F12
-# settings) against the committed reference, on a window of the frame. The mean must hold within
-# 2%, as in the other accuracy tests. The relative RMSE is what those settings give, measured on
-# this window (the reference's own noise, about 1%, not subtracted on a window), with a quarter
-# of headroom: kitchen 24.6% — 2 compensation rays per pixel and 8 000 lights leave speckle and
-# VPL noise; hall — 2 000 exact point lights, one bounce of unclamped VPLs, whose rare splotches
-# make one draw's RMSE heavy-tailed (seeds 0-3: 5.7/4.6/3.1/8.5%; with the streams before light
-# sources drew their own, 3.6/3.4/3.5/21.5%), so there the median of three seeds, 4.6%; glossy, on
-# the red sphere and its highlights, with its 4 glossy bounces: 3.36% (mean 1.0023; this window
-# replaced a larger one with the clamped corner, 15.3%, to keep the test at a minute instead of three);
-# textured, on the bricks, the photo, the leaves and the box, its 10 000 lights: 5.4% (mean 0.999;
-# 60 000 lights made it 4.2%: the VPLs' noise, not the textures').
-# What the noise costs against Cycles
-# per second is the chart's business (bench/chart.py).
-WINDOWS = {  # border (min x, max x, min y, max y), relative RMSE and mean tolerances, seeds
-    "kitchen": ((0.3, 0.6, 0.3, 0.6), 0.31, 0.02, (0,)),
-    "hall": ((0.3, 0.6, 0.3, 0.6), 0.058, 0.02, (0, 1, 2)),
-    "glossy": ((0.2, 0.4, 0.42, 0.6), 0.042, 0.02, (0,)),
-    "textured": ((0.3, 0.6, 0.3, 0.6), 0.068, 0.02, (0,)),
+# Brute force over each scene's lights at its F12 settings, or at the budget, clamp and compensation
+# the kitchen and glossy files stored until 2026-12-19 (the window's last entry), against the
+# committed reference, on a window of the frame. The mean must hold within 2%, as in the other
+# accuracy tests. The relative RMSE is what those settings give, measured on this window (the
+# reference's own noise, about 1%, not subtracted on a window), with a quarter of headroom: kitchen
+# 6.9% (mean 1.0098, against the reference re-rendered with 8 transparent bounces; 24.6% when the
+# tolerance was first set) — 2 compensation rays per pixel and 8 000 lights leave speckle and VPL
+# noise; hall — 2 000 exact point lights, one bounce of unclamped VPLs, whose rare splotches make
+# one draw's RMSE heavy-tailed (seeds 0-3: 5.7/4.6/3.1/8.5%; with the streams before light sources
+# drew their own, 3.6/3.4/3.5/21.5%), so there the median of three seeds, 4.6%; glossy, on the red
+# sphere and its highlights, with its 4 glossy bounces: 2.48% (mean 1.0026; 3.36% when the tolerance
+# was first set; this window replaced a larger one with the clamped corner, 15.3%, to keep the test
+# at a minute instead of three); textured, on the bricks, the photo, the leaves and the box, its
+# 10 000 lights: 5.4% (mean 0.999; 60 000 lights made it 4.2%: the VPLs' noise, not the textures').
+# What the noise costs against Cycles per second is the chart's business (bench/chart.py).
+WINDOWS = {  # border (min x, max x, min y, max y), relative RMSE and mean tolerances, seeds, settings
+    "kitchen": ((0.3, 0.6, 0.3, 0.6), 0.086, 0.02, (0,),
+                {"light_budget": 8000, "clamp": 4.0, "compensation": 2}),
+    "hall": ((0.3, 0.6, 0.3, 0.6), 0.058, 0.02, (0, 1, 2), {}),
+    "glossy": ((0.2, 0.4, 0.42, 0.6), 0.031, 0.02, (0,), {"clamp": 4.0, "compensation": 4}),
+    "textured": ((0.3, 0.6, 0.3, 0.6), 0.068, 0.02, (0,), {}),
 }
 
 
@@ -105,9 +107,11 @@ def border_window(scene, ref, meta, box):
 def test_brute_force_agrees_with_the_reference_on_a_window(bpy, name):
     scene = open_scene(bpy, name)
     ref, meta = reference(name)
-    box, tol_rmse, tol_mean, seeds = WINDOWS[name]
+    box, tol_rmse, tol_mean, seeds, settings = WINDOWS[name]
     window = border_window(scene, ref, meta, box)
     scene.manylights.method = "brute"
+    for prop, value in settings.items():
+        setattr(scene.manylights, prop, value)
     means, rmses = [], []
     for seed in seeds:
         scene.manylights.seed = seed
