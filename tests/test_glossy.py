@@ -126,14 +126,19 @@ def test_glossy_bounces_0_renders_the_image_as_before_bit_for_bit():
     """tests/data/glossy_bounces_0.npz was rendered by the code before glossy eye paths existed
     (commit ebffc52): a near-mirror metal floor and a mirror cube, one diffuse bounce. Its MRCS
     image was rendered again when MRCS's dark clusters changed (per kind, probed: mean −0.18%),
-    with glossy bounces 0 as here; brute force's and lightcuts' are still ebffc52's."""
+    with glossy bounces 0 as here; brute force's and lightcuts' are still ebffc52's. Bit for bit on
+    the CPU that rendered it; on another CPU Embree's and NumPy's vector paths round differently
+    (measured on an AMD EPYC with AVX-512: 120 of 1 200 pixels one or two float32 ulps off, at most
+    2.1e-6 relative, MRCS 5.8e-6), so within 2e-5 relative: any change in what is rendered moves
+    pixels by orders of magnitude more (the dark clusters' −0.18% above)."""
     scene = gloss(40, 30)
     scene.materials.metallic[2], scene.materials.roughness[2] = 1.0, 0.0
     golden = np.load(GOLDEN)
     for method in ("brute", "lightcuts", "mrcs"):
         f = ml.render(scene, ml.Settings(method=method, lights=2000, bounces=1, indirect_fraction=0.5,
                                          clamp=0, compensation=0, rows=60, columns=120, threads=1))
-        assert np.array_equal(f.rgb, golden[method]), method
+        g = golden[method]
+        assert np.array_equal(f.rgb, g) or np.allclose(f.rgb, g, rtol=2e-5, atol=1e-7), method
 
 
 @pytest.mark.parametrize("method", ["brute", "lightcuts", "mrcs"])
