@@ -115,6 +115,21 @@ def test_depth_of_field_and_motion_against_brute_force():
     assert abs(f["mean"] - 1) <= 0.005, f
 
 
+def test_256_gather_samples_against_brute_force():
+    """256 gather samples a pixel (the issue's largest count): the same lens and sliding block on a
+    20 × 20 Cornell box. Measured 99.5% within ε (one of 196 lit pixels missed), 100% within 2ε,
+    certificate 100%, mean 1.0008, cut 2 550 pairs (48 s); asserted at the issue's 95% / 99% /
+    99.9%, mean within 0.5%."""
+    s = cornell_scene(20, 20)
+    s.camera.aperture_radius, s.camera.focus_distance = 0.08, 3.0
+    times = motion.instant_times(0.5, "CENTER", 16)
+    s.motion = motion.rigid(s, [(np.arange(10, 12), [_move(0.4 * t) for t in times])], times)
+    f = _figures(*_pair(s, 256))
+    print("mdlc 256", f)
+    assert f["eps"] >= 0.95 and f["2eps"] >= 0.99 and f["cert"] >= 0.999, f
+    assert abs(f["mean"] - 1) <= 0.005, f
+
+
 def _move(x):
     m = np.eye(4)
     m[0, 3] = x
