@@ -246,9 +246,10 @@ def cut_points(ctx, pts, forest, strict=False, tally=None):
         busy = np.zeros(K, bool)
         busy[pt[want]] = True
         busy &= size < s.max_cut
-        keep = retire(~busy[pt])
-        pt, node, vis, est, lum, bound, want = (x[keep] for x in (pt, node, vis, est, lum, bound, want))
+        active = retire(~busy[pt])  # the arrays are compacted once a round, below
+        want &= active
         if not np.any(want):
+            pt, est, lum, bound = pt[active], est[active], lum[active], bound[active]
             break
         cand = np.nonzero(want)[0]
         cp = pt[cand]
@@ -273,8 +274,9 @@ def cut_points(ctx, pts, forest, strict=False, tally=None):
             take = (rank < room) & ((rank == 0) if strict else True)
             cand = cand[take]
         if len(cand) == 0:
+            pt, est, lum, bound = pt[active], est[active], lum[active], bound[active]
             break
-        keep = np.ones(len(pt), bool)
+        keep = active
         keep[cand] = False
         parent = node[cand]
         a, b = forest.left[parent], forest.right[parent]
@@ -293,14 +295,21 @@ def cut_points(ctx, pts, forest, strict=False, tally=None):
         klum = kest.astype(np.float64) @ LUMA
         total += np.bincount(kpt, weights=klum, minlength=K) - np.bincount(cpt, weights=lum[cand], minlength=K)
         size += np.bincount(cpt, minlength=K)
-        pt = np.concatenate([pt[keep], kpt])
-        node = np.concatenate([node[keep], knode])
-        vis = np.concatenate([vis[keep], kvis])
-        est = np.concatenate([est[keep], kest])
-        lum = np.concatenate([lum[keep], klum])
-        bound = np.concatenate([bound[keep], nb])
+        n = int(np.count_nonzero(keep))
+        pt, node, vis, est, lum, bound = (kept_and(x, keep, n, y) for x, y in (
+            (pt, kpt), (node, knode), (vis, kvis), (est, kest), (lum, klum), (bound, nb)))
     retire(np.ones(len(pt), bool))
     return out_rgb, size.astype(np.float32), relative_error(out_rgb, out_slack), rays
+
+
+def kept_and(x, keep, n, y):
+    """x's entries where `keep` (n of them) followed by y's, written once into one new array: the
+    cut's wavefront after a round (no temporary of the kept part, as x[keep] and a concatenation
+    would make)."""
+    out = np.empty((n + len(y),) + x.shape[1:], x.dtype)
+    np.compress(keep, x, axis=0, out=out[:n])
+    out[n:] = y
+    return out
 
 
 def add_up(rgb, slack, owner, est, bound):

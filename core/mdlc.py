@@ -301,11 +301,9 @@ def cut_pixels(ctx, pts, pm, gt, npix):
         busy = np.zeros(npix, bool)
         busy[pix[want]] = True
         busy &= size < cap
-        keep = retire(~busy[pix])
-        gnode, lnode, pix, vis, est, lum, bound, want, grep = (
-            x[keep] for x in (gnode, lnode, pix, vis, est, lum, bound, want, grep))
-        if not np.any(want):
-            break
+        # finished pixels' pairs go to the sums; the arrays are compacted once a round, below
+        active = retire(~busy[pix])
+        want &= active
         cand = np.nonzero(want)[0]
         cp = pix[cand]
         room = cap - size[cp]
@@ -316,8 +314,9 @@ def cut_pixels(ctx, pts, pm, gt, npix):
             cand = cand[rank < room]
             cp = pix[cand]
         if len(cand) == 0:
+            gnode, lnode, pix, est, bound = (x[active] for x in (gnode, lnode, pix, est, bound))
             break
-        keep = np.ones(len(gnode), bool)
+        keep = active
         keep[cand] = False
         g, l_ = gnode[cand], lnode[cand]
         on_g = _refine_gather(gt, forest, rows, g, l_)
@@ -341,10 +340,10 @@ def cut_pixels(ctx, pts, pm, gt, npix):
         total += np.bincount(kpix, weights=klum, minlength=npix) - np.bincount(cp, weights=lum[cand],
                                                                               minlength=npix)
         size += np.bincount(cp, minlength=npix)
-        gnode, lnode, pix = (np.concatenate([x[keep], y]) for x, y in ((gnode, kg), (lnode, kl), (pix, kpix)))
-        vis, est, lum, bound, grep = (np.concatenate([x[keep], y]) for x, y in ((vis, kvis), (est, kest),
-                                                                                  (lum, klum), (bound, nb),
-                                                                                  (grep, krep)))
+        n = int(np.count_nonzero(keep))
+        gnode, lnode, pix, vis, est, lum, bound, grep = (
+            lightcuts.kept_and(x, keep, n, y) for x, y in ((gnode, kg), (lnode, kl), (pix, kpix), (vis, kvis),
+                                                            (est, kest), (lum, klum), (bound, nb), (grep, krep)))
     retire(np.ones(len(gnode), bool))
     return out_rgb, size.astype(np.float32), lightcuts.relative_error(out_rgb, out_slack), rays
 
