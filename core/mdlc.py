@@ -341,9 +341,9 @@ def cut_pixels(ctx, pts, pm, gt, npix):
                                                                               minlength=npix)
         size += np.bincount(cp, minlength=npix)
         n = int(np.count_nonzero(keep))
-        gnode, lnode, pix, vis, est, lum, bound, grep = (
-            lightcuts.kept_and(x, keep, n, y) for x, y in ((gnode, kg), (lnode, kl), (pix, kpix), (vis, kvis),
-                                                            (est, kest), (lum, klum), (bound, nb), (grep, krep)))
+        pairs = ((gnode, kg), (lnode, kl), (pix, kpix), (vis, kvis), (est, kest), (lum, klum), (bound, nb),
+                 (grep, krep))
+        gnode, lnode, pix, vis, est, lum, bound, grep = (lightcuts.kept_and(x, keep, n, y) for x, y in pairs)
     retire(np.ones(len(gnode), bool))
     return out_rgb, size.astype(np.float32), lightcuts.relative_error(out_rgb, out_slack), rays
 
