@@ -106,11 +106,20 @@ def test_depth_of_field_and_motion_against_brute_force():
     99.6% within ε, 100% within 2ε, certificate 100%, mean 1.001 (cut 1168 pairs; before the
     pairs shared ε as √pairs and the cut could grow past Max Cut, 94.5% / 98.3% with 492);
     asserted at the issue's 95% / 99% / 99.9%."""
-    s = _scene(dof=0.08)
+    _meets_the_issue(_figures(*_pair(_lens_and_block(40), 32)))
+
+
+def _lens_and_block(size):
+    """The Cornell box (size²) behind an 8 cm aperture, its block sliding 0.4 m over the shutter."""
+    s = cornell_scene(size, size)
+    s.camera.aperture_radius, s.camera.focus_distance = 0.08, 3.0
     times = motion.instant_times(0.5, "CENTER", 16)
     s.motion = motion.rigid(s, [(np.arange(10, 12), [_move(0.4 * t) for t in times])], times)
-    f = _figures(*_pair(s, 32))
-    print("mdlc dof+motion", f)
+    return s
+
+
+def _meets_the_issue(f):
+    print("mdlc against brute force", f)
     assert f["eps"] >= 0.95 and f["2eps"] >= 0.99 and f["cert"] >= 0.999, f
     assert abs(f["mean"] - 1) <= 0.005, f
 
@@ -120,14 +129,7 @@ def test_256_gather_samples_against_brute_force():
     20 × 20 Cornell box. Measured 99.5% within ε (one of 196 lit pixels missed), 100% within 2ε,
     certificate 100%, mean 1.0008, cut 2 550 pairs (48 s); asserted at the issue's 95% / 99% /
     99.9%, mean within 0.5%."""
-    s = cornell_scene(20, 20)
-    s.camera.aperture_radius, s.camera.focus_distance = 0.08, 3.0
-    times = motion.instant_times(0.5, "CENTER", 16)
-    s.motion = motion.rigid(s, [(np.arange(10, 12), [_move(0.4 * t) for t in times])], times)
-    f = _figures(*_pair(s, 256))
-    print("mdlc 256", f)
-    assert f["eps"] >= 0.95 and f["2eps"] >= 0.99 and f["cert"] >= 0.999, f
-    assert abs(f["mean"] - 1) <= 0.005, f
+    _meets_the_issue(_figures(*_pair(_lens_and_block(20), 256)))
 
 
 def _move(x):
