@@ -248,9 +248,6 @@ def cut_points(ctx, pts, forest, strict=False, tally=None):
         busy &= size < s.max_cut
         active = retire(~busy[pt])  # the arrays are compacted once a round, below
         want &= active
-        if not np.any(want):
-            pt, est, lum, bound = pt[active], est[active], lum[active], bound[active]
-            break
         cand = np.nonzero(want)[0]
         cp = pt[cand]
         if TIER > 0 and not strict:
@@ -273,7 +270,7 @@ def cut_points(ctx, pts, forest, strict=False, tally=None):
             rank = np.arange(len(cand)) - first
             take = (rank < room) & ((rank == 0) if strict else True)
             cand = cand[take]
-        if len(cand) == 0:
+        if len(cand) == 0:  # nothing left to refine: what is still in the wavefront is final
             pt, est, lum, bound = pt[active], est[active], lum[active], bound[active]
             break
         keep = active

@@ -64,8 +64,8 @@ def test_the_pair_bound_holds_for_every_gather_point_and_light(kind):
         assert b >= worst * (1 - 1e-4) - 1e-9, (b, worst)
 
 
-def _scene(dof=0.0):
-    s = cornell_scene(40, 40)
+def _scene(dof=0.0, size=40):
+    s = cornell_scene(size, size)
     s.camera.aperture_radius, s.camera.focus_distance = dof, 3.0
     return s
 
@@ -111,8 +111,7 @@ def test_depth_of_field_and_motion_against_brute_force():
 
 def _lens_and_block(size):
     """The Cornell box (size²) behind an 8 cm aperture, its block sliding 0.4 m over the shutter."""
-    s = cornell_scene(size, size)
-    s.camera.aperture_radius, s.camera.focus_distance = 0.08, 3.0
+    s = _scene(dof=0.08, size=size)
     times = motion.instant_times(0.5, "CENTER", 16)
     s.motion = motion.rigid(s, [(np.arange(10, 12), [_move(0.4 * t) for t in times])], times)
     return s
