@@ -80,6 +80,7 @@ SCENE_FLAGS = {"threshold": ("threshold", None), "max_cut": ("max_cut", None),
                "lights": ("light_budget", "use_auto_lights"), "bounces": ("bounces", None),
                "glossy_bounces": ("glossy_bounces", None),
                "glossy_samples": ("glossy_samples", "use_auto_glossy_samples"),
+               "glossy_max_samples": ("glossy_max_samples", "use_auto_glossy_max_samples"),
                "indirect_share": ("indirect_fraction", "use_auto_indirect_fraction"),
                "clamp": ("clamp", "use_auto_clamp"),
                "compensation": ("compensation", "use_auto_compensation"),
@@ -112,6 +113,9 @@ def parser() -> argparse.ArgumentParser:
                    help="glossy bounces of reflections (0 = reflections of direct light only)")
     r.add_argument("--glossy-samples", type=_auto_or(_positive(int)),
                    help="reflection paths per glossy point, or auto")
+    r.add_argument("--glossy-max-samples", type=_auto_or(_positive(int)),
+                   help="up to this many where a pixel's reflections are noisy (glossy samples or "
+                        "fewer: off), or auto")
     r.add_argument("--indirect-share", type=_auto_or(_share), help="share of the budget for VPLs, or auto")
     r.add_argument("--clamp", type=_auto_or(_non_negative_float),
                    help="largest cos/d² (1/m²) of one VPL (0 = off), or auto")

@@ -58,6 +58,13 @@ class ManyLightsSettings(bpy.types.PropertyGroup):
                                 description="Reflection paths traced from each glossy shading point (a "
                                             "mirror takes one), each with 16 rays for the light seen "
                                             "through mirrors and sharp reflections")
+    use_auto_glossy_max_samples: BoolProperty(name="Automatic Most Glossy Samples", default=True,
+                                              description="Up to 8 times the Glossy Samples where "
+                                                          "reflections are noisy")
+    glossy_max_samples: IntProperty(name="Most Glossy Samples", default=64, min=1, max=4096,
+                                    description="Where a glossy pixel's paths or sight rays are noisy "
+                                                "after the first Glossy Samples, up to this many "
+                                                "(judged by its neighbours; Glossy Samples or fewer: off)")
     use_auto_indirect_fraction: BoolProperty(name="Automatic Indirect Share", default=True,
                                              description="Choose the share of VPLs from the scene")
     indirect_fraction: FloatProperty(name="Indirect Share", default=0.8, min=0.0, max=0.95, subtype="FACTOR",
@@ -110,6 +117,8 @@ def core_settings(scene) -> manylights.Settings:
         bounces=s.bounces if s.bounces >= 0 else scene_bounces(scene),
         glossy_bounces=s.glossy_bounces if s.glossy_bounces >= 0 else scene_glossy_bounces(scene),
         glossy_samples=None if is_auto(s, "use_auto_glossy_samples", "glossy_samples") else s.glossy_samples,
+        glossy_max_samples=(None if is_auto(s, "use_auto_glossy_max_samples", "glossy_max_samples")
+                            else s.glossy_max_samples),
         indirect_fraction=(None if is_auto(s, "use_auto_indirect_fraction", "indirect_fraction")
                            else s.indirect_fraction),
         clamp=None if is_auto(s, "use_auto_clamp", "clamp") else s.clamp,

@@ -5,7 +5,8 @@ from .properties import is_auto, last_choice
 
 AUTO_SWITCHES = {"light_budget": "use_auto_lights", "indirect_fraction": "use_auto_indirect_fraction",
                  "clamp": "use_auto_clamp", "compensation": "use_auto_compensation",
-                 "glossy_samples": "use_auto_glossy_samples", "samples": "use_auto_samples"}
+                 "glossy_samples": "use_auto_glossy_samples",
+                 "glossy_max_samples": "use_auto_glossy_max_samples", "samples": "use_auto_samples"}
 
 ENGINE = "MANYLIGHTS"
 # Blender's own panels that make sense for this engine (output, dimensions, colour management,
@@ -39,6 +40,7 @@ class RENDER_PT_manylights(_Panel, bpy.types.Panel):
         layout.prop(s, "bounces")
         layout.prop(s, "glossy_bounces")
         _auto_row(layout, s, "glossy_samples")
+        _auto_row(layout, s, "glossy_max_samples")
         _auto_row(layout, s, "indirect_fraction")
         _auto_row(layout, s, "clamp")
         _auto_row(layout, s, "compensation")
@@ -54,7 +56,8 @@ class RENDER_PT_manylights(_Panel, bpy.types.Panel):
 
 _NAMES = {"method": "Method", "lights": "Light Budget", "indirect_fraction": "Indirect Share",
           "clamp": "Clamp (median)", "compensation": "Bias Compensation",
-          "glossy_samples": "Glossy Samples", "samples": "Gather Samples", "method_reason": "Because"}
+          "glossy_samples": "Glossy Samples", "glossy_max_samples": "Most Glossy Samples",
+          "samples": "Gather Samples", "method_reason": "Because"}
 
 
 def chosen_lines(chosen: dict) -> list[str]:

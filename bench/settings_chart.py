@@ -38,7 +38,7 @@ SCENES = "cornell_box,kitchen,tableau,hall,glossy,dof_motion,uplit_room,window_r
 RESET = ("method", "threshold", "max_cut", "light_budget", "use_auto_lights", "indirect_fraction",
          "use_auto_indirect_fraction", "clamp", "use_auto_clamp", "compensation", "use_auto_compensation",
          "rows", "columns", "samples", "seed", "bounces", "glossy_bounces", "glossy_samples",
-         "use_auto_glossy_samples", "use_auto_samples")
+         "use_auto_glossy_samples", "glossy_max_samples", "use_auto_glossy_max_samples", "use_auto_samples")
 
 
 def flip_error(ref_rgb, img_rgb):

@@ -51,6 +51,10 @@ summary line and the Render Properties panel.
   reflections 17.4% / 12.1% / 9.1% in 50 / 78 / 129 s (1.51 / 1.14 / 1.07): the camera's own
   cut is a fixed cost the paths share, so 4 paths spent too little beside it; 16 buys a little
   more per second than 8 and takes 1.7× as long.
+- **most glossy samples**: MAX_FACTOR × GLOSSY_SAMPLES (64) paths and 8× the sight rays where a
+  pixel's neighbours' first round was noisy (adaptive.py); with Glossy Samples set, none more
+  unless asked. Measured there: reflections 11.9% → 7.4%, error² × time 2.5× better; glossy
+  4.4% → 3.6%, 1.15× better.
 - **sharp lobes**: GGX α below SHARP_ALPHA (roughness 0.1) takes the lights that rays can see
   from its paths (glossy.py). Measured on crops of the reflections scene, lightcuts at the
   defaults, relative RMSE with the line at α = 0 / 0.005 / 0.01 / 0.03 / 0.1: gold sphere
@@ -144,6 +148,11 @@ def resolve(scene, settings):
         s = dataclasses.replace(s, glossy_samples=GLOSSY_SAMPLES)
         if s.glossy_bounces > 0:
             chosen["glossy_samples"] = s.glossy_samples
+    if s.glossy_max_samples is None:  # not more with Glossy Samples set: they are what was asked
+        from .adaptive import MAX_FACTOR
+        s = dataclasses.replace(s, glossy_max_samples=MAX_FACTOR * GLOSSY_SAMPLES)
+        if s.glossy_bounces > 0:
+            chosen["glossy_max_samples"] = s.glossy_max_samples
     if s.sight_samples is None:
         s = dataclasses.replace(s, sight_samples=SIGHT_PER_PATH * s.glossy_samples)
     if s.sharp_alpha is None:

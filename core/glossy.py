@@ -274,7 +274,8 @@ def _seeing_materials(ctx):
     return t.mirror | (t.glossy & (t.alpha < t.sharp_alpha))
 
 
-def sight(pts, pm, idx, ctx, depth: int = 1, rays_each: int | None = None, path=None):
+def sight(pts, pm, idx, ctx, depth: int = 1, rays_each: int | None = None, path=None, moments=None,
+          more: bool = False):
     """Light seen directly from glossy points `idx` at path depth `depth` (K, 3), and the rays
     cast: `rays_each` (default `sight_samples`) lobe directions per point — per path, numbered
     `path` (K,), where a pixel has several such points — each followed while it meets lobes that
@@ -283,7 +284,9 @@ def sight(pts, pm, idx, ctx, depth: int = 1, rays_each: int | None = None, path=
     ray sees is added: light shapes, emitters, the world. This is the noisiest part of a glossy
     path (a polished floor sees a light's shape in a mirror along few directions) and the
     cheapest (rays only, no cut), so it gets its own, larger, sample count; the eye paths
-    (`reflect`) leave it out."""
+    (`reflect`) leave it out. `moments` (K, 2), when given, gets each point's Σx and Σx² over its
+    rays, x a ray's luminance (adaptive.py); `more`: rays of a second round, their random numbers
+    apart from the first's."""
     s = ctx.settings
     E = s.sight_samples if rays_each is None else rays_each
     out = np.zeros((len(pts), 3))
@@ -296,15 +299,15 @@ def sight(pts, pm, idx, ctx, depth: int = 1, rays_each: int | None = None, path=
     rays = 0
     step = max(1, SIGHT_RAYS_PER_BATCH // E)
     for a in range(0, len(idx), step):  # batches of about SIGHT_RAYS_PER_BATCH rays
-        rays += _sight_batch(pts, pm, idx[a:a + step], ctx, out, depth, E, path)
+        rays += _sight_batch(pts, pm, idx[a:a + step], ctx, out, depth, E, path, moments, more)
     return out, rays
 
 
-def _sight_batch(pts, pm, idx, ctx, out, depth, E, path):
-    """`sight` for points idx (at path depth `depth`, E rays each), added into out; returns the
-    rays cast."""
+def _sight_batch(pts, pm, idx, ctx, out, depth, E, path, moments=None, more=False):
+    """`sight` for points idx (at path depth `depth`, E rays each), added into out (and their
+    moments); returns the rays cast."""
     s = ctx.settings
-    purpose = f"glossy-sight/{ctx.sample}" + (f"/at{depth}" if depth > 1 else "")
+    purpose = f"glossy-sight/{ctx.sample}" + (f"/at{depth}" if depth > 1 else "") + ("/more" if more else "")
     pixels = ctx.tile_pixels[pts.pixel[idx]]
     if path is None:
         u = sampling.pixel_random(s.seed, purpose, pixels, 2 * E)
@@ -317,6 +320,7 @@ def _sight_batch(pts, pm, idx, ctx, out, depth, E, path):
     wi, ok = sample_lobe(lobe, pts.wo[idx], u, pts.Ng[idx], weights=False)
     at_point, k = np.nonzero(ok)
     owner, wi, u = idx[at_point], wi[at_point, k], u[at_point, k]
+    per_ray = np.zeros((len(idx), E)) if moments is not None else None
     wo, Ng = pts.wo[owner], pts.Ng[owner].astype(np.float64)
     o = pts.P[owner].astype(np.float64)
     thr = None  # the first segment's throughput: only for the rays that need it
@@ -325,7 +329,8 @@ def _sight_batch(pts, pm, idx, ctx, out, depth, E, path):
     for bounce in range(1, s.glossy_bounces - depth + 2):
         if thr is not None:
             live = np.nonzero(np.any(thr > 0, axis=1))[0]
-            owner, wi, thr, o, Ng, sees, k = (x[live] for x in (owner, wi, thr, o, Ng, sees, k))
+            owner, wi, thr, o, Ng, sees, k, at_point = (x[live] for x in (owner, wi, thr, o, Ng, sees, k,
+                                                                         at_point))
         if not len(owner):
             break
         ro, rd = (o + Ng * ctx.tracer.epsilon).astype(np.float32), wi.astype(np.float32)
@@ -345,6 +350,8 @@ def _sight_batch(pts, pm, idx, ctx, out, depth, E, path):
             ph = hit[w]
             seen = _seen(ctx, ro[w], rd[w], ph, dist[w], prim[w][ph], np.stack([bu[w][ph], bv[w][ph]], 1))
             np.add.at(out, owner[w], thr[w] * seen / E)
+            if per_ray is not None:
+                np.add.at(per_ray, (at_point[w], k[w]), (thr[w] * seen) @ LUMA)
         at = np.nonzero(go_on)[0]
         if not len(at):
             break
@@ -352,16 +359,19 @@ def _sight_batch(pts, pm, idx, ctx, out, depth, E, path):
         with sharpening(ctx, depth + bounce):
             pm_y = ctx.materials.shade(ys)
         Ng = ys.Ng.astype(np.float64)
-        owner, k = owner[at], k[at]
+        owner, k, at_point = owner[at], k[at], at_point[at]
         uy = sampling.pixel_random_pair(s.seed, f"{purpose}/{bounce}",
                                         ctx.tile_pixels[pts.pixel[owner]], k)
         wi, t = sample_lobe(pm_y, ys.wo, uy, Ng)
         thr, o = thr[at] * t, ys.P.astype(np.float64)
         sees = pm_y.mirror | pm_y.sharp
+    if per_ray is not None:
+        moments[idx] += np.stack([per_ray.sum(axis=1), (per_ray * per_ray).sum(axis=1)], axis=1)
     return rays
 
 
-def reflect(pts, pm, ctx, integrate, depth: int = 1, path=None, quiet=None, light=None, primary=None):
+def reflect(pts, pm, ctx, integrate, depth: int = 1, path=None, quiet=None, light=None, primary=None,
+            counts=None, first: int = 0, moments=None):
     """Glossy indirect light at points `pts` (with `pm` their materials, shaded at this depth):
     rgb (K, 3), the cut sizes of the path vertices (K,), their throughput-weighted absolute
     errors (K,) and the rays cast. `integrate(points, ctx, purpose)` shades a vertex (the
@@ -376,7 +386,14 @@ def reflect(pts, pm, ctx, integrate, depth: int = 1, path=None, quiet=None, ligh
     `light` (K,): the luminance each point's pixel is judged by, in the point's units (its own
     estimate at the camera); a vertex's cut is refined to ε of its pixel's light over the path's
     throughput, so each depth's cuts add at most ε of the pixel's light over all its paths, not
-    ε of each vertex's own light."""
+    ε of each vertex's own light.
+
+    More paths at the camera's points (adaptive.py): `counts` (K,) paths per primary point instead
+    of `samples`, numbered from `first` on — a round after the first, whose sight rays were the
+    first round's: none are cast, and the paths stay quiet. `moments`, when given, is a dict of
+    arrays it fills for the primary points: "paths" (K, 3) their paths' mean light (what the
+    sight rays saw left out), "path" (K, 2) Σx and Σx² over the paths, x a path's luminance,
+    "sight" (K, 2) the same over the sight rays."""
     s = ctx.settings
     K = len(pts)
     rgb, cut, err = np.zeros((K, 3)), np.zeros(K), np.zeros(K)
@@ -392,16 +409,19 @@ def reflect(pts, pm, ctx, integrate, depth: int = 1, path=None, quiet=None, ligh
     # light seen through mirrors would otherwise be one path's; their paths leave that light out
     # (a sharp lobe on a quiet path is already followed by the rays that made it quiet)
     mine = ((pm.glossy & ~pm.rough) | (pm.sharp & ~quiet)) & bool(s.sight_samples)  # rough: all VPLs
-    seen, rays = sight(pts, pm, np.nonzero(mine & primary)[0], ctx, depth)
+    seen, rays = np.zeros((K, 3)), 0
+    if counts is None:
+        seen, rays = sight(pts, pm, np.nonzero(mine & primary)[0], ctx, depth,
+                           moments=None if moments is None else moments["sight"])
     if path is not None and np.any(mine & ~primary):
         seen2, rays2 = sight(pts, pm, np.nonzero(mine & ~primary)[0], ctx, depth,
                              max(1, s.sight_samples // S), path)
         seen, rays = seen + seen2, rays + rays2
     quiet = quiet | mine
-    count = np.where(primary[idx] & ~pm.mirror[idx], S, 1)
+    count = np.where(primary[idx] & ~pm.mirror[idx], S, 1) if counts is None else counts[idx]
     owner = np.repeat(idx, count)
-    first = np.cumsum(count) - count
-    path_no = np.arange(len(owner)) - np.repeat(first, count)
+    start = np.cumsum(count) - count
+    path_no = np.arange(len(owner)) - np.repeat(start, count) + first
     if path is not None:  # a path going on keeps its number
         path_no = np.where(primary[owner], path_no, path[owner])
     share = 1.0 / np.repeat(count, count)
@@ -448,4 +468,8 @@ def reflect(pts, pm, ctx, integrate, depth: int = 1, path=None, quiet=None, ligh
         hit_rows = np.searchsorted(np.nonzero(hit)[0], mi[hit[mi]])
         L[mi] += _seen(ctx, o[mi], d[mi], hit[mi], dist[mi], ys.prim[hit_rows], ys.bary[hit_rows])
     np.add.at(rgb, owner, thr * L * share[:, None])
+    if moments is not None:
+        x = (thr * L) @ LUMA
+        np.add.at(moments["paths"], owner, thr * L * share[:, None])
+        np.add.at(moments["path"], owner, np.stack([x, x * x], axis=1))
     return rgb + seen, cut, err, rays

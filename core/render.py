@@ -13,8 +13,8 @@ from dataclasses import dataclass, field, asdict, replace
 
 import numpy as np
 
-from . import (auto, brute, cutout, diagnose, glossy, lightcuts, mdlc, memory, motion, mrcs, pixel_filter,
-               sampling, vpl, workers)
+from . import (adaptive, auto, brute, cutout, diagnose, glossy, lightcuts, mdlc, memory, motion, mrcs,
+               pixel_filter, sampling, vpl, workers)
 from .camera import eye_rays, shade_hits
 from .frame import Frame
 from .lights import build_light_set, LightSet
@@ -48,6 +48,7 @@ class Settings:
     bounces: int = 0  # indirect diffuse bounces (0 = direct light only)
     glossy_bounces: int = 0  # glossy bounces of eye paths (glossy.py; 0 = reflections of direct light only)
     glossy_samples: int | None = None  # paths per glossy shading point
+    glossy_max_samples: int | None = None  # paths per glossy camera point where they are noisy (adaptive.py)
     sight_samples: int | None = None  # rays per glossy camera point for light seen along its lobe
     sharp_alpha: float | None = None  # GGX α below which a lobe sees lights along its paths (glossy.py)
     rough_alpha: float | None = None  # GGX α from which VPLs light a lobe and it takes no paths (glossy.py)
@@ -78,6 +79,8 @@ class Settings:
             raise RenderError(f"bounces must be 0 or more, got {min(self.bounces, self.glossy_bounces)}")
         if self.glossy_samples is not None and self.glossy_samples < 1:
             raise RenderError(f"glossy samples must be at least 1, got {self.glossy_samples}")
+        if self.glossy_max_samples is not None and self.glossy_max_samples < 1:
+            raise RenderError(f"the most glossy samples must be at least 1, got {self.glossy_max_samples}")
         if self.sight_samples is not None and self.sight_samples < 0:
             raise RenderError(f"mirror sight samples must be 0 or more, got {self.sight_samples}")
         if self.indirect_fraction is not None and not 0 <= self.indirect_fraction < 1:
@@ -280,15 +283,17 @@ def render_tile(ctx, tile):
     Runs in the render's process or in a worker process (`workers.py`): it depends on nothing
     but the context and the tile, so the image does not depend on which runs it. With motion
     blur the tile is rendered one instant at a time (`_passes`)."""
+    if len(tile) > 4:
+        return _more_paths(ctx, tile[:4], tile[4], tile[5])
     if ctx.settings.method == "mdlc":
-        return mdlc.render_tile(ctx, tile)
+        return mdlc.render_tile(ctx, tile) + (None,)
     scene, settings = ctx.scene, ctx.settings
     tx0, ty0, tx1, ty1 = tile
     ys, xs = np.mgrid[ty0:ty1, tx0:tx1]
     xs, ys = xs.ravel(), ys.ravel()
     ids = ys * scene.width + xs
-    out = {k: np.zeros((len(xs), 3) if k == "rgb" else len(xs), np.float64)
-           for k in ("rgb", "cut", "err", "cover")}
+    out = {k: np.zeros((len(xs), 3) if k in ("rgb", "gloss", "sight_rgb") else len(xs), np.float64)
+           for k in ("rgb", "cut", "err", "cover") + adaptive.FIRST}
     rays = 0
     tracer = ctx.tracer
     try:
@@ -308,8 +313,85 @@ def render_tile(ctx, tile):
         rgb[bad] = 0.0
     h, w = ty1 - ty0, tx1 - tx0
     f = np.float32
+    paths = None
+    if adaptive.wanted(settings):  # what the second round needs (adaptive.py): the paths' light and noise
+        paths = {k: (out[k] / (n * n if k in ("gvar", "svar") else n)).reshape((h, w) + out[k].shape[1:])
+                 for k in adaptive.FIRST}
     return (rgb.reshape(h, w, 3).astype(f), (out["cover"] / n).reshape(h, w).astype(f),
-            cut.reshape(h, w).astype(f), err.reshape(h, w).astype(f), int(rays), int(bad.sum()))
+            cut.reshape(h, w).astype(f), err.reshape(h, w).astype(f), int(rays), int(bad.sum()), paths)
+
+
+def _more_paths(ctx, tile, fp, fs):
+    """The second round over a tile (adaptive.py): fp (h, w) times the first round's glossy
+    paths per pixel, fs (h, w) times its sight rays, the first round's not repeated:
+    ("paths", the new paths' mean light (h, w, 3), the new sight rays' mean light (h, w, 3), the
+    new paths' vertices' mean cut (h, w), rays). The camera's points are traced again (and cut,
+    where paths are added: their vertices' cuts are judged by that light), only at the pixels
+    given more."""
+    scene, settings = ctx.scene, ctx.settings
+    tx0, ty0, tx1, ty1 = tile
+    ys, xs = np.mgrid[ty0:ty1, tx0:tx1]
+    xs, ys = xs.ravel(), ys.ravel()
+    ids = ys * scene.width + xs
+    fp, fs = np.asarray(fp).ravel(), np.asarray(fs).ravel()
+    gloss, seen, gcut = np.zeros((len(xs), 3)), np.zeros((len(xs), 3)), np.zeros(len(xs))
+    rays = 0
+    tracer = ctx.tracer
+    try:
+        for j, sample, sel, key, jitter, lens in _passes(scene, settings, ids):
+            sel = np.arange(len(xs))[sel]
+            mine = np.nonzero((fp[sel] > 1) | (fs[sel] > 1))[0]
+            if len(mine) == 0:
+                continue
+            ctx.sample = sample
+            ctx.scene, ctx.tracer, ctx.tile_pixels = motion.scene_at(scene, j), tracer.at(j), key[mine]
+            pick = lambda a: None if a is None else a[mine]  # noqa: E731
+            g, sg, gc, r = _sample_paths(ctx, xs[sel[mine]], ys[sel[mine]], pick(jitter), pick(lens),
+                                         fp[sel[mine]], fs[sel[mine]])
+            np.add.at(gloss, sel[mine], g)
+            np.add.at(seen, sel[mine], sg)
+            np.add.at(gcut, sel[mine], gc)
+            rays += r
+    finally:
+        ctx.scene, ctx.tracer, ctx.tile_pixels = scene, tracer, ids
+    n = settings.samples
+    h, w = ty1 - ty0, tx1 - tx0
+    return ("paths", (gloss / n).reshape(h, w, 3), (seen / n).reshape(h, w, 3), (gcut / n).reshape(h, w),
+            int(rays))
+
+
+def _sample_paths(ctx, xs, ys, jitter, lens, fp, fs):
+    """One pass of the second round: the camera's points of (xs, ys) again, (fp − 1) × S more
+    paths from their glossy lobes (numbered after the first round's S) and (fs − 1) × the sight
+    rays (per entry): (the new paths' mean light, the new sight rays' mean light — each × the
+    point's weight, per entry (n, 3) —, the paths' vertices' cut per entry, rays)."""
+    s = ctx.settings
+    pts, _, _ = camera_hits(ctx.scene, ctx.tracer, ctx.materials, xs, ys, jitter, lens)
+    g, sg, gcut = np.zeros((len(xs), 3)), np.zeros((len(xs), 3)), np.zeros(len(xs))
+    if len(pts) == 0:
+        return g, sg, gcut, 0
+    with glossy.sharpening(ctx, 1):
+        pm = ctx.materials.shade(pts)
+    counts = np.where(pm.mirror, 0, (fp[pts.pixel] - 1) * s.glossy_samples)
+    rays = 0
+    if np.any(counts):
+        some = np.nonzero(counts)[0]
+        sub = pts.take(some)
+        with glossy.sharpening(ctx, 1):
+            c, _, _, rays = shade(sub, ctx)
+        gp, gc, _, r = glossy.reflect(sub, pm.take(some), ctx, shade, light=c @ glossy.LUMA,
+                                      counts=counts[some], first=s.glossy_samples)
+        np.add.at(g, sub.pixel, gp * sub.weight[:, None])
+        np.add.at(gcut, sub.pixel, gc)
+        rays += r
+    mine = ((pm.glossy & ~pm.rough) | pm.sharp) & bool(s.sight_samples)  # as reflect casts them
+    f = fs[pts.pixel]
+    for level in np.unique(f[mine & (f > 1)]):  # one batch per count of rays (a power of two)
+        seen, r = glossy.sight(pts, pm, np.nonzero(mine & (f == level))[0], ctx, 1,
+                               rays_each=int(level - 1) * s.sight_samples, more=True)
+        np.add.at(sg, pts.pixel, seen * pts.weight[:, None])
+        rays += r
+    return g, sg, gcut, rays
 
 
 def _passes(scene, settings, ids):
@@ -361,14 +443,28 @@ def _sample(ctx, xs, ys, jitter, lens):
             c, cs, e, r = shade(pts, ctx)
             if settings.glossy_bounces:
                 pm = ctx.materials.shade(pts)
+        out = {"rgb": part, "cut": cut, "err": err, "cover": cover}
         if settings.glossy_bounces:
-            g, gcut, gerr, r2 = glossy.reflect(pts, pm, ctx, shade, light=c @ glossy.LUMA)
+            moments = {"paths": np.zeros((len(pts), 3)), "path": np.zeros((len(pts), 2)),
+                       "sight": np.zeros((len(pts), 2))}
+            g, gcut, gerr, r2 = glossy.reflect(pts, pm, ctx, shade, light=c @ glossy.LUMA, moments=moments)
             e = (e * (c @ glossy.LUMA) + gerr) / np.maximum((c + g) @ glossy.LUMA, 1e-30)
             c, cs, r = c + g, cs + gcut, r + r2
+            if adaptive.wanted(settings):  # a mirror's one path is the same every round: left as it is
+                w, lobe = pts.weight, ~pm.mirror
+                paths, sight = moments["paths"] * lobe[:, None], g - moments["paths"]
+                var = adaptive.variance_of_mean
+                for k, x in (("gloss", paths * w[:, None]), ("sight_rgb", sight * w[:, None]),
+                             ("gcut", gcut * lobe),
+                             ("gvar", var(moments["path"], settings.glossy_samples) * lobe),
+                             ("svar", var(moments["sight"], settings.sight_samples))):
+                    out[k] = np.zeros((len(xs),) + x.shape[1:])
+                    np.add.at(out[k], pts.pixel, x * (w * w if k in ("gvar", "svar") else 1.0))
         np.add.at(part, pts.pixel, c * pts.weight[:, None])
         np.add.at(cut, pts.pixel, cs)
         np.add.at(err, pts.pixel, e)
         rays += r
+        return out, rays
     return {"rgb": part, "cut": cut, "err": err, "cover": cover}, rays
 
 
@@ -404,7 +500,11 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
     x1, y1 = min(scene.width, x1), min(scene.height, y1)
     if x1 <= x0 or y1 <= y0:
         raise RenderError("the render border is empty")
-    tiles = list(_tiles(x0, y0, x1, y1, settings.tile_size))
+    adapt = adaptive.wanted(settings)
+    # the first round's region: with a second one, the border's neighbourhood too (adaptive.py)
+    wx0, wy0, wx1, wy1 = (adaptive.widened((x0, y0, x1, y1), scene.width, scene.height) if adapt
+                          else (x0, y0, x1, y1))
+    tiles = list(_tiles(wx0, wy0, wx1, wy1, settings.tile_size))
     procs = None
     if workers.wanted(settings, threads, len(tiles), (x1 - x0) * (y1 - y0)):
         try:  # started now: the interpreters load while the lights are made
@@ -454,20 +554,52 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
         tracer.close()
         raise
     frame = Frame.empty(x1 - x0, y1 - y0, (x0, y0))
+    wide = Frame.empty(wx1 - wx0, wy1 - wy0, (wx0, wy0))  # the first round's region
+    first = {k: np.zeros((wy1 - wy0, wx1 - wx0) + ((3,) if k in ("gloss", "sight_rgb") else ()))
+             for k in adaptive.FIRST}
     done = 0
+    share = 0.9 if adapt else 1.0  # of the progress bar, for the first round
 
     def land(tile, result):
         nonlocal rays, done, nonfinite_pixels
         tx0, ty0, tx1, ty1 = tile
-        rgb, alpha, cut, err, r, nonfinite = result
-        sy, sx = slice(ty0 - y0, ty1 - y0), slice(tx0 - x0, tx1 - x0)
-        frame.rgb[sy, sx], frame.alpha[sy, sx] = rgb, alpha
-        frame.cut_size[sy, sx], frame.error[sy, sx] = cut, err
+        rgb, alpha, cut, err, r, nonfinite, paths = result
+        sy, sx = slice(ty0 - wy0, ty1 - wy0), slice(tx0 - wx0, tx1 - wx0)
+        wide.rgb[sy, sx], wide.alpha[sy, sx] = rgb, alpha
+        wide.cut_size[sy, sx], wide.error[sy, sx] = cut, err
+        if paths is not None:
+            for k, v in paths.items():
+                first[k][sy, sx] = v
         rays += r
         nonfinite_pixels += nonfinite
         done += 1
+        inner = max(tx0, x0), max(ty0, y0), min(tx1, x1), min(ty1, y1)
+        if inner[2] > inner[0] and inner[3] > inner[1]:
+            dy, dx = slice(inner[1] - y0, inner[3] - y0), slice(inner[0] - x0, inner[2] - x0)
+            wy, wx = slice(inner[1] - wy0, inner[3] - wy0), slice(inner[0] - wx0, inner[2] - wx0)
+            for a, b in ((frame.rgb, wide.rgb), (frame.alpha, wide.alpha), (frame.cut_size, wide.cut_size),
+                         (frame.error, wide.error)):
+                a[dy, dx] = b[wy, wx]
+            if progress is not None:
+                progress(share * done / len(tiles), inner, frame)
+
+    def land_paths(job, result):
+        """A tile's second round: the glossy light the mean over both rounds' paths."""
+        nonlocal rays
+        tx0, ty0, tx1, ty1, fp, fs = job
+        _, g2, s2, gcut2, r = result
+        dy, dx = slice(ty0 - y0, ty1 - y0), slice(tx0 - x0, tx1 - x0)
+        wy, wx = slice(ty0 - wy0, ty1 - wy0), slice(tx0 - wx0, tx1 - wx0)
+        w, ws = (fp - 1) / fp, ((fs - 1) / fs)[..., None]  # the new samples' share of all
+        rgb = (frame.rgb[dy, dx] + w[..., None] * (g2 - first["gloss"][wy, wx])
+               + ws * (s2 - first["sight_rgb"][wy, wx]))
+        ok = np.all(np.isfinite(rgb), axis=2)
+        frame.rgb[dy, dx] = np.where(ok[..., None], rgb, frame.rgb[dy, dx])
+        frame.cut_size[dy, dx] += (w * (gcut2 - first["gcut"][wy, wx])).astype(np.float32)
+        rays += r
+        paths_done.append(1)
         if progress is not None:
-            progress(done / len(tiles), tile, frame)
+            progress(share + (1 - share) * len(paths_done) / len(jobs), (tx0, ty0, tx1, ty1), frame)
 
     nonfinite_pixels = 0
     try:
@@ -487,6 +619,31 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
             if cancelled():
                 raise Cancelled()
             land(tile, render_tile(ctx, tile))
+        jobs, paths_done = [], []
+        if adapt:
+            lum = wide.rgb.astype(np.float64) @ glossy.LUMA
+            most = settings.glossy_max_samples // settings.glossy_samples
+            inner = (slice(y0 - wy0, y1 - wy0), slice(x0 - wx0, x1 - wx0))
+            fp = adaptive.plan(lum, first["gvar"], most, adaptive.PATH_NOISE)[inner]
+            fs = adaptive.plan(lum, first["svar"], most, adaptive.SIGHT_NOISE)[inner]
+            ctx.stats["glossy_more_paths_pixels"] = int(np.count_nonzero(fp > 1))
+            ctx.stats["glossy_more_sight_pixels"] = int(np.count_nonzero(fs > 1))
+            for t in _tiles(x0, y0, x1, y1, settings.tile_size):
+                at = slice(t[1] - y0, t[3] - y0), slice(t[0] - x0, t[2] - x0)
+                if np.any(fp[at] > 1) or np.any(fs[at] > 1):
+                    jobs.append((*t, fp[at], fs[at]))
+        if jobs and procs is not None:
+            try:
+                procs.run(jobs, land_paths, cancelled)
+                jobs_left = []
+            except workers.WorkerError as exc:
+                raise RenderError(str(exc)) from None
+        else:
+            jobs_left = jobs
+        for job in jobs_left:
+            if cancelled():
+                raise Cancelled()
+            land_paths(job, render_tile(ctx, job))
     finally:
         if procs is not None:
             procs.close()

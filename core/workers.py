@@ -57,6 +57,7 @@ class Pool:
         self.readers = []
         self.stats = {}
         self.started = False  # a worker said it was ready
+        self.idle = []  # workers ready and waiting for a tile, between runs
 
     def _send(self, k, msg):
         try:
@@ -94,9 +95,14 @@ class Pool:
 
     def run(self, tiles, land, cancelled):
         """Render `tiles`, calling land(tile, result) in this thread as each arrives; each worker
-        gets its first tile when it is ready, and its next when it returns one."""
+        gets its first tile when it is ready (or at once, when it waits from a run before), and its
+        next when it returns one."""
         todo = list(range(len(tiles)))[::-1]
         busy = {}
+        while self.idle and todo:
+            k = self.idle.pop()
+            busy[k] = todo.pop()
+            self._send(k, ("tile", tiles[busy[k]]))
         while todo or busy:
             k, msg = self._next(cancelled)
             if msg[0] == "ready":
@@ -110,6 +116,8 @@ class Pool:
             if todo:
                 busy[k] = todo.pop()
                 self._send(k, ("tile", tiles[busy[k]]))
+            else:
+                self.idle.append(k)
 
     def _fail(self, msg):
         if msg[0] == "error":

@@ -51,6 +51,7 @@ def test_render_writes_exr_stats_and_one_summary_line(tmp_path, cornell_blend):
     (["render", CORNELL, "--clamp", "-1"], "must be 0 or more"),
     (["render", CORNELL, "--indirect-share", "1.5"], "must be in [0, 1)"),
     (["render", CORNELL, "--compensation", "lots"], "expected a whole number"),
+    (["render", CORNELL, "--glossy-max-samples", "0"], "must be positive"),
     (["render", CORNELL, "-o", "/proc/x.exr"], "not writable"),
 ])
 def test_bad_input_is_one_line_and_exit_code_2(args, message):
@@ -88,11 +89,13 @@ def test_explicit_flags_win_over_the_automatic_mode(tmp_path, cornell_blend):
     stats = tmp_path / "st.json"
     r = run("render", cornell_blend, "-o", str(tmp_path / "x.exr"), "--resolution", "24x24", "--method", "mrcs",
             "--lights", "2000", "--clamp", "4", "--compensation", "0", "--indirect-share", "0.5",
-            "--bounces", "1", "--stats", str(stats))
+            "--bounces", "1", "--glossy-bounces", "1", "--glossy-samples", "4", "--glossy-max-samples", "16",
+            "--stats", str(stats))
     assert r.returncode == 0, r.stderr
     st = json.loads(stats.read_text())
     assert st["automatic"] == {} and st["method"] == "mrcs" and "automatic" not in r.stdout
     assert (st["settings"]["clamp"], st["settings"]["compensation"], st["settings"]["indirect_fraction"]) == (4, 0, 0.5)
+    assert (st["settings"]["glossy_samples"], st["settings"]["glossy_max_samples"]) == (4, 16)
     r = run("render", cornell_blend, "-o", str(tmp_path / "x.exr"), "--resolution", "24x24", "--lights", "auto",
             "--clamp", "auto", "--bounces", "1", "--stats", str(stats))
     st = json.loads(stats.read_text())

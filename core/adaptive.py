@@ -1,0 +1,92 @@
+"""More glossy eye paths and sight rays where they are noisy: a second round at the camera's points.
+
+The first round (render._sample) takes `glossy_samples` paths and `sight_samples` sight rays per
+glossy camera point and keeps, per pixel, the variance of each estimate's mean (from Σx, Σx² over
+its samples, x a sample's luminance). Where those are noisy the image is: on the reflections
+scene 80% of the squared error sat in the 0.9% of pixels where the polished floor sees an area
+light through the mirror and the metal spheres, light its sight rays find along few directions
+(4× the sight rays took a crop there from 23.9% to 15.0%, 4× the paths to 22.1%). So after the
+first round each pixel takes f times the first round's samples, f a power of two up to
+`glossy_max_samples` / `glossy_samples`, until the relative standard error of its mean,
+√(var / f) / luminance, falls to PATH_NOISE (paths) or SIGHT_NOISE (sight rays: a ray costs ~1%
+of a path's vertex cut, so they get more for the same noise). The new samples are numbered after
+the first round's (their random numbers their own), and the pixel's estimate is the mean over
+both rounds.
+
+A pixel is judged by its neighbours' noise — variance and luminance² summed over the
+(2 RADIUS + 1)² box around it, *itself left out* — not its own: with rare bright samples (a
+highlight in a mirror) a pixel's own eight would decide on whether they caught one, and taking
+more only where they did would dilute exactly those and pull the highlight's mean down. With
+itself left out the decision is independent of the pixel's own samples, and its estimate is
+unbiased. The plan is made on the whole frame after the first round, so it does not depend on
+tiles; a render border is widened by RADIUS for the first round, so that its pixels decide as in
+the full frame. Not yet: points seen through mirrors (their paths are sampled as the camera's:
+glossy.py), and mdlc, whose gather points share one cut per pixel.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+# what a tile's first round keeps per pixel for the second: the paths' and the sight rays' mean
+# light, their variances of the mean, the paths' vertices' mean cut
+FIRST = ("gloss", "sight_rgb", "gvar", "svar", "gcut")
+RADIUS = 3  # the neighbourhood's half-width in pixels
+# the relative standard errors a pixel's paths and sight rays are given more samples above (the
+# reflections and glossy scenes, error² × time with none / 0.1 / 0.2 for the paths — sight rays at
+# 0.02 — 1.04 / 0.53 / 0.42 and 0.22 / 0.22 / 0.19; threads, one run each)
+PATH_NOISE = 0.2
+SIGHT_NOISE = 0.02
+MAX_FACTOR = 8  # automatic glossy_max_samples: this many times the automatic glossy_samples
+
+
+def variance_of_mean(moments: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """(K,) variance of the mean of n samples from their Σx, Σx² (K, 2); 0 where n < 2."""
+    n = np.asarray(n, np.float64)
+    s1, s2 = moments[:, 0], moments[:, 1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        v = (s2 - s1 * s1 / n) / (n * (n - 1))
+    return np.where(n >= 2, np.maximum(v, 0.0), 0.0)
+
+
+def box_sum(a: np.ndarray, r: int) -> np.ndarray:
+    """Sum of a (H, W) over the (2r + 1)² box around each pixel, cut off at the edges."""
+    H, W = a.shape
+    c = np.zeros((H + 1, W + 1))
+    c[1:, 1:] = np.cumsum(np.cumsum(a, axis=0), axis=1)
+    y0 = np.clip(np.arange(H) - r, 0, H)
+    y1 = np.clip(np.arange(H) + r + 1, 0, H)
+    x0 = np.clip(np.arange(W) - r, 0, W)
+    x1 = np.clip(np.arange(W) + r + 1, 0, W)
+    return c[y1][:, x1] - c[y0][:, x1] - c[y1][:, x0] + c[y0][:, x0]
+
+
+def plan(luminance: np.ndarray, variance: np.ndarray, most: int, noise: float,
+         radius: int = RADIUS) -> np.ndarray:
+    """How many times the first round's samples each pixel takes in all, (H, W) int, a power of
+    two up to `most`: enough that the neighbourhood's relative standard error, √(Σ var / Σ lum²)
+    over the box, falls to `noise` (with f times the samples the variance of the mean is var / f);
+    1 where the first round does."""
+    lum2 = np.maximum(luminance, 0.0) ** 2
+    v, lum2 = box_sum(variance, radius) - variance, box_sum(lum2, radius) - lum2  # the pixel left out
+    with np.errstate(divide="ignore", invalid="ignore"):
+        need = np.where(lum2 > 0, v / (noise * noise * lum2), 0.0)
+    f = np.ones(need.shape, np.int64)
+    while True:  # a loop over doublings (at most log2(most)), vectorised over pixels
+        up = (need > f) & (2 * f <= most)
+        if not np.any(up):
+            return f
+        f[up] *= 2
+
+
+def widened(border, width: int, height: int, radius: int = RADIUS):
+    """The first round's region for a render border: widened by `radius`, within the frame."""
+    x0, y0, x1, y1 = border
+    return max(0, x0 - radius), max(0, y0 - radius), min(width, x1 + radius), min(height, y1 + radius)
+
+
+def wanted(settings) -> bool:
+    """Whether a render takes a second round: glossy bounces on, more paths allowed than the
+    first round's, and a method whose tiles take their paths per camera point (mdlc's gather
+    points share one cut per pixel: not yet)."""
+    return (settings.glossy_bounces > 0 and settings.method != "mdlc"
+            and (settings.glossy_max_samples or 0) > (settings.glossy_samples or 1))

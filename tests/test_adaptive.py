@@ -1,0 +1,130 @@
+"""More glossy paths and sight rays where they are noisy (adaptive.py): the plan's arithmetic, and
+a second round that lowers the noise, keeps the mean and depends on neither tiles nor border."""
+import os
+import sys
+
+import numpy as np
+import pytest
+
+import manylights as ml
+from manylights import adaptive
+
+sys.path.insert(0, os.path.dirname(__file__))
+from test_glossy import _floor_before_a_mirror  # noqa: E402
+
+
+def test_variance_of_the_mean_from_the_sums():
+    rng = np.random.default_rng(1)
+    x = rng.exponential(size=(50, 8))
+    m = np.stack([x.sum(1), (x * x).sum(1)], axis=1)
+    assert np.allclose(adaptive.variance_of_mean(m, 8), x.var(axis=1, ddof=1) / 8)
+    assert np.all(adaptive.variance_of_mean(m, 1) == 0)  # one sample: no spread to see
+
+
+@pytest.mark.parametrize("shape,r", [((7, 11), 3), ((1, 5), 1), ((20, 3), 0), ((9, 9), 12)])
+def test_box_sums_match_the_sum_over_each_window(shape, r):
+    a = np.random.default_rng(2).random(shape)
+    H, W = shape
+    want = np.array([[a[max(0, y - r):y + r + 1, max(0, x - r):x + r + 1].sum() for x in range(W)]
+                     for y in range(H)])
+    assert np.allclose(adaptive.box_sum(a, r), want)
+
+
+def test_the_plan_doubles_until_the_neighbourhood_is_quiet_enough():
+    """Relative variance v/lum² = 0.009 (9.5% standard error) everywhere: to reach 5% the pixels
+    take 3.6× → 4, to reach 2% 22.5× → 32, capped at `most`; quiet pixels keep 1×, and the factor
+    is always a power of two."""
+    lum = np.full((10, 10), 2.0)
+    var = np.full((10, 10), 0.009 * 4.0)
+    assert np.all(adaptive.plan(lum, var, 8, 0.05) == 4)
+    assert np.all(adaptive.plan(lum, var, 64, 0.02) == 32)
+    assert np.all(adaptive.plan(lum, var, 8, 0.02) == 8)
+    assert np.all(adaptive.plan(lum, var * 0, 8, 0.02) == 1)
+    assert np.all(adaptive.plan(lum * 0, var, 8, 0.02) == 1)  # a black neighbourhood: nothing to gain
+    f = adaptive.plan(lum, np.random.default_rng(3).random((10, 10)), 64, 0.05)
+    assert np.all((f & (f - 1)) == 0) and f.min() >= 1 and f.max() <= 64
+
+
+def test_a_pixel_is_judged_by_its_neighbours_noise_not_its_own():
+    """A pixel whose own paths caught a rare bright one makes its neighbours take more, not
+    itself: a decision from its own samples would dilute exactly the pixels that caught one and
+    pull a highlight's mean down; from the others' it is independent of them (unbiased)."""
+    lum = np.ones((15, 15))
+    var = np.zeros((15, 15))
+    var[7, 7] = 48 * 0.2 ** 2  # the others' mean relative variance: 0.2² (20%)
+    f = adaptive.plan(lum, var, 64, 0.05)
+    box = np.zeros((15, 15), bool)
+    box[4:11, 4:11] = True
+    assert f[7, 7] == 1 and np.all(f[box & (f != 1)] == 16) and np.count_nonzero(f == 16) == 48
+    assert np.all(f[~box] == 1)
+
+
+BASE = dict(method="brute", lights=64, glossy_bounces=2, glossy_samples=2, sight_samples=8, threads=2)
+
+
+def _floor(f, floor):
+    return f.rgb.mean(-1)[floor]
+
+
+def test_a_second_round_takes_the_noise_out_of_a_highlight_seen_in_a_mirror():
+    """The polished floor's highlight is an area light seen in a mirror (floor → mirror → light,
+    nine tenths of its light: test_glossy), found by sight rays along few directions (8 a point
+    here). Noise between two seeds over the floor with the second round (up to 8× the samples)
+    against without (glossy_max_samples = glossy_samples): measured 0.72 against 1.90 and 0.70
+    against 1.93 at seeds 2, 3 (1/√8 would be 0.35×). The mean over 8 seeds against a render at
+    1 024 sight rays: 0.994 (without the round 1.015; one seed's floor mean is ±2.3% noise, 8
+    seeds' ±0.8%, the reference's ±0.6%), asserted within 2.5%: a decision biased by the pixel's
+    own samples would pull it down."""
+    scene = _floor_before_a_mirror(40, 30)
+    off = [ml.render(scene, ml.Settings(glossy_max_samples=2, seed=k, **BASE)) for k in (0, 1)]
+    on = [ml.render(scene, ml.Settings(seed=k, **BASE)) for k in range(8)]
+    floor = off[0].cut_size < 100
+    assert floor.sum() > 400
+    assert "glossy_more_sight_pixels" not in off[0].stats
+    assert on[0].stats["automatic"]["glossy_max_samples"] == 2 * adaptive.MAX_FACTOR
+    assert on[0].stats["glossy_more_sight_pixels"] > 400
+
+    def noise(a, b):
+        return np.sqrt(np.mean((_floor(a, floor) - _floor(b, floor)) ** 2)) / _floor(a, floor).mean()
+    assert noise(*on[:2]) < 0.5 * noise(*off), (noise(*on[:2]), noise(*off))
+    ref = ml.render(scene, ml.Settings(**dict(BASE, sight_samples=1024, glossy_max_samples=2, seed=100)))
+    mean = np.mean([_floor(f, floor).mean() for f in on]) / _floor(ref, floor).mean()
+    assert abs(mean - 1) < 0.025, mean
+    assert all(np.all(np.isfinite(f.rgb)) for f in on)
+
+
+def test_a_second_round_gives_noisy_eye_paths_more_paths():
+    """Without sight rays the floor's highlight is found by its eye paths alone (2 a point): the
+    second round gives 402 of the 962 floor pixels up to 8× the paths. Noise between two seeds
+    over the floor 1.54 and 1.59 (seeds 2, 3) against 3.97 without (0.39×); the mean over 8 seeds
+    against 1 024 sight rays 1.013 (one seed ±3.2%, 8 seeds ±1.1%, the two estimators agree
+    within 3%: test_glossy), asserted within 4%."""
+    base = dict(BASE, sight_samples=0)
+    scene = _floor_before_a_mirror(40, 30)
+    off = [ml.render(scene, ml.Settings(glossy_max_samples=2, seed=k, **base)) for k in (0, 1)]
+    on = [ml.render(scene, ml.Settings(seed=k, **base)) for k in range(8)]
+    floor = off[0].cut_size < 100
+    assert on[0].stats["glossy_more_paths_pixels"] > 200 and on[0].stats["glossy_more_sight_pixels"] == 0
+
+    def noise(a, b):
+        return np.sqrt(np.mean((_floor(a, floor) - _floor(b, floor)) ** 2)) / _floor(a, floor).mean()
+    assert noise(*on[:2]) < 0.55 * noise(*off), (noise(*on[:2]), noise(*off))
+    ref = ml.render(scene, ml.Settings(**dict(BASE, sight_samples=1024, glossy_max_samples=2, seed=100)))
+    mean = np.mean([_floor(f, floor).mean() for f in on]) / _floor(ref, floor).mean()
+    assert abs(mean - 1) < 0.04, mean
+
+
+def test_the_second_round_depends_on_neither_tiles_nor_border_nor_processes():
+    """The plan is made on the whole frame after the first round, and a border's first round takes
+    the neighbourhood around it: the image is the same whatever the tiles, a border gets the
+    full frame's pixels, and worker processes render what threads do."""
+    scene = _floor_before_a_mirror(40, 30)
+    full = ml.render(scene, ml.Settings(tile_size=64, processes=False, **BASE))
+    assert full.stats["glossy_more_sight_pixels"] > 0
+    tiles = ml.render(scene, ml.Settings(tile_size=8, processes=False, **BASE))
+    assert np.array_equal(full.rgb, tiles.rgb) and np.array_equal(full.cut_size, tiles.cut_size)
+    procs = ml.render(scene, ml.Settings(tile_size=8, processes=True, **BASE))
+    assert procs.stats["processes"] == 2 and np.array_equal(full.rgb, procs.rgb)
+    scene.border = (9, 7, 27, 20)
+    part = ml.render(scene, ml.Settings(tile_size=8, **BASE))
+    assert part.rgb.shape == (13, 18, 3) and np.array_equal(part.rgb, full.rgb[7:20, 9:27])
