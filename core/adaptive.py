@@ -20,8 +20,9 @@ more only where they did would dilute exactly those and pull the highlight's mea
 itself left out the decision is independent of the pixel's own samples, and its estimate is
 unbiased. The plan is made on the whole frame after the first round, so it does not depend on
 tiles; a render border is widened by RADIUS for the first round, so that its pixels decide as in
-the full frame. Not yet: points seen through mirrors (their paths are sampled as the camera's:
-glossy.py), and mdlc, whose gather points share one cut per pixel.
+the full frame. What a mirror shows is sampled as the camera's own points are (glossy.py), so
+it is judged and given more as they are, at the mirror's pixel. Not yet for mdlc, whose gather
+points share one cut per pixel.
 """
 from __future__ import annotations
 
@@ -37,6 +38,12 @@ RADIUS = 3  # the neighbourhood's half-width in pixels
 PATH_NOISE = 0.2
 SIGHT_NOISE = 0.02
 MAX_FACTOR = 8  # automatic glossy_max_samples: this many times the automatic glossy_samples
+
+
+def moments(K: int) -> dict:
+    """The arrays `glossy.reflect` fills for K camera points (see there)."""
+    return {"paths": np.zeros((K, 3)), "seen": np.zeros((K, 3)), "path": np.zeros((K, 2)),
+            "sight": np.zeros((K, 2)), "cut": np.zeros(K)}
 
 
 def variance_of_mean(moments: np.ndarray, n: np.ndarray) -> np.ndarray:

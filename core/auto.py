@@ -144,14 +144,16 @@ def resolve(scene, settings):
     if s.indirect_fraction is None:
         s = dataclasses.replace(s, indirect_fraction=INDIRECT_SHARE if s.bounces > 0 else 0.0)
         chosen["indirect_fraction"] = s.indirect_fraction
+    glossy_auto = s.glossy_samples is None
     if s.glossy_samples is None:
         s = dataclasses.replace(s, glossy_samples=GLOSSY_SAMPLES)
         if s.glossy_bounces > 0:
             chosen["glossy_samples"] = s.glossy_samples
-    if s.glossy_max_samples is None:  # not more with Glossy Samples set: they are what was asked
+    if s.glossy_max_samples is None:  # none more with Glossy Samples set: they are what was asked
         from .adaptive import MAX_FACTOR
-        s = dataclasses.replace(s, glossy_max_samples=MAX_FACTOR * GLOSSY_SAMPLES)
-        if s.glossy_bounces > 0:
+        s = dataclasses.replace(s, glossy_max_samples=MAX_FACTOR * s.glossy_samples if glossy_auto
+                                else s.glossy_samples)
+        if s.glossy_bounces > 0 and glossy_auto:
             chosen["glossy_max_samples"] = s.glossy_max_samples
     if s.sight_samples is None:
         s = dataclasses.replace(s, sight_samples=SIGHT_PER_PATH * s.glossy_samples)

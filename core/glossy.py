@@ -43,6 +43,9 @@ Light reaches a glossy lobe two ways, and each is counted once:
   own `sight_samples` directions per point (automatic: 16 per path), following each through
   mirrors and sharp lobes; the eye paths from that point leave that part out (`quiet`). Deeper
   glossy vertices get sight_samples / samples rays each (one path's share).
+- **a second round** (adaptive.py): where a camera point's neighbours' paths or sight rays
+  were noisy, it takes more of each (`reflect`'s and `sight`'s `more`; a mirror's, at the point
+  it shows), and its estimate is the mean over both rounds.
 - **primary points**: what the camera sees through mirrors only is sampled as the camera's own
   points are (`samples` paths, all the sight rays): a mirror's path is one direction, so one
   path at the sphere it shows would leave those pixels samples-times noisier.
@@ -371,7 +374,7 @@ def _sight_batch(pts, pm, idx, ctx, out, depth, E, path, moments=None, more=Fals
 
 
 def reflect(pts, pm, ctx, integrate, depth: int = 1, path=None, quiet=None, light=None, primary=None,
-            counts=None, first: int = 0, moments=None):
+            more=None, moments=None):
     """Glossy indirect light at points `pts` (with `pm` their materials, shaded at this depth):
     rgb (K, 3), the cut sizes of the path vertices (K,), their throughput-weighted absolute
     errors (K,) and the rays cast. `integrate(points, ctx, purpose)` shades a vertex (the
@@ -388,12 +391,14 @@ def reflect(pts, pm, ctx, integrate, depth: int = 1, path=None, quiet=None, ligh
     throughput, so each depth's cuts add at most ε of the pixel's light over all its paths, not
     ε of each vertex's own light.
 
-    More paths at the camera's points (adaptive.py): `counts` (K,) paths per primary point instead
-    of `samples`, numbered from `first` on — a round after the first, whose sight rays were the
-    first round's: none are cast, and the paths stay quiet. `moments`, when given, is a dict of
-    arrays it fills for the primary points: "paths" (K, 3) their paths' mean light (what the
-    sight rays saw left out), "path" (K, 2) Σx and Σx² over the paths, x a path's luminance,
-    "sight" (K, 2) the same over the sight rays."""
+    For a second round (adaptive.py), `moments` is a dict of (K, …) arrays filled for the primary
+    points — and, through a mirror, for the camera point that sees them (× the mirror's
+    throughput): "paths" their paths' mean light, "seen" their sight rays' mean light, "path" and
+    "sight" Σx and Σx² over those samples (x a sample's luminance), "cut" the paths' vertices' mean
+    cut. `more` (a namespace of (K,) `paths` and `sight` counts and the first round's `first`
+    paths) makes this call that second round: primary points take those many more paths and sight
+    rays (numbered after the first round's), a mirror's path adds none of its own light, and only
+    `moments` holds the result."""
     s = ctx.settings
     K = len(pts)
     rgb, cut, err = np.zeros((K, 3)), np.zeros(K), np.zeros(K)
@@ -409,19 +414,32 @@ def reflect(pts, pm, ctx, integrate, depth: int = 1, path=None, quiet=None, ligh
     # light seen through mirrors would otherwise be one path's; their paths leave that light out
     # (a sharp lobe on a quiet path is already followed by the rays that made it quiet)
     mine = ((pm.glossy & ~pm.rough) | (pm.sharp & ~quiet)) & bool(s.sight_samples)  # rough: all VPLs
-    seen, rays = np.zeros((K, 3)), 0
-    if counts is None:
+    if more is None:
         seen, rays = sight(pts, pm, np.nonzero(mine & primary)[0], ctx, depth,
                            moments=None if moments is None else moments["sight"])
+    else:  # the second round's sight rays, one batch per count
+        seen, rays = np.zeros((K, 3)), 0
+        for level in np.unique(more.sight[mine & primary & (more.sight > 0)]):
+            got, r = sight(pts, pm, np.nonzero(mine & primary & (more.sight == level))[0], ctx, depth,
+                           rays_each=int(level), more=True)
+            seen, rays = seen + got, rays + r
+    if moments is not None:
+        moments["seen"] += seen
     if path is not None and np.any(mine & ~primary):
         seen2, rays2 = sight(pts, pm, np.nonzero(mine & ~primary)[0], ctx, depth,
                              max(1, s.sight_samples // S), path)
         seen, rays = seen + seen2, rays + rays2
     quiet = quiet | mine
-    count = np.where(primary[idx] & ~pm.mirror[idx], S, 1) if counts is None else counts[idx]
+    if more is None:
+        count = np.where(primary[idx] & ~pm.mirror[idx], S, 1)
+    else:  # a mirror's one path again where what it shows takes more
+        again = (more.paths[idx] > 0) | (more.sight[idx] > 0)
+        count = np.where(primary[idx], np.where(pm.mirror[idx], again, more.paths[idx]), 1).astype(np.int64)
     owner = np.repeat(idx, count)
     start = np.cumsum(count) - count
-    path_no = np.arange(len(owner)) - np.repeat(start, count) + first
+    path_no = np.arange(len(owner)) - np.repeat(start, count)
+    if more is not None:
+        path_no = np.where(primary[owner] & ~pm.mirror[owner], path_no + more.first, path_no)
     if path is not None:  # a path going on keeps its number
         path_no = np.where(primary[owner], path_no, path[owner])
     share = 1.0 / np.repeat(count, count)
@@ -436,7 +454,9 @@ def reflect(pts, pm, ctx, integrate, depth: int = 1, path=None, quiet=None, ligh
         return rgb + seen, cut, err, rays
     owner, path_no, share, wi, thr = owner[live], path_no[live], share[live], wi[live], thr[live]
     quiet_child, primary_child = quiet_child[live], primary_child[live]
-    direct = seeing[owner] & ~quiet[owner]
+    # a second round's mirror: what it shows is sampled again, not its own light
+    again = np.zeros(len(owner), bool) if more is None else primary_child
+    direct = seeing[owner] & ~quiet[owner] & ~again
     eps = ctx.tracer.epsilon
     o = (pts.P[owner] + pts.Ng[owner] * eps).astype(np.float32)
     d = wi.astype(np.float32)
@@ -444,6 +464,7 @@ def reflect(pts, pm, ctx, integrate, depth: int = 1, path=None, quiet=None, ligh
     hit, ys = shade_hits(ctx.scene, prim, bu, bv, o, d, dist)
     L = np.zeros((len(o), 3))
     rays += len(o)
+    mine_paths = primary[owner] & ~pm.mirror[owner]  # paths whose light is a primary point's estimate
     if len(ys):
         ys.pixel, at = pts.pixel[owner[ys.pixel]], ys.pixel  # pixel of the tile; path of this level
         if light is not None:
@@ -452,24 +473,43 @@ def reflect(pts, pm, ctx, integrate, depth: int = 1, path=None, quiet=None, ligh
             pm_y = ctx.materials.shade(ys)
             c, cs, e = np.zeros((len(ys), 3)), np.zeros(len(ys)), np.zeros(len(ys))
             # a pure mirror reflects no light from the lights
-            lit = np.nonzero(pm_y.glossy | pm_y.sharp | np.any(pm_y.kd > 0, axis=1))[0]
+            lit = np.nonzero((pm_y.glossy | pm_y.sharp | np.any(pm_y.kd > 0, axis=1)) & ~again[at])[0]
             r = 0
             if len(lit):
                 c[lit], cs[lit], e[lit], r = integrate(ys.take(lit), ctx, f"glossy/{ctx.sample}/{depth}")
+        pc = primary_child[at]
+        child_m = child_more = None
+        if moments is not None and np.any(pc):
+            child_m = {k: np.zeros((len(ys),) + v.shape[1:]) for k, v in moments.items()}
+        if more is not None:
+            o_at = owner[at]
+            child_more = SimpleNamespace(paths=np.where(pc, more.paths[o_at], 0),
+                                         sight=np.where(pc, more.sight[o_at], 0), first=more.first)
         c2, cs2, e2, r2 = reflect(ys, pm_y, ctx, integrate, depth + 1, path_no[at], quiet_child[at], ys.scale,
-                                  primary_child[at])
+                                  pc, child_more, child_m)
         L[at] = c + c2
         np.add.at(cut, owner[at], (cs + cs2) * share[at])
         w_y = (thr[at] @ LUMA) * share[at]
         np.add.at(err, owner[at], w_y * (e * (c @ LUMA) + e2))
         rays += r + r2
+        if child_m is not None:  # what a mirror shows is its camera point's to sample again
+            j = np.nonzero(pc)[0]
+            o_j, t = owner[at[j]], thr[at[j]]
+            tl = (t @ LUMA)[:, None]
+            for k, f in (("paths", t), ("seen", t), ("path", np.hstack([tl, tl * tl])),
+                         ("sight", np.hstack([tl, tl * tl])), ("cut", 1.0)):
+                np.add.at(moments[k], o_j, child_m[k][j] * f)
+        if moments is not None:
+            m = np.nonzero(mine_paths[at])[0]
+            np.add.at(moments["cut"], owner[at[m]], ((cs + cs2) * share[at])[m])
     if np.any(direct):  # what a mirror or a sharp lobe sees directly: the lights it has no lobe for
         mi = np.nonzero(direct)[0]
         hit_rows = np.searchsorted(np.nonzero(hit)[0], mi[hit[mi]])
         L[mi] += _seen(ctx, o[mi], d[mi], hit[mi], dist[mi], ys.prim[hit_rows], ys.bary[hit_rows])
     np.add.at(rgb, owner, thr * L * share[:, None])
     if moments is not None:
-        x = (thr * L) @ LUMA
-        np.add.at(moments["paths"], owner, thr * L * share[:, None])
-        np.add.at(moments["path"], owner, np.stack([x, x * x], axis=1))
+        m = np.nonzero(mine_paths)[0]
+        x = (thr[m] * L[m]) @ LUMA
+        np.add.at(moments["paths"], owner[m], (thr * L * share[:, None])[m])
+        np.add.at(moments["path"], owner[m], np.stack([x, x * x], axis=1))
     return rgb + seen, cut, err, rays

@@ -10,6 +10,7 @@ import math
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, asdict, replace
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -372,26 +373,21 @@ def _sample_paths(ctx, xs, ys, jitter, lens, fp, fs):
         return g, sg, gcut, 0
     with glossy.sharpening(ctx, 1):
         pm = ctx.materials.shade(pts)
-    counts = np.where(pm.mirror, 0, (fp[pts.pixel] - 1) * s.glossy_samples)
-    rays = 0
-    if np.any(counts):
-        some = np.nonzero(counts)[0]
-        sub = pts.take(some)
+    paths = (fp[pts.pixel] - 1) * s.glossy_samples
+    light, rays = np.zeros(len(pts)), 0
+    some = np.nonzero(paths)[0]
+    if len(some):  # the light the new paths' vertex cuts are judged by, as in the first round
         with glossy.sharpening(ctx, 1):
-            c, _, _, rays = shade(sub, ctx)
-        gp, gc, _, r = glossy.reflect(sub, pm.take(some), ctx, shade, light=c @ glossy.LUMA,
-                                      counts=counts[some], first=s.glossy_samples)
-        np.add.at(g, sub.pixel, gp * sub.weight[:, None])
-        np.add.at(gcut, sub.pixel, gc)
-        rays += r
-    mine = ((pm.glossy & ~pm.rough) | pm.sharp) & bool(s.sight_samples)  # as reflect casts them
-    f = fs[pts.pixel]
-    for level in np.unique(f[mine & (f > 1)]):  # one batch per count of rays (a power of two)
-        seen, r = glossy.sight(pts, pm, np.nonzero(mine & (f == level))[0], ctx, 1,
-                               rays_each=int(level - 1) * s.sight_samples, more=True)
-        np.add.at(sg, pts.pixel, seen * pts.weight[:, None])
-        rays += r
-    return g, sg, gcut, rays
+            c, _, _, rays = shade(pts.take(some), ctx)
+        light[some] = c @ glossy.LUMA
+    more = SimpleNamespace(paths=paths, sight=(fs[pts.pixel] - 1) * s.sight_samples, first=s.glossy_samples)
+    m = adaptive.moments(len(pts))
+    _, _, _, r = glossy.reflect(pts, pm, ctx, shade, light=light, more=more, moments=m)
+    w = pts.weight[:, None]
+    np.add.at(g, pts.pixel, m["paths"] * w)
+    np.add.at(sg, pts.pixel, m["seen"] * w)
+    np.add.at(gcut, pts.pixel, m["cut"])
+    return g, sg, gcut, rays + r
 
 
 def _passes(scene, settings, ids):
@@ -445,18 +441,14 @@ def _sample(ctx, xs, ys, jitter, lens):
                 pm = ctx.materials.shade(pts)
         out = {"rgb": part, "cut": cut, "err": err, "cover": cover}
         if settings.glossy_bounces:
-            moments = {"paths": np.zeros((len(pts), 3)), "path": np.zeros((len(pts), 2)),
-                       "sight": np.zeros((len(pts), 2))}
+            moments = adaptive.moments(len(pts))
             g, gcut, gerr, r2 = glossy.reflect(pts, pm, ctx, shade, light=c @ glossy.LUMA, moments=moments)
             e = (e * (c @ glossy.LUMA) + gerr) / np.maximum((c + g) @ glossy.LUMA, 1e-30)
             c, cs, r = c + g, cs + gcut, r + r2
-            if adaptive.wanted(settings):  # a mirror's one path is the same every round: left as it is
-                w, lobe = pts.weight, ~pm.mirror
-                paths, sight = moments["paths"] * lobe[:, None], g - moments["paths"]
-                var = adaptive.variance_of_mean
-                for k, x in (("gloss", paths * w[:, None]), ("sight_rgb", sight * w[:, None]),
-                             ("gcut", gcut * lobe),
-                             ("gvar", var(moments["path"], settings.glossy_samples) * lobe),
+            if adaptive.wanted(settings):
+                w, var = pts.weight, adaptive.variance_of_mean
+                for k, x in (("gloss", moments["paths"] * w[:, None]), ("sight_rgb", moments["seen"] * w[:, None]),
+                             ("gcut", moments["cut"]), ("gvar", var(moments["path"], settings.glossy_samples)),
                              ("svar", var(moments["sight"], settings.sight_samples))):
                     out[k] = np.zeros((len(xs),) + x.shape[1:])
                     np.add.at(out[k], pts.pixel, x * (w * w if k in ("gvar", "svar") else 1.0))

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 import manylights as ml
-from manylights import adaptive
+from manylights import adaptive, auto
+from manylights.camera import eye_rays
 
 sys.path.insert(0, os.path.dirname(__file__))
 from test_glossy import _floor_before_a_mirror  # noqa: E402
@@ -59,7 +60,8 @@ def test_a_pixel_is_judged_by_its_neighbours_noise_not_its_own():
     assert np.all(f[~box] == 1)
 
 
-BASE = dict(method="brute", lights=64, glossy_bounces=2, glossy_samples=2, sight_samples=8, threads=2)
+BASE = dict(method="brute", lights=64, glossy_bounces=2, glossy_samples=2, glossy_max_samples=16, sight_samples=8,
+            threads=2)
 
 
 def _floor(f, floor):
@@ -76,12 +78,15 @@ def test_a_second_round_takes_the_noise_out_of_a_highlight_seen_in_a_mirror():
     seeds' ±0.8%, the reference's ±0.6%), asserted within 2.5%: a decision biased by the pixel's
     own samples would pull it down."""
     scene = _floor_before_a_mirror(40, 30)
-    off = [ml.render(scene, ml.Settings(glossy_max_samples=2, seed=k, **BASE)) for k in (0, 1)]
+    off = [ml.render(scene, ml.Settings(**dict(BASE, glossy_max_samples=2, seed=k))) for k in (0, 1)]
     on = [ml.render(scene, ml.Settings(seed=k, **BASE)) for k in range(8)]
     floor = off[0].cut_size < 100
     assert floor.sum() > 400
     assert "glossy_more_sight_pixels" not in off[0].stats
-    assert on[0].stats["automatic"]["glossy_max_samples"] == 2 * adaptive.MAX_FACTOR
+    automatic = ml.render(scene, ml.Settings(**dict(BASE, glossy_samples=None, glossy_max_samples=None)))
+    assert automatic.stats["automatic"]["glossy_max_samples"] == auto.GLOSSY_SAMPLES * adaptive.MAX_FACTOR
+    explicit = ml.render(scene, ml.Settings(**dict(BASE, glossy_max_samples=None)))  # Glossy Samples set
+    assert "glossy_more_sight_pixels" not in explicit.stats and explicit.stats["settings"]["glossy_max_samples"] == 2
     assert on[0].stats["glossy_more_sight_pixels"] > 400
 
     def noise(a, b):
@@ -101,7 +106,7 @@ def test_a_second_round_gives_noisy_eye_paths_more_paths():
     within 3%: test_glossy), asserted within 4%."""
     base = dict(BASE, sight_samples=0)
     scene = _floor_before_a_mirror(40, 30)
-    off = [ml.render(scene, ml.Settings(glossy_max_samples=2, seed=k, **base)) for k in (0, 1)]
+    off = [ml.render(scene, ml.Settings(**dict(base, glossy_max_samples=2, seed=k))) for k in (0, 1)]
     on = [ml.render(scene, ml.Settings(seed=k, **base)) for k in range(8)]
     floor = off[0].cut_size < 100
     assert on[0].stats["glossy_more_paths_pixels"] > 200 and on[0].stats["glossy_more_sight_pixels"] == 0
@@ -112,6 +117,53 @@ def test_a_second_round_gives_noisy_eye_paths_more_paths():
     ref = ml.render(scene, ml.Settings(**dict(BASE, sight_samples=1024, glossy_max_samples=2, seed=100)))
     mean = np.mean([_floor(f, floor).mean() for f in on]) / _floor(ref, floor).mean()
     assert abs(mean - 1) < 0.04, mean
+
+
+def _mirror_over_a_floor():
+    """The camera between a mirror wall (y = 2) and a lit diffuse wall (y = −5) behind it, over a
+    polished floor (roughness 0.3) that the light (facing the back wall) does not reach: the
+    floor's light is what its eye paths find on the back wall, and the mirror shows that floor.
+    Returns the scene and the pixels that see the mirror."""
+    v = np.array([[(-5, -5, 0), (5, -5, 0), (5, 5, 0)], [(-5, -5, 0), (5, 5, 0), (-5, 5, 0)],
+                  [(-5, 2, 0), (5, 2, 0), (5, 2, 4)], [(-5, 2, 0), (5, 2, 4), (-5, 2, 4)],
+                  [(-5, -5, 0), (5, -5, 4), (5, -5, 0)], [(-5, -5, 0), (-5, -5, 4), (5, -5, 4)]], float)
+    mats = ml.Materials.make([{"base_color": (0.1,) * 3, "specular": 0.5, "roughness": 0.3},
+                              {"base_color": (1.0,) * 3, "metallic": 1.0, "roughness": 0.0},
+                              {"base_color": (0.8,) * 3}])
+    light = ml.AreaLight(np.array([0, -1.0, 2.5]), np.array([2.0, 0, 0]), np.array([0, 0, 1.0]),
+                         np.array([0, -1.0, 0]), np.array([300.0] * 3))
+    cam = np.eye(4)
+    cam[:3, :3] = [[1, 0, 0], [0, 0.5, -0.866], [0, 0.866, 0.5]]  # looking along +y, 30° down
+    cam[:3, 3] = (0, -2.0, 1.8)
+    scene = ml.Scene(v, None, np.array([0, 0, 1, 1, 2, 2]), mats, ml.Camera(matrix=cam, lens=35, clip_start=0.01),
+                     40, 30, areas=[light])
+    yy, xx = np.mgrid[0:30, 0:40]
+    o, d, _ = eye_rays(scene.camera, 40, 30, xx.ravel(), yy.ravel(), None, None)
+    t_mirror = (2 - o[:, 1]) / d[:, 1]
+    t_floor = np.where(d[:, 2] < 0, -o[:, 2] / np.minimum(d[:, 2], -1e-9), np.inf)
+    return scene, ((t_mirror > 0) & (t_mirror < t_floor)).reshape(30, 40)
+
+
+def test_what_a_mirror_shows_takes_a_second_round_too():
+    """A mirror's camera point has one path; the floor it shows takes Glossy Samples paths as the
+    camera's own points do, so it is judged, and given more, as they are (its noise carried to
+    the mirror's pixel by the mirror's throughput). Over the 440 mirror pixels, noise between two
+    seeds 0.29 and 0.30 (seeds 2, 3) against 0.52 without the second round — and 0.52 with one
+    that left mirrors out; the mean over 8 seeds against 64 paths a point 0.999 (one seed ±1.2%),
+    asserted within 2%."""
+    scene, mirror = _mirror_over_a_floor()
+    base = dict(BASE, glossy_bounces=3)
+    assert mirror.sum() > 300
+    off = [ml.render(scene, ml.Settings(**dict(base, glossy_max_samples=2, seed=k))) for k in (0, 1)]
+    on = [ml.render(scene, ml.Settings(**dict(base, seed=k))) for k in range(8)]
+
+    def noise(a, b):
+        return np.sqrt(np.mean((_floor(a, mirror) - _floor(b, mirror)) ** 2)) / _floor(a, mirror).mean()
+    assert noise(*on[:2]) < 0.7 * noise(*off), (noise(*on[:2]), noise(*off))
+    ref = ml.render(scene, ml.Settings(**dict(base, glossy_samples=64, sight_samples=256, glossy_max_samples=64,
+                                               seed=100)))
+    mean = np.mean([_floor(f, mirror).mean() for f in on]) / _floor(ref, mirror).mean()
+    assert abs(mean - 1) < 0.02, mean
 
 
 def test_the_second_round_depends_on_neither_tiles_nor_border_nor_processes():
