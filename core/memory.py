@@ -6,7 +6,8 @@ arrays and the VPL paths 149 B; lightcuts' forest 672 B at its build's peak, its
 included (2n nodes of boxes, cones, centroids, intensities, and the sort permutations). MRCS keeps its reduced
 matrix of rows × (1 + held-out share) float32 luminances per light, and renders its columns as
 a light set of their own. Per pixel: the frame (rgb, alpha, cut, error) and the tile buffers,
-~0.1 KB. Tiles and cut wavefronts are bounded by the tile size, not the scene. Textures are kept
+~0.1 KB, and with a second round of glossy paths (adaptive.py) its first round's frame and
+what each pixel keeps for it, ~0.1 KB more. Tiles and cut wavefronts are bounded by the tile size, not the scene. Textures are kept
 as stored (a 4K RGBA byte image is 64 MiB) and copied into each worker process.
 """
 from __future__ import annotations
@@ -24,6 +25,9 @@ def estimate(scene, settings, workers: int = 1) -> int:
     processes that each hold the lights and their own light trees (workers.py)."""
     n = int(settings.lights)
     need = n * PER_LIGHT * (1 + workers) + scene.width * scene.height * PER_PIXEL
+    from .adaptive import wanted
+    if wanted(settings):
+        need += scene.width * scene.height * PER_PIXEL
     if settings.method in ("lightcuts", "mdlc") or settings.compensation:
         need += n * PER_LIGHT_TREE * workers
     if settings.method == "mrcs":

@@ -546,8 +546,10 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
         tracer.close()
         raise
     frame = Frame.empty(x1 - x0, y1 - y0, (x0, y0))
-    wide = Frame.empty(wx1 - wx0, wy1 - wy0, (wx0, wy0))  # the first round's region
-    first = {k: np.zeros((wy1 - wy0, wx1 - wx0) + ((3,) if k in ("gloss", "sight_rgb") else ()))
+    wide = (frame if (wx0, wy0, wx1, wy1) == (x0, y0, x1, y1)  # the first round's region
+            else Frame.empty(wx1 - wx0, wy1 - wy0, (wx0, wy0)))
+    first = {k: np.zeros((wy1 - wy0, wx1 - wx0) + ((3,) if k in ("gloss", "sight_rgb") else ()),
+                         np.float64 if k in ("gvar", "svar") else np.float32) if adapt else None
              for k in adaptive.FIRST}
     done = 0
     share = 0.9 if adapt else 1.0  # of the progress bar, for the first round

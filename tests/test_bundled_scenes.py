@@ -83,7 +83,8 @@ WINDOWS = {  # border (min x, max x, min y, max y), relative RMSE and mean toler
     "kitchen": ((0.3, 0.6, 0.3, 0.6), 0.086, 0.02, (0,),
                 {"light_budget": 8000, "clamp": 4.0, "compensation": 2}),
     "hall": ((0.3, 0.6, 0.3, 0.6), 0.058, 0.02, (0, 1, 2), {}),
-    "glossy": ((0.2, 0.4, 0.42, 0.6), 0.031, 0.02, (0,), {"clamp": 4.0, "compensation": 4}),
+    "glossy": ((0.2, 0.4, 0.42, 0.6), 0.031, 0.02, (0,),  # the first round of paths only, as measured
+               {"clamp": 4.0, "compensation": 4, "glossy_max_samples": 8}),
     "textured": ((0.3, 0.6, 0.3, 0.6), 0.068, 0.02, (0,), {}),
 }
 
