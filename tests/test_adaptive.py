@@ -68,6 +68,16 @@ def _floor(f, floor):
     return f.rgb.mean(-1)[floor]
 
 
+def _noise(a, b, px):
+    """The relative RMS difference of two renders (two seeds) over the pixels px."""
+    return np.sqrt(np.mean((_floor(a, px) - _floor(b, px)) ** 2)) / _floor(a, px).mean()
+
+
+def _mean(renders, ref, px):
+    """The renders' mean over the pixels px, over the reference's."""
+    return np.mean([_floor(f, px).mean() for f in renders]) / _floor(ref, px).mean()
+
+
 def test_a_second_round_takes_the_noise_out_of_a_highlight_seen_in_a_mirror():
     """The polished floor's highlight is an area light seen in a mirror (floor → mirror → light,
     nine tenths of its light: test_glossy), found by sight rays along few directions (8 a point
@@ -88,13 +98,9 @@ def test_a_second_round_takes_the_noise_out_of_a_highlight_seen_in_a_mirror():
     explicit = ml.render(scene, ml.Settings(**dict(BASE, glossy_max_samples=None)))  # Glossy Samples set
     assert "glossy_more_sight_pixels" not in explicit.stats and explicit.stats["settings"]["glossy_max_samples"] == 2
     assert on[0].stats["glossy_more_sight_pixels"] > 400
-
-    def noise(a, b):
-        return np.sqrt(np.mean((_floor(a, floor) - _floor(b, floor)) ** 2)) / _floor(a, floor).mean()
-    assert noise(*on[:2]) < 0.5 * noise(*off), (noise(*on[:2]), noise(*off))
+    assert _noise(*on[:2], floor) < 0.5 * _noise(*off, floor)
     ref = ml.render(scene, ml.Settings(**dict(BASE, sight_samples=1024, glossy_max_samples=2, seed=100)))
-    mean = np.mean([_floor(f, floor).mean() for f in on]) / _floor(ref, floor).mean()
-    assert abs(mean - 1) < 0.025, mean
+    assert abs(_mean(on, ref, floor) - 1) < 0.025
     assert all(np.all(np.isfinite(f.rgb)) for f in on)
 
 
@@ -110,13 +116,9 @@ def test_a_second_round_gives_noisy_eye_paths_more_paths():
     on = [ml.render(scene, ml.Settings(seed=k, **base)) for k in range(8)]
     floor = off[0].cut_size < 100
     assert on[0].stats["glossy_more_paths_pixels"] > 200 and on[0].stats["glossy_more_sight_pixels"] == 0
-
-    def noise(a, b):
-        return np.sqrt(np.mean((_floor(a, floor) - _floor(b, floor)) ** 2)) / _floor(a, floor).mean()
-    assert noise(*on[:2]) < 0.55 * noise(*off), (noise(*on[:2]), noise(*off))
+    assert _noise(*on[:2], floor) < 0.55 * _noise(*off, floor)
     ref = ml.render(scene, ml.Settings(**dict(BASE, sight_samples=1024, glossy_max_samples=2, seed=100)))
-    mean = np.mean([_floor(f, floor).mean() for f in on]) / _floor(ref, floor).mean()
-    assert abs(mean - 1) < 0.04, mean
+    assert abs(_mean(on, ref, floor) - 1) < 0.04
 
 
 def _mirror_over_a_floor():
@@ -156,14 +158,10 @@ def test_what_a_mirror_shows_takes_a_second_round_too():
     assert mirror.sum() > 300
     off = [ml.render(scene, ml.Settings(**dict(base, glossy_max_samples=2, seed=k))) for k in (0, 1)]
     on = [ml.render(scene, ml.Settings(**dict(base, seed=k))) for k in range(8)]
-
-    def noise(a, b):
-        return np.sqrt(np.mean((_floor(a, mirror) - _floor(b, mirror)) ** 2)) / _floor(a, mirror).mean()
-    assert noise(*on[:2]) < 0.7 * noise(*off), (noise(*on[:2]), noise(*off))
+    assert _noise(*on[:2], mirror) < 0.7 * _noise(*off, mirror)
     ref = ml.render(scene, ml.Settings(**dict(base, glossy_samples=64, sight_samples=256, glossy_max_samples=64,
                                                seed=100)))
-    mean = np.mean([_floor(f, mirror).mean() for f in on]) / _floor(ref, mirror).mean()
-    assert abs(mean - 1) < 0.02, mean
+    assert abs(_mean(on, ref, mirror) - 1) < 0.02
 
 
 def test_the_second_round_depends_on_neither_tiles_nor_border_nor_processes():

@@ -90,6 +90,28 @@ def test_border_gives_the_pixels_of_the_full_frame(bpy, border):
     assert np.array_equal(part[inside], full[inside]) and np.all(part[~inside] == 0)
 
 
+def test_a_border_gets_the_full_frames_reflections(bpy):
+    """With glossy bounces a pixel's second round of paths and sight rays is judged by its
+    neighbours (core/adaptive.py): a border's first round takes the neighbourhood around it, and
+    its tiles reach Blender within the border, so its pixels are the full frame's."""
+    scene = bs.stage(96, 72)
+    metal = bs.shader_material("Metal", "ShaderNodeBsdfPrincipled",
+                               **{"Base Color": (0.9, 0.8, 0.7, 1), "Metallic": 1.0, "Roughness": 0.25})
+    bpy.data.objects["Floor"].data.materials[0] = metal
+    bs.light("AREA", location=(0.3, -1.5, 2.5), rotation_deg=(-20, 0, 0), energy=200.0, size=0.8)
+    full = bs.render_manylights(scene, lights=256, method="lightcuts", glossy=2)["Combined"]
+    st = hooks().last_frame.stats
+    assert st["glossy_more_paths_pixels"] + st["glossy_more_sight_pixels"] > 0
+    r = scene.render
+    r.use_border, r.use_crop_to_border = True, True
+    r.border_min_x, r.border_max_x, r.border_min_y, r.border_max_y = 0.3, 0.8, 0.1, 0.6
+    f = np.float32
+    x0, x1 = int(f(0.3) * f(96)), int(f(0.8) * f(96))
+    y0, y1 = 72 - int(f(0.6) * f(72)), 72 - int(f(0.1) * f(72))  # rows top-down
+    crop = bs.render_manylights(scene, lights=256, method="lightcuts", glossy=2)["Combined"]
+    assert hooks().last_error is None and np.array_equal(crop, full[y0:y1, x0:x1])
+
+
 def test_modifiers_and_instancing_are_exported(bpy):
     from manylights_addon import export
     scene = bs.stage(8, 8)
