@@ -390,6 +390,27 @@ def _sample_paths(ctx, xs, ys, jitter, lens, fp, fs):
     return g, sg, gcut, rays + r
 
 
+def _second_round(settings, wide, first, region, stats):
+    """The second round's jobs (adaptive.py), planned on the first round's frame `wide` and what
+    its pixels kept (`first`): (x0, y0, x1, y1, paths factor (h, w), sight rays factor (h, w)) per
+    tile of `region` with a pixel given more."""
+    x0, y0, x1, y1 = region
+    wx0, wy0 = wide.offset
+    lum = wide.rgb.astype(np.float64) @ glossy.LUMA
+    most = settings.glossy_max_samples // settings.glossy_samples
+    inner = (slice(y0 - wy0, y1 - wy0), slice(x0 - wx0, x1 - wx0))
+    fp = adaptive.plan(lum, first["gvar"], most, adaptive.PATH_NOISE)[inner]
+    fs = adaptive.plan(lum, first["svar"], most, adaptive.SIGHT_NOISE)[inner]
+    stats["glossy_more_paths_pixels"] = int(np.count_nonzero(fp > 1))
+    stats["glossy_more_sight_pixels"] = int(np.count_nonzero(fs > 1))
+    jobs = []
+    for t in _tiles(x0, y0, x1, y1, settings.tile_size):
+        at = slice(t[1] - y0, t[3] - y0), slice(t[0] - x0, t[2] - x0)
+        if np.any(fp[at] > 1) or np.any(fs[at] > 1):
+            jobs.append((*t, fp[at], fs[at]))
+    return jobs
+
+
 def _passes(scene, settings, ids):
     """A tile's passes: (motion instant, sample, pixels (indices into the tile), their random
     keys, jitter, lens). Without motion: one pass per gather sample over every pixel, keyed by
@@ -613,19 +634,9 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
             if cancelled():
                 raise Cancelled()
             land(tile, render_tile(ctx, tile))
-        jobs, paths_done = [], []
-        if adapt:
-            lum = wide.rgb.astype(np.float64) @ glossy.LUMA
-            most = settings.glossy_max_samples // settings.glossy_samples
-            inner = (slice(y0 - wy0, y1 - wy0), slice(x0 - wx0, x1 - wx0))
-            fp = adaptive.plan(lum, first["gvar"], most, adaptive.PATH_NOISE)[inner]
-            fs = adaptive.plan(lum, first["svar"], most, adaptive.SIGHT_NOISE)[inner]
-            ctx.stats["glossy_more_paths_pixels"] = int(np.count_nonzero(fp > 1))
-            ctx.stats["glossy_more_sight_pixels"] = int(np.count_nonzero(fs > 1))
-            for t in _tiles(x0, y0, x1, y1, settings.tile_size):
-                at = slice(t[1] - y0, t[3] - y0), slice(t[0] - x0, t[2] - x0)
-                if np.any(fp[at] > 1) or np.any(fs[at] > 1):
-                    jobs.append((*t, fp[at], fs[at]))
+        t_more = time.perf_counter()
+        paths_done = []
+        jobs = _second_round(settings, wide, first, (x0, y0, x1, y1), ctx.stats) if adapt else []
         if jobs and procs is not None:
             try:
                 procs.run(jobs, land_paths, cancelled)
@@ -638,6 +649,8 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
             if cancelled():
                 raise Cancelled()
             land_paths(job, render_tile(ctx, job))
+        if adapt:
+            ctx.stats["glossy_more_seconds"] = round(time.perf_counter() - t_more, 4)
     finally:
         if procs is not None:
             procs.close()

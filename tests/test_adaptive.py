@@ -97,7 +97,7 @@ def test_a_second_round_takes_the_noise_out_of_a_highlight_seen_in_a_mirror():
     assert automatic.stats["automatic"]["glossy_max_samples"] == auto.GLOSSY_SAMPLES * adaptive.MAX_FACTOR
     explicit = ml.render(scene, ml.Settings(**dict(BASE, glossy_max_samples=None)))  # Glossy Samples set
     assert "glossy_more_sight_pixels" not in explicit.stats and explicit.stats["settings"]["glossy_max_samples"] == 2
-    assert on[0].stats["glossy_more_sight_pixels"] > 400
+    assert on[0].stats["glossy_more_sight_pixels"] > 400 and on[0].stats["glossy_more_seconds"] > 0
     assert _noise(*on[:2], floor) < 0.5 * _noise(*off, floor)
     ref = ml.render(scene, ml.Settings(**dict(BASE, sight_samples=1024, glossy_max_samples=2, seed=100)))
     assert abs(_mean(on, ref, floor) - 1) < 0.025
