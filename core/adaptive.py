@@ -32,10 +32,12 @@ import numpy as np
 # light, their variances of the mean, the paths' vertices' mean cut
 FIRST = ("gloss", "sight_rgb", "gvar", "svar", "gcut")
 RADIUS = 3  # the neighbourhood's half-width in pixels
-# the relative standard errors a pixel's paths and sight rays are given more samples above (the
-# reflections and glossy scenes, error² × time with none / 0.1 / 0.2 for the paths — sight rays at
-# 0.02 — 1.04 / 0.53 / 0.42 and 0.22 / 0.22 / 0.19; threads, one run each)
-PATH_NOISE = 0.2
+# the relative standard errors a pixel's paths and sight rays are given more samples above. Sight
+# rays at 0.02; paths (bench/glossy_paths.py, a quiet machine, error² × time): reflections without
+# a second round 0.447, with it and paths at 0.2 / 0.5 0.224 / 0.211; glossy 0.097 → 0.117 / 0.097
+# (at 0.2 its 2 919 pixels of more paths cost 53% more time for 4.41% → 3.91%). So paths only
+# where very noisy.
+PATH_NOISE = 0.5
 SIGHT_NOISE = 0.02
 MAX_FACTOR = 8  # automatic glossy_max_samples: this many times the automatic glossy_samples
 

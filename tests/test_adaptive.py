@@ -104,12 +104,13 @@ def test_a_second_round_takes_the_noise_out_of_a_highlight_seen_in_a_mirror():
     assert all(np.all(np.isfinite(f.rgb)) for f in on)
 
 
-def test_a_second_round_gives_noisy_eye_paths_more_paths():
+def test_a_second_round_gives_noisy_eye_paths_more_paths(monkeypatch):
     """Without sight rays the floor's highlight is found by its eye paths alone (2 a point): the
     second round gives 402 of the 962 floor pixels up to 8× the paths. Noise between two seeds
     over the floor 1.54 and 1.59 (seeds 2, 3) against 3.97 without (0.39×); the mean over 8 seeds
     against 1 024 sight rays 1.013 (one seed ±3.2%, 8 seeds ±1.1%, the two estimators agree
     within 3%: test_glossy), asserted within 4%."""
+    monkeypatch.setattr(adaptive, "PATH_NOISE", 0.2)  # the mechanism, at the threshold it was measured with
     base = dict(BASE, sight_samples=0)
     scene = _floor_before_a_mirror(40, 30)
     off = [ml.render(scene, ml.Settings(**dict(base, glossy_max_samples=2, seed=k))) for k in (0, 1)]
@@ -146,13 +147,14 @@ def _mirror_over_a_floor():
     return scene, ((t_mirror > 0) & (t_mirror < t_floor)).reshape(30, 40)
 
 
-def test_what_a_mirror_shows_takes_a_second_round_too():
+def test_what_a_mirror_shows_takes_a_second_round_too(monkeypatch):
     """A mirror's camera point has one path; the floor it shows takes Glossy Samples paths as the
     camera's own points do, so it is judged, and given more, as they are (its noise carried to
     the mirror's pixel by the mirror's throughput). Over the 440 mirror pixels, noise between two
     seeds 0.29 and 0.30 (seeds 2, 3) against 0.52 without the second round — and 0.52 with one
     that left mirrors out; the mean over 8 seeds against 64 paths a point 0.999 (one seed ±1.2%),
     asserted within 2%."""
+    monkeypatch.setattr(adaptive, "PATH_NOISE", 0.2)  # the mechanism, at the threshold it was measured with
     scene, mirror = _mirror_over_a_floor()
     base = dict(BASE, glossy_bounces=3)
     assert mirror.sum() > 300
