@@ -7,8 +7,9 @@ included (2n nodes of boxes, cones, centroids, intensities, and the sort permuta
 matrix of rows × (1 + held-out share) float32 luminances per light, and renders its columns as
 a light set of their own. Per pixel: the frame (rgb, alpha, cut, error) and the tile buffers,
 ~0.1 KB, and with a second round of glossy paths (adaptive.py) its first round's frame and
-what each pixel keeps for it, ~0.1 KB more. Tiles and cut wavefronts are bounded by the tile size, not the scene. Textures are kept
-as stored (a 4K RGBA byte image is 64 MiB) and copied into each worker process.
+what each pixel keeps for it, ~0.1 KB more. Tiles and cut wavefronts are bounded by the tile
+size, not the scene. Textures are kept as stored (a 4K RGBA byte image is 64 MiB) and copied
+into each worker process.
 """
 from __future__ import annotations
 

@@ -288,25 +288,17 @@ def render_tile(ctx, tile):
         return _more_paths(ctx, tile[:4], tile[4], tile[5])
     if ctx.settings.method == "mdlc":
         return mdlc.render_tile(ctx, tile) + (None,)
-    scene, settings = ctx.scene, ctx.settings
+    settings = ctx.settings
     tx0, ty0, tx1, ty1 = tile
-    ys, xs = np.mgrid[ty0:ty1, tx0:tx1]
-    xs, ys = xs.ravel(), ys.ravel()
-    ids = ys * scene.width + xs
+    xs, ys = _tile_pixels(tile)
     out = {k: np.zeros((len(xs), 3) if k in ("rgb", "gloss", "sight_rgb") else len(xs), np.float64)
            for k in ("rgb", "cut", "err", "cover") + adaptive.FIRST}
     rays = 0
-    tracer = ctx.tracer
-    try:
-        for j, sample, sel, key, jitter, lens in _passes(scene, settings, ids):
-            ctx.sample = sample
-            ctx.scene, ctx.tracer, ctx.tile_pixels = motion.scene_at(scene, j), tracer.at(j), key
-            part, rays_j = _sample(ctx, xs[sel], ys[sel], jitter, lens)
-            for k, x in part.items():
-                np.add.at(out[k], sel, x)
-            rays += rays_j
-    finally:
-        ctx.scene, ctx.tracer, ctx.tile_pixels = scene, tracer, ids
+    for sel, jitter, lens in _each_pass(ctx, xs, ys):
+        part, rays_j = _sample(ctx, xs[sel], ys[sel], jitter, lens)
+        for k, x in part.items():
+            np.add.at(out[k], sel, x)
+        rays += rays_j
     n = settings.samples
     rgb, cut, err = out["rgb"] / n, out["cut"] / n, out["err"] / n
     bad = ~np.all(np.isfinite(rgb), axis=1)
@@ -322,6 +314,28 @@ def render_tile(ctx, tile):
             cut.reshape(h, w).astype(f), err.reshape(h, w).astype(f), int(rays), int(bad.sum()), paths)
 
 
+def _tile_pixels(tile):
+    """A tile's pixels (x, y), row by row."""
+    tx0, ty0, tx1, ty1 = tile
+    ys, xs = np.mgrid[ty0:ty1, tx0:tx1]
+    return xs.ravel(), ys.ravel()
+
+
+def _each_pass(ctx, xs, ys):
+    """The tile's passes (`_passes`): yields (its pixels' indices, jitter, lens) with the
+    context set for them (the sample, the scene and tracer at its instant, its random keys), and
+    puts the context back when done."""
+    scene, tracer = ctx.scene, ctx.tracer
+    ids = ys * scene.width + xs
+    try:
+        for j, sample, sel, key, jitter, lens in _passes(scene, ctx.settings, ids):
+            ctx.sample = sample
+            ctx.scene, ctx.tracer, ctx.tile_pixels = motion.scene_at(scene, j), tracer.at(j), key
+            yield sel, jitter, lens
+    finally:
+        ctx.scene, ctx.tracer, ctx.tile_pixels = scene, tracer, ids
+
+
 def _more_paths(ctx, tile, fp, fs):
     """The second round over a tile (adaptive.py): fp (h, w) times the first round's glossy
     paths per pixel, fs (h, w) times its sight rays, the first round's not repeated:
@@ -329,32 +343,25 @@ def _more_paths(ctx, tile, fp, fs):
     new paths' vertices' mean cut (h, w), rays). The camera's points are traced again (and cut,
     where paths are added: their vertices' cuts are judged by that light), only at the pixels
     given more."""
-    scene, settings = ctx.scene, ctx.settings
+    settings = ctx.settings
     tx0, ty0, tx1, ty1 = tile
-    ys, xs = np.mgrid[ty0:ty1, tx0:tx1]
-    xs, ys = xs.ravel(), ys.ravel()
-    ids = ys * scene.width + xs
+    xs, ys = _tile_pixels(tile)
     fp, fs = np.asarray(fp).ravel(), np.asarray(fs).ravel()
     gloss, seen, gcut = np.zeros((len(xs), 3)), np.zeros((len(xs), 3)), np.zeros(len(xs))
     rays = 0
-    tracer = ctx.tracer
-    try:
-        for j, sample, sel, key, jitter, lens in _passes(scene, settings, ids):
-            sel = np.arange(len(xs))[sel]
-            mine = np.nonzero((fp[sel] > 1) | (fs[sel] > 1))[0]
-            if len(mine) == 0:
-                continue
-            ctx.sample = sample
-            ctx.scene, ctx.tracer, ctx.tile_pixels = motion.scene_at(scene, j), tracer.at(j), key[mine]
-            pick = lambda a: None if a is None else a[mine]  # noqa: E731
-            g, sg, gc, r = _sample_paths(ctx, xs[sel[mine]], ys[sel[mine]], pick(jitter), pick(lens),
-                                         fp[sel[mine]], fs[sel[mine]])
-            np.add.at(gloss, sel[mine], g)
-            np.add.at(seen, sel[mine], sg)
-            np.add.at(gcut, sel[mine], gc)
-            rays += r
-    finally:
-        ctx.scene, ctx.tracer, ctx.tile_pixels = scene, tracer, ids
+    for sel, jitter, lens in _each_pass(ctx, xs, ys):
+        sel = np.arange(len(xs))[sel]
+        mine = np.nonzero((fp[sel] > 1) | (fs[sel] > 1))[0]
+        if len(mine) == 0:
+            continue
+        ctx.tile_pixels = ctx.tile_pixels[mine]
+        pick = lambda a: None if a is None else a[mine]  # noqa: E731
+        g, sg, gc, r = _sample_paths(ctx, xs[sel[mine]], ys[sel[mine]], pick(jitter), pick(lens),
+                                     fp[sel[mine]], fs[sel[mine]])
+        np.add.at(gloss, sel[mine], g)
+        np.add.at(seen, sel[mine], sg)
+        np.add.at(gcut, sel[mine], gc)
+        rays += r
     n = settings.samples
     h, w = ty1 - ty0, tx1 - tx0
     return ("paths", (gloss / n).reshape(h, w, 3), (seen / n).reshape(h, w, 3), (gcut / n).reshape(h, w),
