@@ -475,8 +475,9 @@ def _sample(ctx, xs, ys, jitter, lens):
             c, cs, r = c + g, cs + gcut, r + r2
             if adaptive.wanted(settings):
                 w, var = pts.weight, adaptive.variance_of_mean
-                for k, x in (("gloss", moments["paths"] * w[:, None]), ("sight_rgb", moments["seen"] * w[:, None]),
-                             ("gcut", moments["cut"]), ("gvar", var(moments["path"], settings.glossy_samples)),
+                for k, x in (("gloss", moments["paths"] * w[:, None]),
+                             ("sight_rgb", moments["seen"] * w[:, None]), ("gcut", moments["cut"]),
+                             ("gvar", var(moments["path"], settings.glossy_samples)),
                              ("svar", var(moments["sight"], settings.sight_samples))):
                     out[k] = np.zeros((len(xs),) + x.shape[1:])
                     np.add.at(out[k], pts.pixel, x * (w * w if k in ("gvar", "svar") else 1.0))
