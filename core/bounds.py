@@ -16,7 +16,13 @@ direction from x into the sphere lies within asin(r/D) of the direction to c, so
 between a fixed axis and those directions is at least ∠(axis, c − x) − asin(r/D). That gives
 the receiver cosine bound, the emitter cosine bound (minus the normal cone's half-angle) and the
 glossy lobe's: the angle between h and N is at least half the angle between wi and the mirror
-direction (materials.py), so D_GGX is bounded at that half-angle, with G2 ≤ 1 and F ≤ 1.
+direction (materials.py), so D_GGX is bounded at that half-angle, with G2 ≤ 1. A metal's Fresnel is
+bounded by 1; a dielectric's (F0 ≈ 0.04: a bound of 1 is 25× loose, and on a dark albedo it set the
+cut — the textured scene's dark floor squares ran to the maximum cut) by its value at the smallest
+wo·h = cos(γ/2), γ ≤ ∠(wo, r) + ∠(r, c − x) + asin(r/D) the widest angle between wo and wi: the
+unpolarised Fresnel of η is quasi-convex in wo·h (falling, for η above ~4.6 rising again towards
+F(1) = F0, checked on a fine grid up to η = 500), so over [cos(γ/2), 1] it peaks at an end, and the
+remapped curve (clipped at F0) at the first.
 The box itself gives a second bound on those cosines, tight for flat clusters (an area light, a
 wall of VPLs): over the box, a·(p − x) is at most a·(c − x) + Σ|a_i| h_i (its support function,
 h the half-extents), and d_min ≤ |p − x| ≤ d_max, so cos ≤ that / d_min (or / d_max when it is
@@ -48,10 +54,13 @@ MARGIN = np.float32(1 + 1e-4)
 # rows of a receiver: position, shading normal, mirror direction, diffuse albedo / π (RGB),
 # GGX alpha, glossy factor (the lobes' weights / (4 Nr·wo), 0 where not glossy), the specular
 # lobes' normal Nr (materials.valid_specular_normal), 1 where the glossy lobe is rough (VPL light
-# reaches it too: glossy.py)
+# reaches it too: glossy.py); the dielectric lobe's weight / (4 Nr·wo) (SPEC_K then holds the
+# metal's), the largest channel of its Fresnel's start f0t, the real F0 and η, and the angle between wo
+# and the mirror direction (materials.PointMaterial.lobe_bound_terms)
 P, N, R, KD, ALPHA, SPEC_K, NR = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12), 12, 13, slice(14, 17)
 ROUGH = 17
-POINT_ROWS = 18
+SPEC_D, F0T, F0R, ETA, VIEW = 18, 19, 20, 21, 22
+POINT_ROWS = 23
 # rows of a node: box centre, half-extent, bounding-sphere radius, cone axis and half-angle,
 # intensity's luminance terms (LUMA_c I_c, RGB), least softening, largest clamp, 1 if every
 # light is a VPL, widest spot half-angle
@@ -60,11 +69,14 @@ SOFT2, CLAMP, INDIRECT, REACH = 14, 15, 16, 17
 NODE_ROWS = 18
 
 
-def point_rows(x, n, r, kd, alpha, spec_k, n_spec=None, rough=None) -> np.ndarray:
+def point_rows(x, n, r, kd, alpha, spec_k, n_spec=None, rough=None, dielectric=None) -> np.ndarray:
     """(POINT_ROWS, k) float32 rows of k receivers; kd (k, 3) diffuse albedo / π; n_spec
-    defaults to n; rough (k,) bool, default none."""
+    defaults to n; rough (k,) bool, default none; `dielectric` (spec_d, f0t, f0_real, eta, view),
+    (k,) each, or None: the glossy lobe's Fresnel bounded by 1 over all of spec_k."""
     k = len(x)
-    out = np.empty((POINT_ROWS, k), np.float32)
+    out = np.zeros((POINT_ROWS, k), np.float32)
+    if dielectric is not None:
+        out[SPEC_D:VIEW + 1] = np.asarray(dielectric, np.float32)
     out[P], out[N], out[R] = np.asarray(x).T, np.asarray(n).T, np.asarray(r).T
     out[NR] = np.asarray(n if n_spec is None else n_spec).T
     out[KD] = np.asarray(kd).T
@@ -72,6 +84,13 @@ def point_rows(x, n, r, kd, alpha, spec_k, n_spec=None, rough=None) -> np.ndarra
     out[SPEC_K] = 0 if spec_k is None else spec_k
     out[ROUGH] = 0 if rough is None else rough
     return out
+
+
+def receiver_rows(x, n, r, pm) -> np.ndarray:
+    """`point_rows` of shading points x (normals n, mirror directions r) with materials pm
+    (materials.PointMaterial)."""
+    metal, dielectric = pm.lobe_bound_terms()
+    return point_rows(x, n, r, pm.kd * np.float32(1 / np.pi), pm.alpha, metal, pm.n_spec, pm.rough, dielectric)
 
 
 def _at(x, idx):
@@ -137,6 +156,22 @@ def _support_cos(a, v, h, dmin, dmax, far):
     return np.where(far, np.clip(k, -1, 1), np.float32(1))
 
 
+def _fresnel_bound(c, X):
+    """The dielectric lobe's remapped Fresnel (materials.lobe_fresnel, its largest channel),
+    bounded over half-vector cosines wo·h in [c, 1] (n,): its value at c (see the module's note),
+    in float32, with 1e-6 added for rounding where F is near F0."""
+    eta, one = X[ETA], np.float32(1)
+    g2 = eta * eta - one + c * c
+    g = np.sqrt(np.maximum(g2, 0))
+    tiny = np.float32(1e-12)
+    a = (g - c) / np.maximum(g + c, tiny)
+    b = (c * (g + c) - one) / np.maximum(c * (g - c) + one, tiny)
+    F = np.where(g2 > 0, np.float32(0.5) * a * a * (one + b * b), one)
+    f0r, f0t = X[F0R], X[F0T]
+    s = np.clip((F - f0r) / np.maximum(one - f0r, np.float32(1e-6)) + np.float32(1e-6), 0, 1)
+    return np.maximum(f0t, f0t + (one - f0t) * s)
+
+
 def _cos_capped(theta):
     """cos θ for θ < π/2, else 0 (θ ≥ 0)."""
     return np.where(theta < HALF_PI, np.cos(theta), np.float32(0))
@@ -158,7 +193,7 @@ def bound_rows(kind: str, X: np.ndarray, Cn: np.ndarray, glossy: bool, spots: bo
         # the cone of directions: its axis and half-angle play the box's part
         one = np.ones(X.shape[1], np.float32)
         cos_n = _cos_capped(np.maximum(_acos_of(nrm, axis, one) - beta - widen, 0))
-        theta_r = np.maximum(_acos_of(refl, axis, one) - beta, 0)
+        ang_r, spread_r = _acos_of(refl, axis, one), beta
         if glossy:
             cos_g = _cos_capped(np.maximum(_acos_of(X[NR], axis, one) - beta, 0))
         G = one
@@ -168,7 +203,7 @@ def bound_rows(kind: str, X: np.ndarray, Cn: np.ndarray, glossy: bool, spots: bo
         D = np.sqrt(_dot(v, v))
         spread = np.where(D <= r, np.float32(np.pi), np.arcsin(np.minimum(r / np.maximum(D, tiny), 1)))
         cos_n = _cos_capped(np.maximum(_acos_of(nrm, v, D) - spread - widen, 0))
-        theta_r = np.maximum(_acos_of(refl, v, D) - spread, 0)
+        ang_r, spread_r = _acos_of(refl, v, D), spread
         d = np.maximum(np.abs(v) - h, 0)
         d2 = _dot(d, d)
         dmin = np.sqrt(d2)
@@ -201,7 +236,10 @@ def bound_rows(kind: str, X: np.ndarray, Cn: np.ndarray, glossy: bool, spots: bo
     M = cos_n * (kd[0] * iy[0] + kd[1] * iy[1] + kd[2] * iy[2])  # Y(kd/π ⊙ I) cos̄, exactly in colour
     if glossy:
         a2 = X[ALPHA] * X[ALPHA]
-        lobe = ggx_d(np.cos(np.minimum(theta_r, np.float32(np.pi)) * np.float32(0.5)), a2) * X[SPEC_K]
+        theta_r = np.minimum(np.maximum(ang_r - spread_r, 0), np.float32(np.pi))
+        gamma = np.minimum(ang_r + spread_r + X[VIEW], np.float32(np.pi))  # the widest ∠(wo, wi)
+        fresnel = X[SPEC_K] + X[SPEC_D] * _fresnel_bound(np.cos(gamma * np.float32(0.5)), X)
+        lobe = ggx_d(np.cos(theta_r * np.float32(0.5)), a2) * fresnel
         vpl_ok = (Cn[INDIRECT] == 0) | (X[ROUGH] > 0)  # VPL light reaches rough lobes only
         M = M + np.where((cos_g > 0) & vpl_ok, lobe, np.float32(0)) * (iy[0] + iy[1] + iy[2])
     with np.errstate(invalid="ignore", over="ignore"):
@@ -231,10 +269,11 @@ def whole_rows(kind: str, X: np.ndarray, Cn: np.ndarray) -> np.ndarray:
 def cluster_bound(kind: str, x, N, wo, R, kd, spec, lo, hi, axis, cos_cone, intensity, soft2, clamp,
                   all_indirect, n_spec=None, reach=None):
     """`bound_rows` for (n, 3) inputs: x, N, wo, R receiver position, shading normal, view and
-    mirror directions; kd (n, 3) diffuse albedo / π; spec None, or (alpha (n,), spec_k (n,));
+    mirror directions; kd (n, 3) diffuse albedo / π; spec None, or (alpha (n,), spec_k (n,)[,
+    dielectric]) (`point_rows`);
     the rest are the nodes' fields (box lo/hi, cone, RGB intensity (n, 3), …); n_spec the
     specular lobes' normal (default N); reach the omni nodes' widest spot half-angle."""
-    alpha, k = spec if spec is not None else (None, None)
-    X = point_rows(x, N, R, kd, alpha, k, n_spec)
+    alpha, k, dielectric = (tuple(spec) + (None,))[:3] if spec is not None else (None, None, None)
+    X = point_rows(x, N, R, kd, alpha, k, n_spec, dielectric=dielectric)
     Cn = node_rows(lo, hi, axis, cos_cone, intensity, soft2, clamp, all_indirect, reach=reach)
     return bound_rows(kind, X, Cn, spec is not None, spots=reach is not None)

@@ -43,7 +43,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .bounds import NODE_ROWS, bound_rows, node_rows, point_rows, whole_rows
+from .bounds import NODE_ROWS, bound_rows, node_rows, receiver_rows, whole_rows
 from .brute import Cancelled, visible_pairs
 from .lights import incident_at, incident_pairs, positions
 from .lighttree import LUMA, build_all
@@ -208,8 +208,7 @@ def cut_points(ctx, pts, forest, strict=False, tally=None):
     K = len(pts)
     pm = ctx.materials.shade(pts)
     R = reflect(pts.wo.astype(np.float64), pm.n_spec.astype(np.float64))
-    point_table = point_rows(pts.P, pts.N, R, pm.kd * np.float32(1 / np.pi), pm.alpha, pm.spec_k, pm.n_spec,
-                             pm.rough)
+    point_table = receiver_rows(pts.P, pts.N, R, pm)
     roots = np.array(forest.roots, np.int64)
     scale = pts.scale  # a path vertex: ε of its pixel's light, not of its own (glossy.py)
     pt = np.repeat(np.arange(K), len(roots))

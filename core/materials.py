@@ -34,8 +34,9 @@ uses the shading normal itself. The material term returned here includes the rec
 
 An upper bound over a box of light positions exists (lightcuts needs one): reflection about h is
 a rotation by π, so the angle between wi and the mirror direction r is at most twice the angle
-between h and Nr; D falls with that angle, so D(θ_h ≥ ∠(wi, r)/2) bounds it, with G2 ≤ 1, each
-Fresnel ≤ 1, and the weights and 1/(4 Nr·wo) fixed per shading point (`PointMaterial.spec_k`).
+between h and Nr; D falls with that angle, so D(θ_h ≥ ∠(wi, r)/2) bounds it, with G2 ≤ 1, the
+weights and 1/(4 Nr·wo) fixed per shading point, the metal's Fresnel ≤ 1 and the dielectric's
+bounded at the widest angle between wo and h (`PointMaterial.lobe_bound_terms`, bounds.py).
 """
 from __future__ import annotations
 
@@ -364,10 +365,9 @@ class MaterialTable:
         kd = (base * below[:, None]).astype(f)
         # rough: a wide dielectric lobe (no metal in it), lit by the VPLs instead of eye paths (glossy.py)
         wide = glossy & (alpha >= self.rough_alpha) & ~np.any(w_m > 0, axis=1)
-        spec_k = np.where(glossy, (w_m.max(1) + w_d.max(1)) / (4 * np.maximum(cos_o, 1e-4)), 0)
         return PointMaterial(kd, alpha, glossy, Nr, cos_o, w_m.astype(f), w_d.astype(f),
                              metal_f0, metal_b, self.f0t[i], self.eta[i], self.f0_real[i],
-                             spec_k.astype(f), mirror & (cos_o > 0), sharp, wide)
+                             mirror & (cos_o > 0), sharp, wide)
 
     def may_be_sharp(self) -> bool:
         """Whether any material has a lobe that is sharp at the current `sharp_alpha`."""
@@ -378,13 +378,13 @@ class PointMaterial:
     """The model's coefficients at K shading points (see `MaterialTable.shading`)."""
 
     FIELDS = ("kd", "alpha", "glossy", "n_spec", "cos_o", "w_metal", "w_dielectric", "metal_f0", "metal_b",
-              "f0t", "eta", "f0_real", "spec_k", "mirror", "sharp", "rough")
+              "f0t", "eta", "f0_real", "mirror", "sharp", "rough")
 
     def __init__(self, kd, alpha, glossy, n_spec, cos_o, w_metal, w_dielectric, metal_f0, metal_b, f0t, eta,
-                 f0_real, spec_k, mirror=None, sharp=None, rough=None):
+                 f0_real, mirror=None, sharp=None, rough=None):
         self.kd, self.alpha, self.glossy, self.n_spec, self.cos_o = kd, alpha, glossy, n_spec, cos_o
         self.w_metal, self.w_dielectric, self.metal_f0, self.metal_b = w_metal, w_dielectric, metal_f0, metal_b
-        self.f0t, self.eta, self.f0_real, self.spec_k = f0t, eta, f0_real, spec_k
+        self.f0t, self.eta, self.f0_real = f0t, eta, f0_real
         self.mirror = np.zeros(len(kd), bool) if mirror is None else mirror  # a mirror lobe faces wo
         # a lobe too sharp for the lights' samples: no lobe for lights that glossy rays can see
         self.sharp = np.zeros(len(kd), bool) if sharp is None else sharp
@@ -394,6 +394,17 @@ class PointMaterial:
 
     def take(self, idx):
         return PointMaterial(*(getattr(self, f)[idx] for f in self.FIELDS))
+
+    def lobe_bound_terms(self):
+        """The glossy bound's factors per point (bounds.py): the metal lobe's weight / (4 Nr·wo),
+        its Fresnel bounded by 1; and the dielectric lobe's — its weight / (4 Nr·wo), the largest
+        channel of f0t, the real F0 and η, from which the bound takes its Fresnel at the widest
+        half-angle towards a cluster — with the angle between wo and the mirror direction."""
+        four = 4 * np.maximum(self.cos_o, np.float32(1e-4))
+        metal = np.where(self.glossy, self.w_metal.max(1) / four, 0)
+        diel = np.where(self.glossy, self.w_dielectric.max(1) / four, 0)
+        view = 2 * np.arccos(np.clip(self.cos_o, -1, 1))
+        return metal, (diel, self.f0t.max(1), self.f0_real, self.eta, view)
 
 
 def reflect(wo: np.ndarray, n: np.ndarray) -> np.ndarray:

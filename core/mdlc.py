@@ -34,7 +34,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from . import glossy, lightcuts, motion, sampling
-from .bounds import BETA, H, NODE_ROWS, RAD, bound_rows, node_rows, point_rows, whole_rows
+from .bounds import BETA, H, NODE_ROWS, RAD, bound_rows, node_rows, receiver_rows, whole_rows
 from .brute import Cancelled
 from .camera import ShadingPoints
 from .lighttree import LUMA
@@ -116,8 +116,7 @@ def build_gather(pts, pm, weight, pix, keys, clusterable, seed) -> GatherTree:
     P, Nn = pts.P.astype(np.float64), pts.N.astype(np.float64)
     kd = pm.kd.astype(np.float64) / np.pi
     R = reflect(pts.wo.astype(np.float64), pm.n_spec.astype(np.float64))
-    leaf_rows = point_rows(pts.P, pts.N, R, pm.kd * np.float32(1 / np.pi), pm.alpha, pm.spec_k, pm.n_spec,
-                           pm.rough)
+    leaf_rows = receiver_rows(pts.P, pts.N, R, pm)
     lo, hi, axis, cone = [P], [P], [Nn], [np.zeros(K)]
     alb, W, rep, pixel = [kd], [weight.astype(np.float64)], [np.arange(K)], [pix]
     left, right = [np.full(K, -1, np.int64)], [np.full(K, -1, np.int64)]
@@ -168,11 +167,12 @@ def build_gather(pts, pm, weight, pix, keys, clusterable, seed) -> GatherTree:
     table[:, :K] = leaf_rows
     inner = slice(K, count)
     centre, half = (LO + HI) / 2, (HI - LO) / 2
-    from .bounds import ALPHA, KD, N, NR, P as PR, R as RR, ROUGH, SPEC_K
+    from .bounds import ALPHA, KD, N, NR, P as PR, R as RR, ROUGH, SPEC_D, SPEC_K, VIEW
     table[PR, inner], table[N, inner], table[RR, inner], table[NR, inner] = (
         centre[K:].T, AX[K:].T, AX[K:].T, AX[K:].T)
     table[KD, inner] = AL[K:].T
     table[ALPHA, inner], table[SPEC_K, inner], table[ROUGH, inner] = 1, 0, 0  # diffuse only
+    table[SPEC_D:VIEW + 1, inner] = 0
     half32 = np.zeros((3, count), np.float32)
     half32[:, inner] = half[K:].T
     WW, RP = cat(W), cat(rep)

@@ -21,6 +21,12 @@ MATERIALS = {
     "metal_tinted": {"base_color": (0.9, 0.5, 0.2), "metallic": 1.0, "roughness": 0.3, "specular_tint": (0.4, 0.8, 1)},
     "half_metal_ggx": {"base_color": (0.6, 0.6, 0.6), "metallic": 0.5, "specular": 0.08, "roughness": 0.8,
                        "multiscatter": False, "specular_tint": (1, 0.5, 0.5)},
+    # dielectrics, whose Fresnel the bound takes at the widest half-angle: a narrow lobe, a tinted
+    # one, and F0 0.5 (η ≈ 5.8), where the Fresnel curve dips below F0 before it rises
+    "varnish": {"base_color": (0.1, 0.05, 0.02), "specular": 0.04, "roughness": 0.1},
+    "tinted_dielectric": {"base_color": (0.2, 0.4, 0.2), "specular": 0.08, "roughness": 0.2,
+                          "specular_tint": (1, 0.3, 0.3)},
+    "high_ior": {"base_color": (0.3, 0.3, 0.3), "specular": 0.5, "roughness": 0.3},
 }
 
 
@@ -95,12 +101,12 @@ def test_bound_covers_every_light_in_the_cluster(kind, mat, indirect, seed):
     table = MaterialTable(ml.Materials.make([MATERIALS[mat]]))
     pm = table.shading(np.zeros(n, np.int32), N.astype(np.float32), wo.astype(np.float32), Ng.astype(np.float32))
     R = reflect(wo, pm.n_spec.astype(np.float64))
-    spec = (pm.alpha, pm.spec_k) if pm.any_glossy else None
+    metal, dielectric = pm.lobe_bound_terms()
     # in float32, as lightcuts evaluates them (bounds.MARGIN covers the rounding); the cone's
     # cosine in float64, as the trees keep it (node_rows takes its arccos before rounding: the
     # arccos of a float32 cosine of a narrow cone is off by up to ulp/sin β, ~1e-4 rad)
     f32 = lambda a: np.asarray(a, np.float32)  # noqa: E731
-    spec = None if spec is None else (f32(spec[0]), f32(spec[1]))
+    spec = (f32(pm.alpha), f32(metal), f32(dielectric)) if pm.any_glossy else None
     # The bound is linear in the node's intensity: with unit luminance in channel c alone it
     # gives w_c, the bound of Y(M ⊙ G I) per unit of LUMA_c I_c, so each light's bound is
     # Σ_c w_c LUMA_c I_c — tested against that light's exact luminance (colour included).
