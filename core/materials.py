@@ -399,8 +399,10 @@ class PointMaterial:
         """The glossy bound's factors per point (bounds.py): the metal lobe's weight / (4 Nr·wo),
         its Fresnel bounded by 1; and the dielectric lobe's — its weight / (4 Nr·wo), the largest
         channel of f0t, the real F0 and η, from which the bound takes its Fresnel at the widest
-        half-angle towards a cluster — with the angle between wo and the mirror direction."""
-        four = 4 * np.maximum(self.cos_o, np.float32(1e-4))
+        half-angle towards a cluster — with the angle between wo and the mirror direction. Smith's
+        G2 = 1 / (1 + Λ(wi) + Λ(wo)) is bounded by 1 / (1 + Λ(wo)), fixed per point."""
+        lam_o = smith_lambda(self.cos_o, self.alpha * self.alpha)
+        four = 4 * np.maximum(self.cos_o, np.float32(1e-4)) * (1 + lam_o)
         metal = np.where(self.glossy, self.w_metal.max(1) / four, 0)
         diel = np.where(self.glossy, self.w_dielectric.max(1) / four, 0)
         view = 2 * np.arccos(np.clip(self.cos_o, -1, 1))
