@@ -61,6 +61,7 @@ P, N, R, KD, ALPHA, SPEC_K, NR = slice(0, 3), slice(3, 6), slice(6, 9), slice(9,
 ROUGH = 17
 SPEC_D, F0T, F0R, ETA, VIEW = 18, 19, 20, 21, 22
 POINT_ROWS = 23
+DIFFUSE_ROWS = 12  # the rows a bound without glossy lobes reads (P, N, R, KD): `receiver_columns`
 # rows of a node: box centre, half-extent, bounding-sphere radius, cone axis and half-angle,
 # intensity's luminance terms (LUMA_c I_c, RGB), least softening, largest clamp, 1 if every
 # light is a VPL, widest spot half-angle
@@ -91,6 +92,13 @@ def receiver_rows(x, n, r, pm) -> np.ndarray:
     (materials.PointMaterial)."""
     metal, dielectric = pm.lobe_bound_terms()
     return point_rows(x, n, r, pm.kd * np.float32(1 / np.pi), pm.alpha, metal, pm.n_spec, pm.rough, dielectric)
+
+
+def receiver_columns(table: np.ndarray, cols: np.ndarray, glossy: bool) -> np.ndarray:
+    """The receivers' rows (POINT_ROWS, n) of columns `cols` of a point table, or only the first
+    DIFFUSE_ROWS where no lobe is glossy: gathering the columns is much of a bound's cost, and a
+    diffuse bound reads a third fewer rows."""
+    return np.take(table if glossy else table[:DIFFUSE_ROWS], cols, axis=1)
 
 
 def _at(x, idx):
@@ -193,7 +201,8 @@ def bound_rows(kind: str, X: np.ndarray, Cn: np.ndarray, glossy: bool, spots: bo
         # the cone of directions: its axis and half-angle play the box's part
         one = np.ones(X.shape[1], np.float32)
         cos_n = _cos_capped(np.maximum(_acos_of(nrm, axis, one) - beta - widen, 0))
-        ang_r, spread_r = _acos_of(refl, axis, one), beta
+        if glossy:
+            ang_r, spread_r = _acos_of(refl, axis, one), beta
         if glossy:
             cos_g = _cos_capped(np.maximum(_acos_of(X[NR], axis, one) - beta, 0))
         G = one
@@ -203,7 +212,8 @@ def bound_rows(kind: str, X: np.ndarray, Cn: np.ndarray, glossy: bool, spots: bo
         D = np.sqrt(_dot(v, v))
         spread = np.where(D <= r, np.float32(np.pi), np.arcsin(np.minimum(r / np.maximum(D, tiny), 1)))
         cos_n = _cos_capped(np.maximum(_acos_of(nrm, v, D) - spread - widen, 0))
-        ang_r, spread_r = _acos_of(refl, v, D), spread
+        if glossy:
+            ang_r, spread_r = _acos_of(refl, v, D), spread
         d = np.maximum(np.abs(v) - h, 0)
         d2 = _dot(d, d)
         dmin = np.sqrt(d2)

@@ -43,7 +43,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .bounds import NODE_ROWS, bound_rows, node_rows, receiver_rows, whole_rows
+from .bounds import NODE_ROWS, bound_rows, node_rows, receiver_columns, receiver_rows, whole_rows
 from .brute import Cancelled, visible_pairs
 from .lights import incident_at, incident_pairs, positions
 from .lighttree import LUMA, build_all
@@ -192,7 +192,7 @@ def _bounds(point_table, glossy, forest, pt, node):
         sel = np.nonzero(inner & (forest.kind[node] == code) if len(forest.kinds) > 1 else inner)[0]
         if len(sel) == 0:
             continue
-        X = np.take(point_table, pt[sel], axis=1)  # rows: structure of arrays (bounds.py)
+        X = receiver_columns(point_table, pt[sel], glossy)  # rows: structure of arrays (bounds.py)
         Cn = np.take(forest.bound_table, forest.row[node[sel]], axis=1)
         out[sel] = bound_rows(kind, X, Cn, glossy, spots=kind == "omni" and forest.spots)
         whole[sel] = whole_rows(kind, X, Cn) if forest.centroid else False

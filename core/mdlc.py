@@ -34,7 +34,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from . import glossy, lightcuts, motion, sampling
-from .bounds import BETA, H, NODE_ROWS, RAD, bound_rows, node_rows, receiver_rows, whole_rows
+from .bounds import (BETA, H, NODE_ROWS, RAD, bound_rows, node_rows, receiver_columns, receiver_rows,
+                     whole_rows)
 from .brute import Cancelled
 from .camera import ShadingPoints
 from .lighttree import LUMA
@@ -215,7 +216,7 @@ def _pair_bounds(gt, rows, forest, gnode, lnode, glossy_any):
         if len(sel) == 0:
             continue
         g = gnode[sel]
-        X = np.take(gt.table, g, axis=1)
+        X = receiver_columns(gt.table, g, glossy_any)
         Cn = np.take(rows, lnode[sel], axis=1)
         if kind != "directional":  # the Minkowski sum of the light's box and the gather box
             Cn[H] += np.take(gt.half, g, axis=1)
@@ -236,7 +237,7 @@ def _whole(leaf_table, forest, pt, node):
     for kind, code in forest.kinds:
         sel = np.nonzero(inner & (forest.kind[node] == code) if len(forest.kinds) > 1 else inner)[0]
         if len(sel):
-            X = np.take(leaf_table, pt[sel], axis=1)
+            X = receiver_columns(leaf_table, pt[sel], False)  # positions and normals only
             whole[sel] = whole_rows(kind, X, np.take(forest.bound_table, forest.row[node[sel]], axis=1))
     return whole
 
