@@ -62,6 +62,15 @@ summary line and the Render Properties panel.
   (α 0.09) 34 / 34 / 34 / 34 / 77%; floor reflecting the gold sphere 24 / 5.7 / 5.7 / 5.7 /
   6.0%: lobes narrower than about the spacing of an area light's samples are served better by
   rays, wider ones by the lights.
+- **sharp lobes at path vertices**: PATH_SHARP_ALPHA (every lobe) past the camera's vertex — the
+  light a path vertex gathers is averaged over the pixel's paths, so the sight rays' and paths'
+  noise costs less there than a cut over the lights (the rays are cheap, and a cut over an area
+  light's samples through a narrow lobe is noisy and large). The core on the bundled scenes'
+  exports, lightcuts at the defaults, side by side against the camera's line everywhere:
+  reflections 7.80% → 4.82% relative RMSE, 22.7 → 21.6 s; glossy 4.41% → 3.28%, 35.4 → 39.5 s
+  (error² × time 1.7× better); at 0.1 (roughness 0.32) glossy 3.96% in 36.2 s. A line set by hand
+  (Sharp Alpha) holds at every vertex; with more than glossy.UNSEEN_PATH_MAX lights no ray can
+  see, the camera's line (each sharp vertex sums those by brute force).
 - **compensation**: rays that give back what the clamp removed, only where the clamped region is
   wider than COMPENSATE_ABOVE of the scene's size (at the automatic budgets it is a few mm in a
   room, below a pixel: the bias is not worth rays), and never for MRCS, whose compensation rays
@@ -92,6 +101,7 @@ PILOT_DARK = 0.5
 GLOSSY_SAMPLES = 8
 SIGHT_PER_PATH = 16
 SHARP_ALPHA = 0.01
+PATH_SHARP_ALPHA = 1.0
 ROUGH_ALPHA = 0.25  # GGX α (roughness 0.5) from which VPLs light a glossy lobe and it takes no paths
 
 
@@ -157,6 +167,10 @@ def resolve(scene, settings):
             chosen["glossy_max_samples"] = s.glossy_max_samples
     if s.sight_samples is None:
         s = dataclasses.replace(s, sight_samples=SIGHT_PER_PATH * s.glossy_samples)
+    if s.path_sharp_alpha is None:  # a line set by hand holds at every vertex
+        s = dataclasses.replace(s, path_sharp_alpha=PATH_SHARP_ALPHA if s.sharp_alpha is None else s.sharp_alpha)
+        if s.glossy_bounces > 0:
+            chosen["path_sharp_alpha"] = s.path_sharp_alpha
     if s.sharp_alpha is None:
         s = dataclasses.replace(s, sharp_alpha=SHARP_ALPHA)
     if s.rough_alpha is None:

@@ -45,9 +45,12 @@ class ShadingPoints:
     # (K,) int64 the motion instant each point lives at, where one batch mixes instants (the
     # gather points of multidimensional lightcuts); None: the context's tracer's
     instant: np.ndarray | None = None
+    # (K,) float32 the GGX α below which each point's lobe is sharp, where a batch mixes the camera's
+    # line and the paths' (glossy.reflect); None: the material table's `sharp_alpha`
+    sharp_line: np.ndarray | None = None
 
     FIELDS = ("P", "Ng", "N", "wo", "material", "pixel", "weight", "lift", "lift_back", "cutoff", "scale",
-              "prim", "bary", "Ns", "instant")
+              "prim", "bary", "Ns", "instant", "sharp_line")
 
     def __len__(self) -> int:
         return len(self.P)

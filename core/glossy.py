@@ -36,7 +36,9 @@ Light reaches a glossy lobe two ways, and each is counted once:
   radius 0, a sun of angle 0, Glossy visibility off), which reach the lobe by brute force
   (`unseen_specular`; each is one light — with more than UNSEEN_MAX of them, as under a world
   hidden from glossy rays, the render has no sharp lobes). At the last depth a sharp lobe is a
-  glossy lobe.
+  glossy lobe. Past the camera's vertex the line is `path_sharp_alpha` (automatic: every lobe,
+  auto.py): there a vertex's light is averaged over its pixel's paths, and rays are cheaper than
+  a cut; a point the camera sees through mirrors only keeps the camera's line (`sharp_line`).
 - **sight rays**: what a glossy camera point sees directly through mirrors and sharp lobes (a
   polished floor seeing a light's shape in a mirror, a sharp lobe seeing an area light) is
   the noisiest part of its paths and the cheapest: rays, no cut. `sight` estimates it with its
@@ -197,12 +199,14 @@ def _seen(ctx, o, d, hit, dist, prim, bary):
 @contextmanager
 def sharpening(ctx, depth: int):
     """Shade the vertices of path depth `depth` with sharp lobes where their paths go on (depth ≤
-    glossy bounces): there a lobe narrower than `sharp_alpha` takes the lights that rays can see
-    from its paths instead (see the module's note); at the last depth every lobe takes them all."""
+    glossy bounces): there a lobe narrower than `sharp_alpha` (at the camera's vertex) or
+    `path_sharp_alpha` (deeper) takes the lights that rays can see from its paths instead (see the
+    module's note); at the last depth every lobe takes them all."""
     table = ctx.materials
     before = table.sharp_alpha, table.rough_alpha
     s = ctx.settings
-    table.sharp_alpha = (s.sharp_alpha or 0.0) if depth <= s.glossy_bounces else 0.0
+    line = s.sharp_alpha if depth <= 1 or s.path_sharp_alpha is None else s.path_sharp_alpha
+    table.sharp_alpha = (line or 0.0) if depth <= s.glossy_bounces else 0.0
     # without glossy bounces no lobe takes indirect light (Cycles' Glossy 0): none is rough
     table.rough_alpha = s.rough_alpha if s.glossy_bounces and s.rough_alpha else np.inf
     try:
@@ -212,6 +216,7 @@ def sharpening(ctx, depth: int):
 
 
 UNSEEN_MAX = 1024  # more lights that no ray sees (a world hidden from glossy rays): no sharp lobes
+UNSEEN_PATH_MAX = 16  # more than these: path vertices keep the camera's line (each would sum them all)
 UNSEEN_PAIRS = 1 << 18  # (sharp point, unseen light) pairs evaluated together
 
 
@@ -469,6 +474,10 @@ def reflect(pts, pm, ctx, integrate, depth: int = 1, path=None, quiet=None, ligh
         ys.pixel, at = pts.pixel[owner[ys.pixel]], ys.pixel  # pixel of the tile; path of this level
         if light is not None:
             ys.scale = light[owner[at]] / np.maximum(thr[at] @ LUMA, 1e-30)
+        if depth + 1 <= s.glossy_bounces and s.path_sharp_alpha != s.sharp_alpha and np.any(primary_child[at]):
+            # what the camera sees through mirrors is sampled as its own points are: its line too
+            ys.sharp_line = np.where(primary_child[at], s.sharp_alpha or 0.0,
+                                     s.path_sharp_alpha or 0.0).astype(np.float32)
         with sharpening(ctx, depth + 1):
             pm_y = ctx.materials.shade(ys)
             c, cs, e = np.zeros((len(ys), 3)), np.zeros(len(ys)), np.zeros(len(ys))

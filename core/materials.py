@@ -322,13 +322,15 @@ class MaterialTable:
 
     def shade(self, pts) -> "PointMaterial":
         """The model at shading points `pts` (camera.ShadingPoints), textures read there."""
-        return self.shading(pts.material, pts.N, pts.wo, pts.Ng, pts.prim, pts.bary)
+        return self.shading(pts.material, pts.N, pts.wo, pts.Ng, pts.prim, pts.bary, pts.sharp_line)
 
     def shading(self, mat_idx: np.ndarray, N: np.ndarray, wo: np.ndarray, Ng: np.ndarray | None = None,
-                prim: np.ndarray | None = None, bary: np.ndarray | None = None) -> "PointMaterial":
+                prim: np.ndarray | None = None, bary: np.ndarray | None = None,
+                sharp_line: np.ndarray | None = None) -> "PointMaterial":
         """The model at K shading points: shading normals N, view directions wo and geometric
         normals Ng (facing the viewer; None: N is the geometric normal), on triangles prim at
-        barycentrics bary (K, 2) where textures are read (None: the materials' own values)."""
+        barycentrics bary (K, 2) where textures are read (None: the materials' own values);
+        sharp_line (K,) each point's sharp line (None: `sharp_alpha`)."""
         i = mat_idx
         K = len(i)
         f = np.float32
@@ -345,7 +347,7 @@ class MaterialTable:
             metal_f0, metal_b, fss_m = self.metal_f0[i], self.metal_b[i], self.fss_m[i]
             E_avg = self.E_avg[i] if np.any(layered) else None
         glossy = glossy & (cos_o > 0)
-        sharp = glossy & (alpha < self.sharp_alpha)
+        sharp = glossy & (alpha < (self.sharp_alpha if sharp_line is None else sharp_line))
         glossy &= ~sharp
         w_m = np.zeros((K, 3), f)
         w_d = np.zeros((K, 3), f)

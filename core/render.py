@@ -52,6 +52,7 @@ class Settings:
     glossy_max_samples: int | None = None  # paths per glossy camera point where they are noisy (adaptive.py)
     sight_samples: int | None = None  # rays per glossy camera point for light seen along its lobe
     sharp_alpha: float | None = None  # GGX α below which a lobe sees lights along its paths (glossy.py)
+    path_sharp_alpha: float | None = None  # the same line at a path's later vertices (glossy.py)
     rough_alpha: float | None = None  # GGX α from which VPLs light a lobe and it takes no paths (glossy.py)
     indirect_fraction: float | None = None  # share of the light budget spent on indirect VPLs
     clamp: float | None = None  # VPL clamp: the most cos φ/d² (1/m²) a VPL may give, 0 = off
@@ -145,9 +146,13 @@ def make_lights(scene, settings, tracer, table, chosen=None):
     budget = settings.lights
     n_ind = int(round(budget * settings.indirect_fraction)) if settings.bounces > 0 else 0
     direct = build_light_set(scene, max(1, budget - n_ind), settings.seed)
-    if settings.sharp_alpha and glossy.count_unseen(direct) > glossy.UNSEEN_MAX:
-        settings = replace(settings, sharp_alpha=0.0)  # brute force over them would cost more
-        chosen["sharp_alpha"] = 0.0
+    unseen = glossy.count_unseen(direct) if settings.glossy_bounces else 0
+    if settings.sharp_alpha and unseen > glossy.UNSEEN_MAX:
+        settings = replace(settings, sharp_alpha=0.0, path_sharp_alpha=0.0)  # brute force would cost more
+        chosen["sharp_alpha"] = chosen["path_sharp_alpha"] = 0.0
+    elif (settings.path_sharp_alpha or 0) > (settings.sharp_alpha or 0) and unseen > glossy.UNSEEN_PATH_MAX:
+        settings = replace(settings, path_sharp_alpha=settings.sharp_alpha)  # every path vertex: too many
+        chosen["path_sharp_alpha"] = settings.sharp_alpha
     if n_ind and "indirect_fraction" in chosen and len(direct) < budget - n_ind:
         n_ind = budget - len(direct)
     vpls = LightSet()

@@ -355,3 +355,48 @@ def test_rough_dielectric_lobes_take_vpl_light_instead_of_paths():
     cuts = ml.render(scene, ml.Settings(**{**base.__dict__, "method": "lightcuts"}))
     assert np.all(np.isfinite(cuts.rgb))
     assert abs(cuts.rgb.mean(-1)[floor].mean() / y_line[floor].mean() - 1) < 0.02
+
+
+def _floor_before_a_metal_wall():
+    """`_floor_before_a_mirror` with the mirror roughened to a copper wall (roughness 0.3): the
+    floor's eye paths meet the wall at depth 2, whose lobe sees the area light."""
+    scene = _floor_before_a_mirror()
+    scene.materials = ml.Materials.make([{"base_color": (0.1,) * 3, "specular": 0.5, "roughness": 0.3},
+                                         {"base_color": (0.9, 0.6, 0.3), "metallic": 1.0, "roughness": 0.3}])
+    return scene
+
+
+def test_path_vertices_take_the_light_they_see_along_their_paths():
+    """At a path's later vertices every lobe is sharp by default (auto.PATH_SHARP_ALPHA): the
+    copper wall the floor's paths meet takes the area light from its sight rays and paths, not
+    from the light's samples. The same light either way: the means over the image agree (measured
+    0.1788 / 0.1780 over two seeds each, brute force over 256 lights, asserted 2%), and the noise
+    between two seeds falls from 0.81 to 0.15 (a lobe of roughness 0.3 covers a few of the
+    light's samples; asserted below 0.4×)."""
+    scene = _floor_before_a_metal_wall()
+    base = dict(method="brute", lights=256, glossy_bounces=2, threads=2)
+    nee = [ml.render(scene, ml.Settings(path_sharp_alpha=auto.SHARP_ALPHA, seed=k, **base)).rgb.mean(-1)
+           for k in (0, 1)]
+    rays = [ml.render(scene, ml.Settings(seed=k, **base)) for k in (0, 1)]
+    assert rays[0].stats["automatic"]["path_sharp_alpha"] == auto.PATH_SHARP_ALPHA
+    rays = [f.rgb.mean(-1) for f in rays]
+    assert abs(np.mean(rays) / np.mean(nee) - 1) < 0.02
+    noise = lambda a, b: np.sqrt(np.mean((a - b) ** 2)) / a.mean()  # noqa: E731
+    assert noise(*rays) < 0.4 * noise(*nee)
+
+
+def test_a_sharp_line_set_by_hand_holds_at_every_vertex():
+    """Sharp Alpha set by hand is the line along the whole path, and more than UNSEEN_PATH_MAX
+    lights that no ray can see (points of radius 0) keep the camera's line at path vertices too:
+    each sharp vertex would sum them all by brute force."""
+    scene = _floor_before_a_metal_wall()
+    base = dict(method="brute", lights=64, glossy_bounces=2, glossy_samples=1, threads=1)
+    f = ml.render(scene, ml.Settings(sharp_alpha=0.0, **base))
+    assert f.stats["settings"]["path_sharp_alpha"] == 0.0
+    scene.points = [ml.PointLight(np.array([x, -1.0, 3.0]), np.array([5.0] * 3))
+                    for x in np.linspace(-2, 2, glossy.UNSEEN_PATH_MAX + 1)]
+    f = ml.render(scene, ml.Settings(**base))
+    assert f.stats["settings"]["path_sharp_alpha"] == auto.SHARP_ALPHA
+    assert f.stats["automatic"]["path_sharp_alpha"] == auto.SHARP_ALPHA
+    scene.points = scene.points[:glossy.UNSEEN_PATH_MAX]
+    assert ml.render(scene, ml.Settings(**base)).stats["settings"]["path_sharp_alpha"] == auto.PATH_SHARP_ALPHA
