@@ -68,7 +68,7 @@ summary line and the Render Properties panel.
   light's samples through a narrow lobe is noisy and large). The core on the bundled scenes'
   exports, lightcuts at the defaults, side by side against the camera's line everywhere:
   reflections 7.80% → 4.82% relative RMSE, 22.7 → 21.6 s; glossy 4.41% → 3.28%, 35.4 → 39.5 s
-  (error² × time 1.7× better); at 0.1 (roughness 0.32) glossy 3.96% in 36.2 s. A line set by hand
+  (error² × time 2.8× and 1.6× better); at 0.1 (roughness 0.32) glossy 3.96% in 36.2 s. A line set by hand
   (Sharp Alpha) holds at every vertex; with more than glossy.UNSEEN_PATH_MAX lights no ray can
   see, the camera's line (each sharp vertex sums those by brute force).
 - **compensation**: rays that give back what the clamp removed, only where the clamped region is
