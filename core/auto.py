@@ -169,8 +169,6 @@ def resolve(scene, settings):
         s = dataclasses.replace(s, sight_samples=SIGHT_PER_PATH * s.glossy_samples)
     if s.path_sharp_alpha is None:  # a line set by hand holds at every vertex
         s = dataclasses.replace(s, path_sharp_alpha=PATH_SHARP_ALPHA if s.sharp_alpha is None else s.sharp_alpha)
-        if s.glossy_bounces > 0:
-            chosen["path_sharp_alpha"] = s.path_sharp_alpha
     if s.sharp_alpha is None:
         s = dataclasses.replace(s, sharp_alpha=SHARP_ALPHA)
     if s.rough_alpha is None:

@@ -378,7 +378,7 @@ def test_path_vertices_take_the_light_they_see_along_their_paths():
     nee = [ml.render(scene, ml.Settings(path_sharp_alpha=auto.SHARP_ALPHA, seed=k, **base)).rgb.mean(-1)
            for k in (0, 1)]
     rays = [ml.render(scene, ml.Settings(seed=k, **base)) for k in (0, 1)]
-    assert rays[0].stats["automatic"]["path_sharp_alpha"] == auto.PATH_SHARP_ALPHA
+    assert rays[0].stats["settings"]["path_sharp_alpha"] == auto.PATH_SHARP_ALPHA
     rays = [f.rgb.mean(-1) for f in rays]
     assert abs(np.mean(rays) / np.mean(nee) - 1) < 0.02
     noise = lambda a, b: np.sqrt(np.mean((a - b) ** 2)) / a.mean()  # noqa: E731
