@@ -34,6 +34,15 @@ THRESHOLDS = (0.005, 0.01, 0.02, 0.05, 0.1)
 COLUMNS = (100, 300, 900, 3000)
 
 
+def write_csv(rows, path):
+    """Rows (dicts with the same keys) as a CSV file, a header from the first."""
+    import csv
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+
+
 def rel_rmse(x, ref, noise=0.0):
     return float(np.sqrt(max(np.mean((x - ref) ** 2) - noise, 0.0)) / ref.mean())
 

@@ -14,7 +14,6 @@ round gave more paths and sight rays.
 from __future__ import annotations
 
 import argparse
-import csv
 import os
 import sys
 import time
@@ -24,7 +23,7 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 sys.path.insert(0, os.path.join(ROOT, "blend_scenes"))
-from chart import GREY, rel_rmse  # noqa: E402
+from chart import GREY, rel_rmse, write_csv  # noqa: E402
 from settings_chart import RESET, flip_error, load_reference, splotches  # noqa: E402
 
 
@@ -64,10 +63,7 @@ def run(name, counts, method):
 
 def write(rows, name="glossy_paths"):
     out = os.path.join(HERE, "results", name)
-    with open(out + ".csv", "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
+    write_csv(rows, out + ".csv")
     md = ["Lightcuts at the defaults; glossy samples 0 = glossy bounces 0 (no eye paths). One run, this "
           "machine (2 cores).", "",
           "| scene | glossy samples | s | shadow rays | mean cut | rel. RMSE | HDR-FLIP | splotch px "

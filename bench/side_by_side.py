@@ -15,7 +15,6 @@ and the image's mean over the reference's. Writes bench/results/OUT.csv and .md.
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import os
 import pickle
@@ -25,6 +24,8 @@ import tempfile
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
+sys.path.insert(0, HERE)
+from chart import write_csv  # noqa: E402
 
 RENDER = r"""
 import json, pickle, sys, time, dataclasses
@@ -87,10 +88,7 @@ def core_of(rev: str | None, into: str) -> str:
 
 def write(rows, name):
     out = os.path.join(HERE, "results", name)
-    with open(out + ".csv", "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
+    write_csv(rows, out + ".csv")
     md = ["Two cores on the same exports at the defaults, render after render, each in its own process; "
           "this machine (2 cores).", "",
           "| scene | core | seed | method | s | mean cut | rel. RMSE | HDR-FLIP | splotch px | mean / ref |",
@@ -112,7 +110,6 @@ def main(argv=None):
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default="side_by_side", help="results file name in bench/results (no suffix)")
     a = p.parse_args(argv)
-    sys.path[:0] = [HERE, os.path.join(ROOT, "blend_scenes")]
     import manylights_addon
     manylights_addon.register()
     rows = []
