@@ -80,7 +80,8 @@ def core_of(rev: str | None, into: str) -> str:
     if rev is None:
         os.symlink(os.path.join(ROOT, "core"), os.path.join(into, "manylights"))
     else:
-        archive = subprocess.run(["git", "-C", ROOT, "archive", rev, "core"], check=True, capture_output=True).stdout
+        archive = subprocess.run(["git", "-C", ROOT, "archive", rev, "core"], check=True,
+                                 capture_output=True).stdout
         subprocess.run(["tar", "-x", "-C", into], input=archive, check=True)
         os.rename(os.path.join(into, "core"), os.path.join(into, "manylights"))
     return into
@@ -93,8 +94,9 @@ def write(rows, name):
           "this machine (2 cores).", "",
           "| scene | core | seed | method | s | mean cut | rel. RMSE | HDR-FLIP | splotch px | mean / ref |",
           "|---|---|---|---|---|---|---|---|---|---|"]
-    md += [f"| {r['scene']} | {r['core']} | {r['seed']} | {r['method']} | {r['seconds']:.1f} | {r['mean_cut']} | "
-           f"{100 * r['rel_rmse']:.2f}% | {r['flip']:.4f} | {100 * r['splotches']:.3f}% | {r['mean']:.4f} |"
+    md += [f"| {r['scene']} | {r['core']} | {r['seed']} | {r['method']} | {r['seconds']:.1f} | "
+           f"{r['mean_cut']} | {100 * r['rel_rmse']:.2f}% | {r['flip']:.4f} | {100 * r['splotches']:.3f}% | "
+           f"{r['mean']:.4f} |"
            for r in rows]
     with open(out + ".md", "w") as fh:
         fh.write("\n".join(md) + "\n")
@@ -114,7 +116,7 @@ def main(argv=None):
     manylights_addon.register()
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        cores = {"old": core_of(a.old, os.path.join(tmp, "old")), "new": core_of(a.new, os.path.join(tmp, "new"))}
+        cores = {k: core_of(rev, os.path.join(tmp, k)) for k, rev in (("old", a.old), ("new", a.new))}
         labels = {"old": a.old, "new": a.new or "working tree"}
         for name in a.scenes.split(","):
             path = os.path.join(tmp, f"{name}.pkl")

@@ -168,7 +168,8 @@ def resolve(scene, settings):
     if s.sight_samples is None:
         s = dataclasses.replace(s, sight_samples=SIGHT_PER_PATH * s.glossy_samples)
     if s.path_sharp_alpha is None:  # a line set by hand holds at every vertex
-        s = dataclasses.replace(s, path_sharp_alpha=PATH_SHARP_ALPHA if s.sharp_alpha is None else s.sharp_alpha)
+        line = PATH_SHARP_ALPHA if s.sharp_alpha is None else s.sharp_alpha
+        s = dataclasses.replace(s, path_sharp_alpha=line)
     if s.sharp_alpha is None:
         s = dataclasses.replace(s, sharp_alpha=SHARP_ALPHA)
     if s.rough_alpha is None:

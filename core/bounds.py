@@ -91,7 +91,8 @@ def receiver_rows(x, n, r, pm) -> np.ndarray:
     """`point_rows` of shading points x (normals n, mirror directions r) with materials pm
     (materials.PointMaterial)."""
     metal, dielectric = pm.lobe_bound_terms()
-    return point_rows(x, n, r, pm.kd * np.float32(1 / np.pi), pm.alpha, metal, pm.n_spec, pm.rough, dielectric)
+    return point_rows(x, n, r, pm.kd * np.float32(1 / np.pi), pm.alpha, metal, pm.n_spec, pm.rough,
+                      dielectric)
 
 
 def receiver_columns(table: np.ndarray, cols: np.ndarray, glossy: bool) -> np.ndarray:

@@ -474,7 +474,8 @@ def reflect(pts, pm, ctx, integrate, depth: int = 1, path=None, quiet=None, ligh
         ys.pixel, at = pts.pixel[owner[ys.pixel]], ys.pixel  # pixel of the tile; path of this level
         if light is not None:
             ys.scale = light[owner[at]] / np.maximum(thr[at] @ LUMA, 1e-30)
-        if depth + 1 <= s.glossy_bounces and s.path_sharp_alpha != s.sharp_alpha and np.any(primary_child[at]):
+        mixed = s.path_sharp_alpha != s.sharp_alpha and np.any(primary_child[at])
+        if depth + 1 <= s.glossy_bounces and mixed:
             # what the camera sees through mirrors is sampled as its own points are: its line too
             ys.sharp_line = np.where(primary_child[at], s.sharp_alpha or 0.0,
                                      s.path_sharp_alpha or 0.0).astype(np.float32)

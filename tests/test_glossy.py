@@ -399,4 +399,5 @@ def test_a_sharp_line_set_by_hand_holds_at_every_vertex():
     assert f.stats["settings"]["path_sharp_alpha"] == auto.SHARP_ALPHA
     assert f.stats["automatic"]["path_sharp_alpha"] == auto.SHARP_ALPHA
     scene.points = scene.points[:glossy.UNSEEN_PATH_MAX]
-    assert ml.render(scene, ml.Settings(**base)).stats["settings"]["path_sharp_alpha"] == auto.PATH_SHARP_ALPHA
+    f = ml.render(scene, ml.Settings(**base))
+    assert f.stats["settings"]["path_sharp_alpha"] == auto.PATH_SHARP_ALPHA
