@@ -204,7 +204,6 @@ def bound_rows(kind: str, X: np.ndarray, Cn: np.ndarray, glossy: bool, spots: bo
         cos_n = _cos_capped(np.maximum(_acos_of(nrm, axis, one) - beta - widen, 0))
         if glossy:
             ang_r, spread_r = _acos_of(refl, axis, one), beta
-        if glossy:
             cos_g = _cos_capped(np.maximum(_acos_of(X[NR], axis, one) - beta, 0))
         G = one
     else:

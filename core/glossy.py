@@ -474,11 +474,10 @@ def reflect(pts, pm, ctx, integrate, depth: int = 1, path=None, quiet=None, ligh
         ys.pixel, at = pts.pixel[owner[ys.pixel]], ys.pixel  # pixel of the tile; path of this level
         if light is not None:
             ys.scale = light[owner[at]] / np.maximum(thr[at] @ LUMA, 1e-30)
-        mixed = s.path_sharp_alpha != s.sharp_alpha and np.any(primary_child[at])
-        if depth + 1 <= s.glossy_bounces and mixed:
+        pc = primary_child[at]
+        if depth + 1 <= s.glossy_bounces and s.path_sharp_alpha != s.sharp_alpha and np.any(pc):
             # what the camera sees through mirrors is sampled as its own points are: its line too
-            ys.sharp_line = np.where(primary_child[at], s.sharp_alpha or 0.0,
-                                     s.path_sharp_alpha or 0.0).astype(np.float32)
+            ys.sharp_line = np.where(pc, s.sharp_alpha or 0.0, s.path_sharp_alpha or 0.0).astype(np.float32)
         with sharpening(ctx, depth + 1):
             pm_y = ctx.materials.shade(ys)
             c, cs, e = np.zeros((len(ys), 3)), np.zeros(len(ys)), np.zeros(len(ys))
@@ -487,7 +486,6 @@ def reflect(pts, pm, ctx, integrate, depth: int = 1, path=None, quiet=None, ligh
             r = 0
             if len(lit):
                 c[lit], cs[lit], e[lit], r = integrate(ys.take(lit), ctx, f"glossy/{ctx.sample}/{depth}")
-        pc = primary_child[at]
         child_m = child_more = None
         if moments is not None and np.any(pc):
             child_m = {k: np.zeros((len(ys),) + v.shape[1:]) for k, v in moments.items()}
