@@ -18,11 +18,18 @@ A pixel is judged by its neighbours' noise — variance and luminance² summed o
 highlight in a mirror) a pixel's own eight would decide on whether they caught one, and taking
 more only where they did would dilute exactly those and pull the highlight's mean down. With
 itself left out the decision is independent of the pixel's own samples, and its estimate is
-unbiased. The plan is made on the whole frame after the first round, so it does not depend on
-tiles; a render border is widened by RADIUS for the first round, so that its pixels decide as in
-the full frame. What a mirror shows is sampled as the camera's own points are (glossy.py), so
-it is judged and given more as they are, at the mirror's pixel. Not yet for mdlc, whose gather
-points share one cut per pixel.
+unbiased. The neighbourhood's noise is judged twice: against its own luminance (relative
+standard error, above) and against the light level around it — its mean standard error over
+the mean luminance of the wider (2 LEVEL_RADIUS + 1)² box — and takes more where either asks.
+The second is what the image's error counts at a highlight a few pixels wide: on the
+reflections scene an area light seen in the gold sphere is 5 pixels at luminance ~90 among
+pixels at ~1, its rim's sight rays have a standard error of 4 (4% of the highlight, so the
+relative test left it) and one such pixel held 11% of the frame's squared error. The plan is
+made on the whole frame after the first round, so it does not depend on tiles; a render border
+is widened by LEVEL_RADIUS for the first round, so that its pixels decide as in the full frame.
+What a mirror shows is sampled as the camera's own points are (glossy.py), so it is judged and
+given more as they are, at the mirror's pixel. Not yet for mdlc, whose gather points share one
+cut per pixel.
 """
 from __future__ import annotations
 
@@ -39,6 +46,16 @@ RADIUS = 3  # the neighbourhood's half-width in pixels
 # where very noisy.
 PATH_NOISE = 0.5
 SIGHT_NOISE = 0.02
+# the light level's box half-width (px), and the standard errors against it that take more.
+# Measured with the core on the bundled exports at the defaults (one run; relative RMSE from
+# converged Cycles at seeds 0 / 1 / 2): reflections without the level test 4.82 / 5.23 / 5.51%,
+# with sight rays' at 0.1 4.65 / 4.79 / 4.62% (90–200 more pixels, time within the machine's
+# noise); 0.05 gave 4.78% at seed 1; glossy 3.28 → 3.29%. No path took more at 0.5 or 0.2. The
+# box: half-widths 4 / 8 / 16 / 32 gave 5.23 / 4.73 / 4.79 / 4.78% at seed 1, 5.51 / 5.18 / 4.62 /
+# 4.62% at seed 2 (a border's first round is widened by it).
+LEVEL_RADIUS = 16
+PATH_LEVEL_NOISE = 0.5
+SIGHT_LEVEL_NOISE = 0.1
 MAX_FACTOR = 8  # automatic glossy_max_samples: this many times the automatic glossy_samples
 
 
@@ -69,16 +86,26 @@ def box_sum(a: np.ndarray, r: int) -> np.ndarray:
     return c[y1][:, x1] - c[y0][:, x1] - c[y1][:, x0] + c[y0][:, x0]
 
 
-def plan(luminance: np.ndarray, variance: np.ndarray, most: int, noise: float,
-         radius: int = RADIUS) -> np.ndarray:
+def plan(luminance: np.ndarray, variance: np.ndarray, most: int, noise: float, level_noise: float,
+         radius: int | None = None, level_radius: int | None = None) -> np.ndarray:
     """How many times the first round's samples each pixel takes in all, (H, W) int, a power of
     two up to `most`: enough that the neighbourhood's relative standard error, √(Σ var / Σ lum²)
-    over the box, falls to `noise` (with f times the samples the variance of the mean is var / f);
-    1 where the first round does."""
-    lum2 = np.maximum(luminance, 0.0) ** 2
-    v, lum2 = box_sum(variance, radius) - variance, box_sum(lum2, radius) - lum2  # the pixel left out
+    over the box, falls to `noise`, and its mean standard error, √(Σ var / count), to
+    `level_noise` times the light level around it — the mean luminance over the wider
+    (2 level_radius + 1)² box (with f times the samples the variance of the mean is var / f);
+    1 where the first round does. Every sum leaves the pixel itself out. The radii default to
+    RADIUS and LEVEL_RADIUS."""
+    radius = RADIUS if radius is None else radius
+    level_radius = LEVEL_RADIUS if level_radius is None else level_radius
+    lum = np.maximum(luminance, 0.0)
+    lum2, ones = lum * lum, np.ones(lum.shape)
+    v, lum2 = box_sum(variance, radius) - variance, box_sum(lum2, radius) - lum2
+    count = box_sum(ones, radius) - 1
+    level = (box_sum(lum, level_radius) - lum) / np.maximum(box_sum(ones, level_radius) - 1, 1)
     with np.errstate(divide="ignore", invalid="ignore"):
         need = np.where(lum2 > 0, v / (noise * noise * lum2), 0.0)
+        need_level = np.where((level > 0) & (count > 0), v / (level_noise * level) ** 2 / count, 0.0)
+    need = np.maximum(need, need_level)
     f = np.ones(need.shape, np.int64)
     while True:  # a loop over doublings (at most log2(most)), vectorised over pixels
         up = (need > f) & (2 * f <= most)
@@ -87,8 +114,9 @@ def plan(luminance: np.ndarray, variance: np.ndarray, most: int, noise: float,
         f[up] *= 2
 
 
-def widened(border, width: int, height: int, radius: int = RADIUS):
-    """The first round's region for a render border: widened by `radius`, within the frame."""
+def widened(border, width: int, height: int):
+    """The first round's region for a render border: widened by the level's box, within the frame."""
+    radius = max(RADIUS, LEVEL_RADIUS)
     x0, y0, x1, y1 = border
     return max(0, x0 - radius), max(0, y0 - radius), min(width, x1 + radius), min(height, y1 + radius)
 

@@ -13,6 +13,8 @@ from manylights.camera import eye_rays
 sys.path.insert(0, os.path.dirname(__file__))
 from test_glossy import _floor_before_a_mirror  # noqa: E402
 
+OFF = np.inf  # a level noise that never asks for more: the relative criterion alone
+
 
 def test_variance_of_the_mean_from_the_sums():
     rng = np.random.default_rng(1)
@@ -37,12 +39,12 @@ def test_the_plan_doubles_until_the_neighbourhood_is_quiet_enough():
     is always a power of two."""
     lum = np.full((10, 10), 2.0)
     var = np.full((10, 10), 0.009 * 4.0)
-    assert np.all(adaptive.plan(lum, var, 8, 0.05) == 4)
-    assert np.all(adaptive.plan(lum, var, 64, 0.02) == 32)
-    assert np.all(adaptive.plan(lum, var, 8, 0.02) == 8)
-    assert np.all(adaptive.plan(lum, var * 0, 8, 0.02) == 1)
-    assert np.all(adaptive.plan(lum * 0, var, 8, 0.02) == 1)  # a black neighbourhood: nothing to gain
-    f = adaptive.plan(lum, np.random.default_rng(3).random((10, 10)), 64, 0.05)
+    assert np.all(adaptive.plan(lum, var, 8, 0.05, OFF) == 4)
+    assert np.all(adaptive.plan(lum, var, 64, 0.02, OFF) == 32)
+    assert np.all(adaptive.plan(lum, var, 8, 0.02, OFF) == 8)
+    assert np.all(adaptive.plan(lum, var * 0, 8, 0.02, 0.1) == 1)
+    assert np.all(adaptive.plan(lum * 0, var, 8, 0.02, 0.1) == 1)  # a black neighbourhood: nothing to gain
+    f = adaptive.plan(lum, np.random.default_rng(3).random((10, 10)), 64, 0.05, 0.1)
     assert np.all((f & (f - 1)) == 0) and f.min() >= 1 and f.max() <= 64
 
 
@@ -53,7 +55,7 @@ def test_a_pixel_is_judged_by_its_neighbours_noise_not_its_own():
     lum = np.ones((15, 15))
     var = np.zeros((15, 15))
     var[7, 7] = 48 * 0.2 ** 2  # the others' mean relative variance: 0.2² (20%)
-    f = adaptive.plan(lum, var, 64, 0.05)
+    f = adaptive.plan(lum, var, 64, 0.05, 0.1)
     box = np.zeros((15, 15), bool)
     box[4:11, 4:11] = True
     assert f[7, 7] == 1 and np.all(f[box & (f != 1)] == 16) and np.count_nonzero(f == 16) == 48
@@ -76,6 +78,26 @@ def _noise(a, b, px):
 def _mean(renders, ref, px):
     """The renders' mean over the pixels px, over the reference's."""
     return np.mean([_floor(f, px).mean() for f in renders]) / _floor(ref, px).mean()
+
+
+def test_a_small_highlight_is_judged_against_the_light_around_it_too():
+    """A highlight a few pixels wide on a dim surface (an area light seen in the reflections
+    scene's gold sphere: 5 pixels at luminance ~90 among pixels at ~1): its edge pixels' noise
+    (standard error 1.4) is small beside the highlight's own luminance, so the relative criterion
+    leaves them, but 80% of the light level around it (the mean over the wider box), which is what
+    the image's error counts. The same noise on a surface as bright as its surroundings takes
+    nothing more: it is the highlight's contrast that asks."""
+    lum = np.ones((41, 41))
+    lum[19:22, 19:22] = 90.0
+    var = np.zeros((41, 41))
+    var[18:23, 18:23] = 2.0
+    var[19:22, 19:22] = 0.0  # the highlight's inside is quiet, its rim noisy
+    rim = (slice(18, 23), slice(18, 23))
+    assert np.all(adaptive.plan(lum, var, 8, 0.05, OFF)[rim] == 1)
+    f = adaptive.plan(lum, var, 8, 0.05, 0.1)
+    assert np.all(f[rim] == 8) and f[0, 0] == 1
+    bright = np.full((41, 41), 90.0)
+    assert np.all(adaptive.plan(bright, np.full((41, 41), 2.0), 8, 0.05, 0.1) == 1)
 
 
 def test_a_second_round_takes_the_noise_out_of_a_highlight_seen_in_a_mirror():
