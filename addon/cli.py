@@ -282,7 +282,8 @@ def run(args) -> int:
     chosen = st.get("automatic") or {}
     auto = ("; automatic: " + ", ".join(f"{k} {v}" for k, v in chosen.items())) if chosen else ""
     print(f"manylights: {os.path.basename(path)} {st['width']}x{st['height']} {st['method']}: "
-          f"{st['lights']} lights, {st['shadow_rays'] / 1e6:.2f}M shadow rays, mean cut {st['mean_cut_size']:.0f}, "
+          f"{st['lights']} lights, {st['shadow_rays'] / 1e6:.2f}M shadow rays, "
+          f"mean cut {st['mean_cut_size']:.0f}, "
           f"{st['seconds']:.2f} s{auto} -> {out}")
     return 0
 

@@ -52,7 +52,8 @@ class ManyLightsRenderEngine(bpy.types.RenderEngine):
                 self.write_tile(frame, tile)
                 self.update_progress(fraction)
                 elapsed = time.perf_counter() - t0
-                self.update_stats("", f"Many Lights | {settings.method} | {100 * fraction:.0f}% | {elapsed:.1f} s")
+                self.update_stats("", f"Many Lights | {settings.method} | {100 * fraction:.0f}% | "
+                                      f"{elapsed:.1f} s")
                 if Hooks.progress is not None:
                     Hooks.progress(fraction)
 

@@ -90,7 +90,8 @@ def export_camera(scene, depsgraph, warn) -> Camera | None:
         kind = "BLACKMAN_HARRIS"
     return Camera(matrix=m, type=data.type, lens=data.lens, sensor_width=data.sensor_width,
                   sensor_height=data.sensor_height, sensor_fit=data.sensor_fit, ortho_scale=data.ortho_scale,
-                  shift_x=data.shift_x, shift_y=data.shift_y, clip_start=data.clip_start, clip_end=data.clip_end,
+                  shift_x=data.shift_x, shift_y=data.shift_y, clip_start=data.clip_start,
+                  clip_end=data.clip_end,
                   aperture_radius=radius, focus_distance=focus, pixel_filter=kind,
                   filter_width=max(width, 1e-3))
 
@@ -246,7 +247,8 @@ def _light_nodes_matter(tree) -> bool:
     for n in tree.nodes:
         if n.bl_idname == "ShaderNodeEmission":
             c, st = n.inputs["Color"], n.inputs["Strength"]
-            if c.is_linked or st.is_linked or abs(st.default_value - 1) > 1e-6 or min(c.default_value[:3]) < 1 - 1e-6:
+            if (c.is_linked or st.is_linked or abs(st.default_value - 1) > 1e-6
+                    or min(c.default_value[:3]) < 1 - 1e-6):
                 return True
     return False
 
@@ -274,7 +276,8 @@ def export_light(ob, matrix, scene_out, warn):
             light.spot_blend = float(data.spot_blend)
             s = np.linalg.norm(col, axis=0)
             if not np.allclose(s, s[0], rtol=1e-3):
-                warn(f"light '{name}': a non-uniformly scaled spot cone is not modelled; the cone stays round")
+                warn(f"light '{name}': a non-uniformly scaled spot cone is not modelled; "
+                     "the cone stays round")
         scene_out.points.append(light)
     elif data.type == "AREA":
         sx = float(data.size)
@@ -352,7 +355,8 @@ def _direct_world(tree):
         return np.zeros(3), None, None
     link = out_node.inputs["Surface"].links[0]
     node = link.from_node
-    if link.is_muted or node.mute or node.bl_idname != "ShaderNodeBackground" or node.inputs["Strength"].is_linked:
+    if (link.is_muted or node.mute or node.bl_idname != "ShaderNodeBackground"
+            or node.inputs["Strength"].is_linked):
         return None
     k = float(node.inputs["Strength"].default_value)
     col = node.inputs["Color"]
@@ -456,8 +460,9 @@ def export(depsgraph, engine=None) -> manylights.Scene:
     textures = TextureExport(warn)
     verts, norms, mats, terms, coords = [], [], [], [], []
     moving = []  # (first triangle before cleaning, count, key, matrix at the frame) per moving instance
-    out = manylights.Scene(np.zeros((0, 3, 3)), np.zeros((0, 3, 3)), np.zeros(0), manylights.Materials.make([]),
-                           camera, width, height, border=border(scene, width, height), frame=scene.frame_current)
+    out = manylights.Scene(np.zeros((0, 3, 3)), np.zeros((0, 3, 3)), np.zeros(0),
+                           manylights.Materials.make([]), camera, width, height,
+                           border=border(scene, width, height), frame=scene.frame_current)
 
     converted: dict = {}
 

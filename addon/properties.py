@@ -48,7 +48,8 @@ class ManyLightsSettings(bpy.types.PropertyGroup):
     light_budget: IntProperty(name="Light Budget", default=300_000, min=1, max=100_000_000,
                               description="Total number of point lights the scene's lights are turned into")
     bounces: IntProperty(name="Indirect Bounces", default=-1, min=-1, max=64,
-                         description="Diffuse bounces of indirect light; -1 uses the scene's Light Paths setting")
+                         description="Diffuse bounces of indirect light; -1 uses the scene's Light Paths "
+                                     "setting")
     glossy_bounces: IntProperty(name="Glossy Bounces", default=-1, min=-1, max=64,
                                 description="Glossy bounces of reflections; -1 uses the scene's Light Paths "
                                             "setting")
@@ -81,7 +82,8 @@ class ManyLightsSettings(bpy.types.PropertyGroup):
     compensation: IntProperty(name="Bias Compensation", default=0, min=0, max=64,
                               description="Rays per pixel that restore the energy clamping removes (0 = off)")
     rows: IntProperty(name="Rows", default=300, min=1, description="MRCS: sampled pixels (rows)")
-    columns: IntProperty(name="Columns", default=900, min=1, description="MRCS: rendered light clusters (columns)")
+    columns: IntProperty(name="Columns", default=900, min=1,
+                         description="MRCS: rendered light clusters (columns)")
     use_auto_samples: BoolProperty(name="Automatic Gather Samples", default=True,
                                    description="1 per pixel; 32 for Multidimensional Lightcuts")
     samples: IntProperty(name="Gather Samples", default=1, min=1, max=4096,

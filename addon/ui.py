@@ -12,7 +12,8 @@ ENGINE = "MANYLIGHTS"
 # Blender's own panels that make sense for this engine (output, dimensions, colour management,
 # light and camera data, material and world surfaces); we add our engine to them and take it away.
 _BORROWED_FROM = ("BLENDER_RENDER",)
-_BORROWED_NAMES = ("EEVEE_MATERIAL_PT_context_material", "EEVEE_MATERIAL_PT_surface", "EEVEE_WORLD_PT_surface",
+_BORROWED_NAMES = ("EEVEE_MATERIAL_PT_context_material", "EEVEE_MATERIAL_PT_surface",
+                   "EEVEE_WORLD_PT_surface",
                    "DATA_PT_EEVEE_light", "DATA_PT_spot")
 _borrowed = []
 

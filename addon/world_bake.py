@@ -64,7 +64,8 @@ def fingerprint(tree, _seen=None) -> str:
                 parts.append((prop.identifier, _value(val)))
             elif prop.type == "POINTER" and val is not None:
                 if prop.identifier == "image":
-                    parts.append(("image", val.name, val.filepath, val.packed_file is not None, tuple(val.size)))
+                    parts.append(("image", val.name, val.filepath, val.packed_file is not None,
+                                  tuple(val.size)))
                 elif prop.identifier == "node_tree" and val.name not in seen:
                     seen.add(val.name)
                     parts.append(("group", val.name, fingerprint(val, seen)))
@@ -133,7 +134,8 @@ def _run(world, width, samples, view):
         missing = (width and not os.path.exists(out)) or (view is not None and not os.path.exists(vout))
         if proc.returncode != 0 or missing:
             lines = [ln for ln in (proc.stderr + proc.stdout).splitlines() if ln.strip()]
-            raise BakeError("evaluating the world failed: " + (lines[-1] if lines else f"exit {proc.returncode}"))
+            raise BakeError("evaluating the world failed: "
+                            + (lines[-1] if lines else f"exit {proc.returncode}"))
         from manylights import exr
 
         def read(path):

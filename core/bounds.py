@@ -37,7 +37,8 @@ cover rounding.
 
 Layout: the kernel `bound_rows` works on rows (structure of arrays: one contiguous float32 row
 per component), which NumPy runs 1.5-2× faster than (n, 3) arrays with einsum; a node is stored
-as its box's centre and half-extent (see `node_rows` on their rounding), bounding-sphere radius and cone half-angle, precomputed once per tree
+as its box's centre and half-extent (see `node_rows` on their rounding), bounding-sphere radius
+and cone half-angle, precomputed once per tree
 (`node_rows`). `cluster_bound` is the same kernel behind an (n, 3) interface.
 """
 from __future__ import annotations

@@ -164,7 +164,8 @@ def integrate(points, ctx, square_weights=None):
     sq = np.zeros(K, np.float64)
     n_lights = len(ctx.lights)
     if K == 0 or n_lights == 0:
-        return rgb, np.full(K, n_lights, np.float32), sq if square_weights is not None else np.zeros(K, np.float32), 0
+        sq = sq if square_weights is not None else np.zeros(K, np.float32)
+        return rgb, np.full(K, n_lights, np.float32), sq, 0
     offset = {k: a for k, (a, _) in kind_offsets(ctx.lights).items()}
     pm_all = ctx.materials.shade(points)
     kb = max(1, PAIRS_PER_BLOCK // LIGHTS_PER_BLOCK)
@@ -181,7 +182,8 @@ def integrate(points, ctx, square_weights=None):
         for kind, sl in light_slices(ctx.lights, LIGHTS_PER_BLOCK):
             if ctx.cancelled():
                 raise Cancelled()
-            w = None if square_weights is None else square_weights[offset[kind] + sl.start:offset[kind] + sl.stop]
+            at = slice(offset[kind] + sl.start, offset[kind] + sl.stop)
+            w = None if square_weights is None else square_weights[at]
             c, r, s2 = shade_block(ctx, sub, pm, kind, sl, w)
             out += c
             rays += r

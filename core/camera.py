@@ -56,7 +56,8 @@ class ShadingPoints:
         return len(self.P)
 
     def take(self, idx) -> "ShadingPoints":
-        return ShadingPoints(*(None if getattr(self, f) is None else getattr(self, f)[idx] for f in self.FIELDS))
+        return ShadingPoints(*(None if getattr(self, f) is None else getattr(self, f)[idx]
+                               for f in self.FIELDS))
 
     @staticmethod
     def concat(parts: list) -> "ShadingPoints":

@@ -56,7 +56,8 @@ Cost: every path vertex is one more shading point for the method (a cut, a colum
 of brute force), so a glossy pixel costs about 1 + samples pixels — less with lightcuts, whose
 vertex cuts are judged by ε of the pixel's light over the path's throughput (`reflect`): a
 dielectric's paths carry a few % of what they meet, so their cuts can be coarse (glossy scene at
-the defaults: 137 s → 80 s, relative RMSE 6.14% both; reflections 59 s → 42 s, 33.8% both). Path sampling noise is not in
+the defaults: 137 s → 80 s, relative RMSE 6.14% both; reflections 59 s → 42 s, 33.8% both).
+Path sampling noise is not in
 the Error AOV: each vertex's own error (the lightcuts certificate of its cut, MRCS's estimate)
 is added, weighted by its throughput, to the pixel's.
 """

@@ -85,8 +85,8 @@ class Forest:
             # the bounds' inputs: float32 rows (NODE_ROWS, inner nodes), gathered per refinement;
             # leaves are exact (bound 0) and get no row
             inner = np.nonzero(t.left >= 0)[0]
-            rows.append(node_rows(t.lo, t.hi, t.axis, t.cos_cone, t.intensity, t.soft2, t.clamp, t.all_indirect,
-                                  idx=inner, reach=t.reach))
+            rows.append(node_rows(t.lo, t.hi, t.axis, t.cos_cone, t.intensity, t.soft2, t.clamp,
+                                  t.all_indirect, idx=inner, reach=t.reach))
             row = np.full(t.size, -1, np.int32)
             row[inner] = np.arange(n_rows, n_rows + len(inner), dtype=np.int32)
             parts["row"].append(row)
@@ -106,7 +106,8 @@ class Forest:
             self.normal = tables[0] if len(tables) == 1 else np.concatenate(tables)
         self.bound_table = (rows[0] if len(rows) == 1 else np.concatenate(rows, axis=1) if rows
                             else np.zeros((NODE_ROWS, 0), np.float32))
-        self.intensity32 = self.intensity.astype(np.float32)  # what a cluster's estimate scales (once, not per job)
+        # what a cluster's estimate scales (once, not per job)
+        self.intensity32 = self.intensity.astype(np.float32)
         self.kind = np.concatenate(kinds) if kinds else np.zeros(0, np.int8)
         self.leaf = self.left < 0 if offset else np.zeros(0, bool)
         self.size = offset
@@ -289,7 +290,8 @@ def cut_points(ctx, pts, forest, strict=False, tally=None):
         rays += r
         kest = new_mgv * intensity[knode]
         klum = kest.astype(np.float64) @ LUMA
-        total += np.bincount(kpt, weights=klum, minlength=K) - np.bincount(cpt, weights=lum[cand], minlength=K)
+        total += (np.bincount(kpt, weights=klum, minlength=K)
+                  - np.bincount(cpt, weights=lum[cand], minlength=K))
         size += np.bincount(cpt, minlength=K)
         n = int(np.count_nonzero(keep))
         pt, node, vis, est, lum, bound = (kept_and(x, keep, n, y) for x, y in (

@@ -48,7 +48,8 @@ class LightSet:
     ori_normal: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
     ori_I: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
     ori_clamp: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))  # max cos φ/d²; inf = none
-    ori_indirect: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))  # 1 for VPLs, 0 otherwise
+    # 1 for VPLs, 0 otherwise
+    ori_indirect: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))
     dir_dir: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))  # towards the light
     dir_E: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
     # 1 where no glossy ray can see the source — a point light of radius 0, a sun of angle 0, Glossy
@@ -78,7 +79,8 @@ class LightSet:
         for name in out.__dataclass_fields__:
             arrays = [getattr(p, name) for p in parts]
             # one part (one light source): its arrays as they are, not a copy
-            setattr(out, name, np.ascontiguousarray(arrays[0] if len(arrays) == 1 else np.concatenate(arrays), np.float32))
+            joined = arrays[0] if len(arrays) == 1 else np.concatenate(arrays)
+            setattr(out, name, np.ascontiguousarray(joined, np.float32))
         return out
 
 
@@ -287,7 +289,8 @@ def source_key(scene: Scene, kind: str, src) -> int:
         if src.spot_axis is not None:
             parts.append(np.asarray(src.spot_axis, np.float64))
     elif kind == "area":
-        parts = [np.asarray(x, np.float64) for x in (src.position, src.axis_u, src.axis_v, src.normal, src.power)]
+        parts = [np.asarray(x, np.float64)
+                 for x in (src.position, src.axis_u, src.axis_v, src.normal, src.power)]
         parts.append(np.frombuffer(src.shape.encode(), np.uint8))
     elif kind == "sun":
         parts = [np.asarray(src.direction, np.float64), np.asarray(src.strength, np.float64),
@@ -369,7 +372,8 @@ def incident_pairs(ls: LightSet, kind: str, idx: np.ndarray, P: np.ndarray, far:
     Returns wi (n, 3), dist (n,), G (n,)."""
     if kind == "directional":
         return ls.dir_dir[idx], np.full(len(idx), far, np.float32), np.ones(len(idx), np.float32)
-    return incident_at(ls, kind, idx, positions(ls, kind)[idx], ls.ori_normal[idx] if kind == "oriented" else None, P, far)
+    normal = ls.ori_normal[idx] if kind == "oriented" else None
+    return incident_at(ls, kind, idx, positions(ls, kind)[idx], normal, P, far)
 
 
 def incident_at(ls: LightSet, kind: str, idx: np.ndarray, pos: np.ndarray, normal: np.ndarray | None,

@@ -170,7 +170,8 @@ def _split_levels(key, pool=None):
 
 
 def build(kind: str, points: np.ndarray, intensity: np.ndarray, normals: np.ndarray | None = None,
-          soft2: np.ndarray | None = None, clamp: np.ndarray | None = None, indirect: np.ndarray | None = None,
+          soft2: np.ndarray | None = None, clamp: np.ndarray | None = None,
+          indirect: np.ndarray | None = None,
           gen: np.random.Generator | None = None, pool=None, spot_axis: np.ndarray | None = None,
           spot_cos: np.ndarray | None = None) -> LightTree | None:
     """Build the tree of n lights of one kind. `points` are positions (or unit directions for
@@ -304,8 +305,9 @@ def build(kind: str, points: np.ndarray, intensity: np.ndarray, normals: np.ndar
             half[nodes] = np.minimum(np.maximum(ang_a, ang_b), np.pi)
     cos_cone = np.cos(half) if cone else np.broadcast_to(1.0, (m,))
     return LightTree(kind=kind, lights=order, start=all_s, end=all_e, left=left, right=right, lo=lo, hi=hi,
-                     axis=axis, cos_cone=cos_cone, intensity=inten, luminance=lum, rep=rep, centre=cen, mean_normal=nmean, soft2=soft,
-                     clamp=clampn, all_indirect=allind, reach=reach, depth=len(level_nodes))
+                     axis=axis, cos_cone=cos_cone, intensity=inten, luminance=lum, rep=rep, centre=cen,
+                     mean_normal=nmean, soft2=soft, clamp=clampn, all_indirect=allind, reach=reach,
+                     depth=len(level_nodes))
 
 
 def build_all(lights, seed: int = 0, pool=None) -> dict[str, LightTree]:
@@ -318,9 +320,9 @@ def build_all(lights, seed: int = 0, pool=None) -> dict[str, LightTree]:
                             spot_cos=lights.omni_cos)
     if lights.count("oriented"):
         out["oriented"] = build("oriented", lights.ori_pos, lights.ori_I, normals=lights.ori_normal,
-                                clamp=lights.ori_clamp, indirect=lights.ori_indirect, gen=rng(seed, 0, "tree/oriented"),
-                                pool=pool)
+                                clamp=lights.ori_clamp, indirect=lights.ori_indirect,
+                                gen=rng(seed, 0, "tree/oriented"), pool=pool)
     if lights.count("directional"):
-        out["directional"] = build("directional", lights.dir_dir, lights.dir_E, gen=rng(seed, 0, "tree/directional"),
-                                   pool=pool)
+        out["directional"] = build("directional", lights.dir_dir, lights.dir_E,
+                                   gen=rng(seed, 0, "tree/directional"), pool=pool)
     return out

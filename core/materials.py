@@ -246,7 +246,8 @@ class MaterialTable:
         self.has_f0 = f0 > 0  # IOR 1 (or Specular IOR Level 0): no dielectric layer
         self.f0t = np.clip(f0[:, None] * tint, 0, 1).astype(f)  # the remapped Fresnel's start
         self.z = np.sqrt((self.eta - 1) / (self.eta + 1)).astype(f)  # the s table's IOR axis
-        s_ss = np.clip((fresnel_dielectric_fss(self.eta) - self.f0_real) / np.maximum(1 - self.f0_real, 1e-6), 0, 1)
+        s_ss = np.clip((fresnel_dielectric_fss(self.eta) - self.f0_real)
+                       / np.maximum(1 - self.f0_real, 1e-6), 0, 1)
         self.fss_d = (self.f0t + (1 - self.f0t) * s_ss[:, None]).astype(f)
         self.metal_f0, self.metal_b, self.fss_m = _metal_fresnel(base, tint)
         self.textures = list(getattr(materials, "textures", None) or [])
@@ -385,7 +386,8 @@ class PointMaterial:
     def __init__(self, kd, alpha, glossy, n_spec, cos_o, w_metal, w_dielectric, metal_f0, metal_b, f0t, eta,
                  f0_real, mirror=None, sharp=None, rough=None):
         self.kd, self.alpha, self.glossy, self.n_spec, self.cos_o = kd, alpha, glossy, n_spec, cos_o
-        self.w_metal, self.w_dielectric, self.metal_f0, self.metal_b = w_metal, w_dielectric, metal_f0, metal_b
+        self.w_metal, self.w_dielectric = w_metal, w_dielectric
+        self.metal_f0, self.metal_b = metal_f0, metal_b
         self.f0t, self.eta, self.f0_real = f0t, eta, f0_real
         self.mirror = np.zeros(len(kd), bool) if mirror is None else mirror  # a mirror lobe faces wo
         # a lobe too sharp for the lights' samples: no lobe for lights that glossy rays can see

@@ -680,7 +680,8 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
     frame.stats = {
         "method": settings.method, "width": frame.width, "height": frame.height,
         "seconds": round(seconds, 4), "light_seconds": round(t_lights, 4),
-        "lights": len(lights), "vpls": n_vpl, "lights_by_kind": {k: lights.count(k) for k in ("omni", "oriented", "directional")},
+        "lights": len(lights), "vpls": n_vpl,
+        "lights_by_kind": {k: lights.count(k) for k in ("omni", "oriented", "directional")},
         "shadow_rays": int(rays), "shadow_rays_per_pixel": rays / max(npx, 1),
         "mean_cut_size": float(frame.cut_size.mean()) if npx else 0.0,
         "max_cut_size": float(frame.cut_size.max()) if npx else 0.0,

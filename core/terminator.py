@@ -34,7 +34,8 @@ def lift(V: np.ndarray, Nc: np.ndarray, bu: np.ndarray, bv: np.ndarray, Ng: np.n
     hs = []
     for i in range(3):  # the three corners' linear envelopes
         j, k = (i + 1) % 3, (i + 2) % 3
-        e = np.maximum(np.maximum(sgn * d(V[:, j] - V[:, i], Nc[:, i]), sgn * d(V[:, k] - V[:, i], Nc[:, i])), 0)
+        e = np.maximum(np.maximum(sgn * d(V[:, j] - V[:, i], Nc[:, i]),
+                                  sgn * d(V[:, k] - V[:, i], Nc[:, i])), 0)
         hs.append(np.maximum(sgn * d(V[:, i] - P, Nc[:, i]) + e, 0))
     hmin = np.minimum(np.minimum(hs[0], hs[1]), hs[2])
     h = np.where(front, np.maximum(hmin, 0.5 * h), np.minimum(-hmin, 0.5 * h))

@@ -52,7 +52,8 @@ def _point_paths(src, n, gen):
 def _area_paths(src, n, gen):
     uv = sampling.r2(n, gen)
     local = sampling.square_to_disk(uv) * 0.5 if src.shape in ("DISK", "ELLIPSE") else uv - 0.5
-    p = np.asarray(src.position, np.float64) + local[:, :1] * np.asarray(src.axis_u) + local[:, 1:] * np.asarray(src.axis_v)
+    p = (np.asarray(src.position, np.float64) + local[:, :1] * np.asarray(src.axis_u)
+         + local[:, 1:] * np.asarray(src.axis_v))
     normal = np.tile(np.asarray(src.normal, np.float64), (n, 1))
     d = sampling.cosine_hemisphere(gen.random((n, 2)), normal)
     return p, d, np.tile(np.asarray(src.power, np.float64) / n, (n, 1))
@@ -106,7 +107,8 @@ def _world_paths(scene, world, n, gen):
         d, L, pdf = EnvironmentDistribution(world).sample(n, gen)
         return _parallel_paths(scene, d, L / (pdf[:, None] * n), gen)
     d = sampling.square_to_sphere(sampling.r2(n, gen))
-    return _parallel_paths(scene, d, np.tile(np.asarray(world.color, np.float64) * 4 * np.pi / n, (n, 1)), gen)
+    power = np.tile(np.asarray(world.color, np.float64) * 4 * np.pi / n, (n, 1))
+    return _parallel_paths(scene, d, power, gen)
 
 
 def starts(scene, n_paths: int):
