@@ -101,14 +101,17 @@ def check(scene, sc):
     from manylights_addon import export
     back = export.export(bpy.context.evaluated_depsgraph_get())
     assert len(back.vertices) == len(scene.vertices)
-    assert np.allclose(np.sort(back.vertices.reshape(-1, 3), axis=0), np.sort(scene.vertices.reshape(-1, 3), axis=0),
+    assert np.allclose(np.sort(back.vertices.reshape(-1, 3), axis=0),
+                       np.sort(scene.vertices.reshape(-1, 3), axis=0),
                        atol=1e-4 * scene.size)
     assert np.allclose(back.camera.matrix, scene.camera.matrix, atol=1e-5 * scene.size)
     assert len(back.points) == len(scene.points) and len(back.areas) == len(scene.areas)
     for a, b in zip(back.points, scene.points):
-        assert np.allclose(a.power, b.power, rtol=1e-5) and np.allclose(a.position, b.position, atol=1e-5 * scene.size)
+        assert np.allclose(a.power, b.power, rtol=1e-5)
+        assert np.allclose(a.position, b.position, atol=1e-5 * scene.size)
     for a, b in zip(back.areas, scene.areas):
         assert np.allclose(a.power, b.power, rtol=1e-5) and np.allclose(a.normal, b.normal, atol=1e-5)
         assert np.allclose(a.axis_u, b.axis_u, atol=1e-5 * scene.size)
     base = back.materials.base_color[back.material]
-    assert np.allclose(np.sort(base, axis=0), np.sort(scene.materials.base_color[scene.material], axis=0), atol=1e-5)
+    assert np.allclose(np.sort(base, axis=0), np.sort(scene.materials.base_color[scene.material], axis=0),
+                       atol=1e-5)

@@ -38,7 +38,8 @@ def main(argv=None):
     for spec in a.configs.split(","):
         n, clamp, comp = spec.split(":")
         t0 = time.perf_counter()
-        f = ml.render(scene, ml.Settings(lights=int(n), bounces=meta["diffuse_bounces"], indirect_fraction=0.8,
+        f = ml.render(scene,
+                      ml.Settings(lights=int(n), bounces=meta["diffuse_bounces"], indirect_fraction=0.8,
                                          clamp=float(clamp), compensation=int(comp)))
         x = f.rgb.astype(np.float64).mean(-1)
         rmse = np.sqrt(max(np.mean((x - ref) ** 2) - meta["noise_mse_luminance"], 0)) / ref.mean()

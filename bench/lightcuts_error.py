@@ -23,7 +23,8 @@ def main():
     cases = [("Cornell 48², 12K lights incl. VPLs", cornell_scene(48, 48), dict(lights=12000, bounces=2)),
              ("3000 point lights + pillars", many_points_scene(), dict(lights=3000)),
              ("3000 point lights, no pillars", many_points_scene(pillars=False), dict(lights=3000)),
-             ("Cornell 32², 6K, ε 0.5%", cornell_scene(32, 32), dict(lights=6000, bounces=1, threshold=0.005)),
+             ("Cornell 32², 6K, ε 0.5%", cornell_scene(32, 32),
+              dict(lights=6000, bounces=1, threshold=0.005)),
              ("Cornell 32², 6K, ε 5%", cornell_scene(32, 32), dict(lights=6000, bounces=1, threshold=0.05))]
     print("| case | estimate | p50 / p95 / p99 | ≤ ε | ≤ 2ε | certificate | mean cut | rays lc / brute |")
     print("|---|---|---|---|---|---|---|---|")

@@ -71,7 +71,8 @@ def main(argv=None):
     p.add_argument("--counts", default="1000,10000,100000,1000000")
     p.add_argument("--brute-full", type=int, default=100000, help="above this, brute force renders a subset")
     p.add_argument("--subset", type=int, default=48, help="side of the centred square brute force renders")
-    p.add_argument("--repeat", type=int, default=3, help="lightcuts runs per light count (first and median shown)")
+    p.add_argument("--repeat", type=int, default=3,
+                   help="lightcuts runs per light count (first and median shown)")
     p.add_argument("--no-maps", action="store_true")
     a = p.parse_args(argv)
     import manylights_addon

@@ -56,7 +56,8 @@ def main(argv=None):
             row = {"rows": r, "columns": c, "seconds": round(t, 3), "rows_s": st["mrcs_rows_seconds"],
                    "cluster_s": st["mrcs_cluster_seconds"],
                    "columns_s": round(t - st["mrcs_rows_seconds"] - st["mrcs_cluster_seconds"], 3),
-                   "speedup": round(t_brute / t, 1), "rel_rmse": round(float(np.sqrt(np.mean((x - ref) ** 2)) / ref.mean()), 5)}
+                   "speedup": round(t_brute / t, 1),
+                   "rel_rmse": round(float(np.sqrt(np.mean((x - ref) ** 2)) / ref.mean()), 5)}
             rows_out.append(row)
             print(row, flush=True)
     os.makedirs(os.path.join(HERE, "results"), exist_ok=True)

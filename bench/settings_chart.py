@@ -82,7 +82,8 @@ def equal_quality(rows, row, key):
     if target >= errs.max():
         return float(times.min() / row["seconds"])
     order = np.argsort(errs)
-    return float(np.exp(np.interp(np.log(target), np.log(errs[order]), np.log(times[order]))) / row["seconds"])
+    return float(np.exp(np.interp(np.log(target), np.log(errs[order]),
+                                  np.log(times[order]))) / row["seconds"])
 
 
 def run_scene(name, modes, methods=("lightcuts", "mrcs")):

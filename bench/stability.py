@@ -67,7 +67,8 @@ def accuracy_rows(quick):
              ("corners and contact (GI)", hs.room, dict(lights=20000, bounces=2)),
              ("gloss (mirror-like floor)", hs.gloss, dict(lights=20000, bounces=1)),
              ("high rank (400 lights, posts)", hs.high_rank, dict(lights=400)),
-             ("room at 1e-3 units (GI)", lambda w, h: hs.room(w, h, scale=1e-3), dict(lights=20000, bounces=2)),
+             ("room at 1e-3 units (GI)", lambda w, h: hs.room(w, h, scale=1e-3),
+              dict(lights=20000, bounces=2)),
              ("room at 1e4 units (GI)", lambda w, h: hs.room(w, h, scale=1e4), dict(lights=20000, bounces=2))]
     if quick:
         cases = cases[:2]
@@ -99,14 +100,16 @@ def accuracy_rows(quick):
                        else "exact: every light is a column")
             rows.append(dict(scene=name, method=method, nan=nonfinite(f), seconds=t,
                              mean_cut=f"{f.cut_size.mean():.0f}", max_cut=f"{f.cut_size.max():.0f}",
-                             rmse=f"{100 * rmse:.2f}%", aov=aov, warnings=short(f.stats["warnings"]), mean=y.mean(),
+                             rmse=f"{100 * rmse:.2f}%", aov=aov, warnings=short(f.stats["warnings"]),
+                             mean=y.mean(),
                              cycles=vs_cycles(y, cyc, noise)))
         t0 = time.perf_counter()
         f = ml.render(scene, ml.Settings(bounces=kw.get("bounces", 0)))
         rows.append(dict(scene=name, method=f"auto → {f.stats['method']}", nan=nonfinite(f),
                          seconds=time.perf_counter() - t0, mean_cut=f"{f.cut_size.mean():.0f}",
                          max_cut=f"{f.cut_size.max():.0f}", rmse="(other lights)", aov="",
-                         warnings=short(f.stats["warnings"]), mean=lum(f).mean(), cycles=vs_cycles(lum(f), cyc, noise)))
+                         warnings=short(f.stats["warnings"]), mean=lum(f).mean(),
+                         cycles=vs_cycles(lum(f), cyc, noise)))
         for r in rows[-4:]:
             print(r, flush=True)
     return rows

@@ -148,7 +148,8 @@ def main(argv=None):
     meta["noise_mse_luminance"] = float(np.mean(diff ** 2) / 4)
     meta["mean_luminance"] = float(img[..., :3].mean())
     h, w = img.shape[:2]
-    f = Frame(img[..., :3].copy(), img[..., 3].copy(), np.zeros((h, w), np.float32), np.zeros((h, w), np.float32))
+    f = Frame(img[..., :3].copy(), img[..., 3].copy(), np.zeros((h, w), np.float32),
+              np.zeros((h, w), np.float32))
     exr.write(a.output, f)
     meta["scene"] = os.path.basename(a.scene)
     with open(os.path.splitext(a.output)[0] + ".json", "w") as fh:

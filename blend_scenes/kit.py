@@ -127,7 +127,8 @@ def prism(name, cx, cy, radius, z0, z1, mat, sides=8):
 
 
 def sphere(name, location, radius, mat, segments=32, rings=16):
-    bpy.ops.mesh.primitive_uv_sphere_add(radius=radius, location=location, segments=segments, ring_count=rings)
+    bpy.ops.mesh.primitive_uv_sphere_add(radius=radius, location=location, segments=segments,
+                                         ring_count=rings)
     ob = bpy.context.object
     ob.name = name
     bpy.ops.object.shade_smooth()

@@ -31,7 +31,8 @@ def build():
     sphere("GlossyRed", (-1.2, 0.2, 0.6), 0.6, principled("RedPlastic", (0.7, 0.06, 0.04), 0.2), 48, 24)
     sphere("Gold", (0.4, 0.6, 0.5), 0.5, principled("Gold", (0.95, 0.75, 0.35), 0.35, metallic=1.0), 48, 24)
     sphere("Chalk", (1.6, -0.4, 0.4), 0.4, diffuse("Chalk", (0.8, 0.8, 0.78)), 32, 16)
-    box("Steel", (-0.4, -0.9, 0.0), (0.3, -0.2, 0.7), principled("Steel", (0.6, 0.6, 0.62), 0.3, metallic=1.0))
+    box("Steel", (-0.4, -0.9, 0.0), (0.3, -0.2, 0.7),
+        principled("Steel", (0.6, 0.6, 0.62), 0.3, metallic=1.0))
     box("BlueBox", (1.4, 0.9, 0.0), (2.2, 1.7, 1.0), diffuse("Blue", (0.15, 0.25, 0.6)))
     area("KeyLight", 250.0, 1.2, (-1.5, -1.8, 2.8), (math.radians(35), 0, math.radians(-30)), size_y=0.5)
     area("FillLight", 120.0, 0.8, (2.2, -1.0, 2.5), (math.radians(30), 0, math.radians(45)), size_y=0.8)

@@ -84,7 +84,8 @@ def lights():
 def build():
     bpy.ops.wm.read_factory_settings(use_empty=True)
     scene = bpy.context.scene
-    stone, floor, dark = diffuse("Stone", (0.62, 0.58, 0.52)), diffuse("Tiles", (0.35, 0.3, 0.28)), diffuse("Dark", (0.2, 0.18, 0.17))
+    stone, floor = diffuse("Stone", (0.62, 0.58, 0.52)), diffuse("Tiles", (0.35, 0.3, 0.28))
+    dark = diffuse("Dark", (0.2, 0.18, 0.17))
     shell(stone, floor)
     arcade(stone, dark)
     lights()

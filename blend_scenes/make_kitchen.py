@@ -40,14 +40,17 @@ def room(wall, floor, ceiling):
     w0, w1, s0, s1 = -1.4, 0.8, 0.9, 2.2
     quads = [((-Y, 0), (Y, s0)), ((-Y, s1), (Y, H)), ((-Y, s0), (w0, s1)), ((w1, s0), (Y, s1))]
     for k, ((ya, za), (yb, zb)) in enumerate(quads):
-        mesh_object(f"WindowWall.{k}", [(-X, ya, za), (-X, yb, za), (-X, yb, zb), (-X, ya, zb)], [(0, 1, 2, 3)], wall)
+        mesh_object(f"WindowWall.{k}", [(-X, ya, za), (-X, yb, za), (-X, yb, zb), (-X, ya, zb)],
+                    [(0, 1, 2, 3)], wall)
     # the reveal: the wall's thickness around the opening
     t = 0.2
     for k, (a, b) in enumerate([((w0, s0), (w1, s0)), ((w0, s1), (w1, s1))]):
         (ya, za), (yb, zb) = a, b
-        mesh_object(f"Reveal.{k}", [(-X, ya, za), (-X - t, ya, za), (-X - t, yb, zb), (-X, yb, zb)], [(0, 1, 2, 3)], wall)
+        mesh_object(f"Reveal.{k}", [(-X, ya, za), (-X - t, ya, za), (-X - t, yb, zb), (-X, yb, zb)],
+                    [(0, 1, 2, 3)], wall)
     for k, y in enumerate((w0, w1)):
-        mesh_object(f"Reveal.{k + 2}", [(-X, y, s0), (-X - t, y, s0), (-X - t, y, s1), (-X, y, s1)], [(0, 1, 2, 3)], wall)
+        mesh_object(f"Reveal.{k + 2}", [(-X, y, s0), (-X - t, y, s0), (-X - t, y, s1), (-X, y, s1)],
+                    [(0, 1, 2, 3)], wall)
 
 
 def furniture():
@@ -89,7 +92,8 @@ def lights():
 def build():
     bpy.ops.wm.read_factory_settings(use_empty=True)
     scene = bpy.context.scene
-    room(diffuse("Wall", (0.75, 0.72, 0.66)), diffuse("Floor", (0.45, 0.32, 0.2)), diffuse("Plaster", (0.8, 0.8, 0.8)))
+    room(diffuse("Wall", (0.75, 0.72, 0.66)), diffuse("Floor", (0.45, 0.32, 0.2)),
+         diffuse("Plaster", (0.8, 0.8, 0.8)))
     furniture()
     lights()
     # Blender's sky: the sun's azimuth is measured from +Y clockwise (checked with a bake).

@@ -32,7 +32,8 @@ def build():
     sphere("Gold", (-1.3, 0.4, 0.5), 0.5, principled("Gold", (0.95, 0.72, 0.32), 0.05, metallic=1.0), 64, 32)
     silver = principled("Silver", (0.9, 0.9, 0.92), 0.15, metallic=1.0)
     sphere("Silver", (0.1, 0.9, 0.55), 0.55, silver, 64, 32)
-    sphere("Copper", (1.5, 0.0, 0.45), 0.45, principled("Copper", (0.95, 0.5, 0.35), 0.3, metallic=1.0), 64, 32)
+    sphere("Copper", (1.5, 0.0, 0.45), 0.45, principled("Copper", (0.95, 0.5, 0.35), 0.3, metallic=1.0),
+           64, 32)
     box("BlueBox", (-0.5, -1.2, 0.0), (0.2, -0.5, 0.6), diffuse("Blue", (0.15, 0.25, 0.6)))
     c, s = math.cos(math.radians(-35)), math.sin(math.radians(-35))
     corners = [(-0.9, 0.0), (0.9, 0.0)]

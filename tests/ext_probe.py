@@ -6,8 +6,11 @@ import os
 import sys
 
 # The development checkout's editable install must not stand in for the installed wheels.
-sys.meta_path = [f for f in sys.meta_path if "editable" not in repr(f) and "editable" not in type(f).__module__]
-sys.path = [p for p in sys.path if os.path.abspath(p) not in {os.path.abspath(sys.argv[3]), os.path.join(os.path.abspath(sys.argv[3]), "core"), os.path.join(os.path.abspath(sys.argv[3]), "addon")}]
+sys.meta_path = [f for f in sys.meta_path
+                 if "editable" not in repr(f) and "editable" not in type(f).__module__]
+_REPO = os.path.abspath(sys.argv[3])
+sys.path = [p for p in sys.path
+            if os.path.abspath(p) not in {_REPO, os.path.join(_REPO, "core"), os.path.join(_REPO, "addon")}]
 
 import bpy  # noqa: E402
 

@@ -38,7 +38,8 @@ def _scene(parts, mats, camera, width, height, **lights):
     """parts: [(triangles, material index)]."""
     V = [t for tris, _ in parts for t in tris]
     M = [m for tris, m in parts for _ in tris]
-    return ml.Scene(np.array(V, float).reshape(-1, 3, 3), None, np.array(M, np.int32), ml.Materials.make(mats),
+    return ml.Scene(np.array(V, float).reshape(-1, 3, 3), None, np.array(M, np.int32),
+                    ml.Materials.make(mats),
                     camera, width, height, **lights)
 
 
@@ -55,7 +56,8 @@ def room(width=64, height=48, cube=(0.0, 0.2), scale=1.0, light_at=(0.0, 0.0, 2.
     c = box(((cx - 0.4) * s, (cy - 0.4) * s, 0), ((cx + 0.4) * s, (cy + 0.4) * s, 0.8 * s))
     cam = _camera((1.6 * s, -1.9 * s, 1.8 * s), (-0.3 * s, 0.5 * s, 0.5 * s), lens=20, scale=s)
     light = ml.PointLight(np.array(light_at) * s, np.array([power] * 3) * s * s)
-    return _scene([(walls, 0), (c, 1)], [GREY, {"base_color": (0.7, 0.3, 0.2)}], cam, width, height, points=[light])
+    return _scene([(walls, 0), (c, 1)], [GREY, {"base_color": (0.7, 0.3, 0.2)}], cam, width, height,
+                  points=[light])
 
 
 def window_room(width=48, height=36):
@@ -82,7 +84,8 @@ def slats(width=64, height=48):
     grate = []
     for x in np.linspace(-1.5, 1.5, 13):
         grate += box((x - 0.05, -1.5, 1.0), (x + 0.05, 1.5, 1.1))
-    light = ml.AreaLight(np.array([0, 0, 2.5]), np.array([1.0, 0, 0]), np.array([0, 1.0, 0]), np.array([0, 0, -1.0]),
+    light = ml.AreaLight(np.array([0, 0, 2.5]), np.array([1.0, 0, 0]), np.array([0, 1.0, 0]),
+                         np.array([0, 0, -1.0]),
                          np.array([200.0] * 3))
     cam = _camera((0, -4.0, 3.5), (0, 0, 0.3))
     return _scene([(floor, 0), (grate, 0)], [GREY], cam, width, height, areas=[light])
@@ -96,7 +99,8 @@ def gloss(width=64, height=48):
     lights = [ml.AreaLight(np.array([x, 0.5, 2.2]), np.array([0.6, 0, 0]), np.array([0, 0.6, 0]),
                            np.array([0, 0, -1.0]), np.array([80.0] * 3)) for x in (-1.2, 1.2)]
     cam = _camera((0, -4.0, 1.6), (0, 0.5, 0.5))
-    mats = [{"base_color": (0.9, 0.9, 0.9), "metallic": 1.0, "roughness": 0.05}, GREY, {"base_color": (0.2, 0.4, 0.7)}]
+    mats = [{"base_color": (0.9, 0.9, 0.9), "metallic": 1.0, "roughness": 0.05}, GREY,
+            {"base_color": (0.2, 0.4, 0.7)}]
     return _scene([(floor, 0), (wall, 1), (cube, 2)], mats, cam, width, height, areas=lights)
 
 
@@ -195,14 +199,16 @@ def many_triangles(width=32, height=24, n=2_000_000):
     z = np.zeros_like(x0)
     a, b = np.stack([x0, y0, z], -1), np.stack([x1, y0, z], -1)
     c, d = np.stack([x1, y1, z], -1), np.stack([x0, y1, z], -1)
-    V = np.concatenate([np.stack([a, b, c], -2).reshape(-1, 3, 3), np.stack([a, c, d], -2).reshape(-1, 3, 3)])[:n]
+    V = np.concatenate([np.stack([a, b, c], -2).reshape(-1, 3, 3),
+                        np.stack([a, c, d], -2).reshape(-1, 3, 3)])[:n]
     cam = _camera((0, -4, 3), (0, 0, 0))
     return ml.Scene(V, None, np.zeros(len(V), np.int32), ml.Materials.make([GREY]), cam, width, height,
                     points=[ml.PointLight(np.array([0.0, 0, 2]), np.array([100.0] * 3))])
 
 
 DEGENERATE = {"coincident lights": coincident_lights, "zero-power light": zero_power_light,
-              "light inside a closed mesh": light_inside_closed_mesh, "emitter seen from behind": emitter_from_behind,
+              "light inside a closed mesh": light_inside_closed_mesh,
+              "emitter seen from behind": emitter_from_behind,
               "light at the camera": light_at_camera, "zero-area faces": zero_area_faces,
               "empty scene": empty_scene, "world only": world_only}
 
@@ -220,7 +226,8 @@ def moving_camera(t, width=64, height=48):
     s = room(width, height)
     m = np.array(s.camera.matrix)
     m[0, 3] += 0.02 * t
-    s.camera = ml.Camera(matrix=m, lens=s.camera.lens, clip_start=s.camera.clip_start, clip_end=s.camera.clip_end)
+    s.camera = ml.Camera(matrix=m, lens=s.camera.lens, clip_start=s.camera.clip_start,
+                         clip_end=s.camera.clip_end)
     s.frame = t + 1
     return s
 
@@ -279,4 +286,5 @@ def untouched_pixels(frames):
 
 def flicker(images, still):
     """Per pair of consecutive frames (luminance images), the mean relative change over `still`."""
-    return [float(np.mean(np.abs(b - a)[still] / np.maximum(a[still], 1e-9))) for a, b in zip(images, images[1:])]
+    return [float(np.mean(np.abs(b - a)[still] / np.maximum(a[still], 1e-9)))
+            for a, b in zip(images, images[1:])]

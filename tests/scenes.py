@@ -46,5 +46,6 @@ def cornell_scene(width=48, height=48, lights_power=40.0):
     cam[:3, 3] = [0, -3.9, 1.03]
     area = ml.AreaLight(np.array([0, 0, 1.98]), np.array([0.5, 0, 0]), np.array([0, 0.5, 0]),
                         np.array([0, 0, -1.0]), np.array([lights_power] * 3))
-    return ml.Scene(np.array(V, float), None, np.array(M), mats, ml.Camera(matrix=cam, lens=35), width, height,
+    return ml.Scene(np.array(V, float), None, np.array(M), mats, ml.Camera(matrix=cam, lens=35), width,
+                    height,
                     areas=[area])

@@ -30,7 +30,8 @@ LIGHTS = {
     "area_rectangle": lambda: bs.light("AREA", location=(0.3, -0.5, 2.0), rotation_deg=(0, -20, 30),
                                        energy=120.0, shape="RECTANGLE", size=1.2, size_y=0.3),
     "area_disk": lambda: bs.light("AREA", location=(0.3, -0.5, 2.0), energy=120.0, shape="DISK", size=0.9),
-    "area_ellipse": lambda: bs.light("AREA", location=(0.3, -0.5, 2.0), rotation_deg=(10, 10, 0), energy=120.0,
+    "area_ellipse": lambda: bs.light("AREA", location=(0.3, -0.5, 2.0), rotation_deg=(10, 10, 0),
+                                     energy=120.0,
                                      shape="ELLIPSE", size=1.2, size_y=0.5),
     "sun": lambda: bs.light("SUN", rotation_deg=(35, 10, 30), energy=3.0, angle=0.0),
     "sun_angle": lambda: bs.light("SUN", rotation_deg=(35, 10, 30), energy=3.0, angle=math.radians(12)),
@@ -116,7 +117,8 @@ def test_cornell_box_direct_light_agrees_with_the_committed_reference(bpy):
     bpy.ops.wm.open_mainfile(filepath=os.path.join(root, "blend_scenes", "cornell_box.blend"))
     scene = bpy.context.scene
     scene.render.resolution_x, scene.render.resolution_y = meta["width"], meta["height"]
-    ours = bs.render_manylights(scene, lights=10000, bounces=0)["Combined"][..., :3].astype(np.float64).mean(-1)
+    ours = bs.render_manylights(scene, lights=10000, bounces=0)["Combined"]
+    ours = ours[..., :3].astype(np.float64).mean(-1)
     mse = np.mean((ours - ref) ** 2) - meta["noise_mse_luminance"]
     rel_rmse = np.sqrt(max(mse, 0)) / ref.mean()
     print("cornell direct", ours.mean() / ref.mean(), rel_rmse)

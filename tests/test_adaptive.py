@@ -62,7 +62,8 @@ def test_a_pixel_is_judged_by_its_neighbours_noise_not_its_own():
     assert np.all(f[~box] == 1)
 
 
-BASE = dict(method="brute", lights=64, glossy_bounces=2, glossy_samples=2, glossy_max_samples=16, sight_samples=8,
+BASE = dict(method="brute", lights=64, glossy_bounces=2, glossy_samples=2, glossy_max_samples=16,
+            sight_samples=8,
             threads=2)
 
 
@@ -160,7 +161,8 @@ def _mirror_over_a_floor():
     cam = np.eye(4)
     cam[:3, :3] = [[1, 0, 0], [0, 0.5, -0.866], [0, 0.866, 0.5]]  # looking along +y, 30° down
     cam[:3, 3] = (0, -2.0, 1.8)
-    scene = ml.Scene(v, None, np.array([0, 0, 1, 1, 2, 2]), mats, ml.Camera(matrix=cam, lens=35, clip_start=0.01),
+    scene = ml.Scene(v, None, np.array([0, 0, 1, 1, 2, 2]), mats,
+                     ml.Camera(matrix=cam, lens=35, clip_start=0.01),
                      40, 30, areas=[light])
     yy, xx = np.mgrid[0:30, 0:40]
     o, d, _ = eye_rays(scene.camera, 40, 30, xx.ravel(), yy.ravel(), None, None)
@@ -183,7 +185,8 @@ def test_what_a_mirror_shows_takes_a_second_round_too(monkeypatch):
     off = [ml.render(scene, ml.Settings(**dict(base, glossy_max_samples=2, seed=k))) for k in (0, 1)]
     on = [ml.render(scene, ml.Settings(**dict(base, seed=k))) for k in range(8)]
     assert _noise(*on[:2], mirror) < 0.7 * _noise(*off, mirror)
-    ref = ml.render(scene, ml.Settings(**dict(base, glossy_samples=64, sight_samples=256, glossy_max_samples=64,
+    ref = ml.render(scene,
+                    ml.Settings(**dict(base, glossy_samples=64, sight_samples=256, glossy_max_samples=64,
                                                seed=100)))
     assert abs(_mean(on, ref, mirror) - 1) < 0.02
 

@@ -56,7 +56,8 @@ def test_relative_clamp_follows_the_vpl_density_so_its_region_shrinks():
     bound that is ∝ the local VPL density, so it doubles when the VPLs do (the clamped radius
     falls as 1/√N) and is higher where VPLs crowd (a sunlit patch) than where they are sparse."""
     rng = np.random.default_rng(5)
-    plane = lambda n, side: np.column_stack([rng.random(n) * side, rng.random(n) * side, np.zeros(n)])  # noqa: E731
+    plane = lambda n, side: np.column_stack([rng.random(n) * side, rng.random(n) * side,
+                                             np.zeros(n)])  # noqa: E731
     c1 = np.median(auto.local_clamp(plane(20_000, 2.0)))
     c2 = np.median(auto.local_clamp(plane(40_000, 2.0)))
     assert 1.7 < c2 / c1 < 2.3

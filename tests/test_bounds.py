@@ -18,7 +18,8 @@ MATERIALS = {
     "plastic": {"base_color": (0.3, 0.3, 0.6), "specular": 0.04, "roughness": 0.35},
     "metal_rough": {"base_color": (0.9, 0.7, 0.4), "metallic": 1.0, "roughness": 0.6},
     "metal_shiny": {"base_color": (0.95, 0.95, 0.95), "metallic": 1.0, "roughness": 0.12},
-    "metal_tinted": {"base_color": (0.9, 0.5, 0.2), "metallic": 1.0, "roughness": 0.3, "specular_tint": (0.4, 0.8, 1)},
+    "metal_tinted": {"base_color": (0.9, 0.5, 0.2), "metallic": 1.0, "roughness": 0.3,
+                     "specular_tint": (0.4, 0.8, 1)},
     "half_metal_ggx": {"base_color": (0.6, 0.6, 0.6), "metallic": 0.5, "specular": 0.08, "roughness": 0.8,
                        "multiscatter": False, "specular_tint": (1, 0.5, 0.5)},
     # dielectrics, whose Fresnel the bound takes at the widest half-angle: a narrow lobe, a tinted
@@ -99,7 +100,8 @@ def test_bound_covers_every_light_in_the_cluster(kind, mat, indirect, seed):
     if spots:
         axes, cos_half, smooth, ax, cosc, reach = spot_fields(rng, n, L)
     table = MaterialTable(ml.Materials.make([MATERIALS[mat]]))
-    pm = table.shading(np.zeros(n, np.int32), N.astype(np.float32), wo.astype(np.float32), Ng.astype(np.float32))
+    pm = table.shading(np.zeros(n, np.int32), N.astype(np.float32), wo.astype(np.float32),
+                       Ng.astype(np.float32))
     R = reflect(wo, pm.n_spec.astype(np.float64))
     metal, dielectric = pm.lobe_bound_terms()
     # in float32, as lightcuts evaluates them (bounds.MARGIN covers the rounding); the cone's
@@ -114,14 +116,16 @@ def test_bound_covers_every_light_in_the_cluster(kind, mat, indirect, seed):
     for c in range(3):
         e = np.zeros((n, 3))
         e[:, c] = 1 / LUMA[c]
-        wc.append(cluster_bound(kind, f32(x), f32(N), f32(wo), f32(R), f32(pm.kd / np.pi), spec, f32(lo), f32(hi),
+        wc.append(cluster_bound(kind, f32(x), f32(N), f32(wo), f32(R), f32(pm.kd / np.pi), spec, f32(lo),
+                                f32(hi),
                                 f32(ax), cosc, e, f32(s2), f32(cl), np.full(n, indirect), f32(pm.n_spec),
                                 reach=reach))
     wc = np.stack(wc, axis=1)  # (n, 3)
     # exact contribution of each light, unshadowed: Y(M ⊙ G I) against Σ_c w_c LUMA_c I_c
     f = np.float32
     flat = dict(omni_pos=pos.reshape(-1, 3).astype(f), omni_I=I.reshape(-1, 3).astype(f),
-                omni_axis=np.zeros((n * L, 3), f), omni_cos=np.full(n * L, -2.0, f), omni_smooth=np.zeros(n * L, f),
+                omni_axis=np.zeros((n * L, 3), f), omni_cos=np.full(n * L, -2.0, f),
+                omni_smooth=np.zeros(n * L, f),
                 omni_soft2=soft2.reshape(-1).astype(f))
     if spots:
         flat.update(omni_axis=axes.reshape(-1, 3).astype(f), omni_cos=cos_half.reshape(-1).astype(f),
@@ -243,7 +247,8 @@ def test_forest_bound_rows_are_the_inner_nodes_rows(kind):
     n = 777
     p, I = rng.random((n, 3)).astype(np.float32), rng.random((n, 3)).astype(np.float32)
     if kind == "omni":
-        ls = LightSet(omni_pos=p, omni_I=I, omni_axis=np.zeros((n, 3), np.float32), omni_cos=np.full(n, -2, np.float32),
+        ls = LightSet(omni_pos=p, omni_I=I, omni_axis=np.zeros((n, 3), np.float32),
+                      omni_cos=np.full(n, -2, np.float32),
                       omni_smooth=np.zeros(n, np.float32), omni_soft2=rng.random(n).astype(np.float32) * 0.01)
     elif kind == "directional":
         ls = LightSet(dir_dir=unit(rng.normal(size=(n, 3))).astype(np.float32), dir_E=I)

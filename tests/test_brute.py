@@ -62,7 +62,8 @@ def test_emissive_square_above_a_plane():
                                                        [[-a, -a, h], [a, a, h], [-a, a, h]]], np.float32)])
     s.normals = np.zeros((4, 3, 3), np.float32) + [0, 0, 1]
     s.material = np.array([0, 0, 1, 1], np.int32)
-    s.materials = ml.Materials.make([{"base_color": (RHO,) * 3}, {"base_color": (0, 0, 0), "emission": (Le,) * 3}])
+    s.materials = ml.Materials.make([{"base_color": (RHO,) * 3},
+                                     {"base_color": (0, 0, 0), "emission": (Le,) * 3}])
     f = render(s, lights=20000)
     # Under the centre of a parallel square of half-side a at height h: four corner view factors,
     # F = X/√(1+X²)·atan(X/√(1+X²))/π each with X = a/h, and E = π·Le·4F.
@@ -150,7 +151,8 @@ def test_gather_samples_average_over_the_pixel():
     h = 5.0
     v = np.array(quad((-h, -h, 0), (0.0, -h, 0), (0.0, h, 0), (-h, h, 0))
                  + quad((0.0, -h, 0), (h, -h, 0), (h, h, 0), (0.0, h, 0)), float)
-    mats = ml.Materials.make([{"base_color": (0.0,) * 3, "emission": (1.0, 1.0, 1.0)}, {"base_color": (0.0,) * 3}])
+    mats = ml.Materials.make([{"base_color": (0.0,) * 3, "emission": (1.0, 1.0, 1.0)},
+                              {"base_color": (0.0,) * 3}])
     cam = np.eye(4)
     cam[0, 3] = 1.0 / 16  # 16 px over 2 m: pixel 7 is cut in half by the edge at x = 0
     cam[2, 3] = 3.0

@@ -23,7 +23,8 @@ def run(*args, timeout=120):
 
 def test_render_writes_exr_stats_and_one_summary_line(tmp_path, cornell_blend):
     out, stats, png = tmp_path / "cb.exr", tmp_path / "st.json", tmp_path / "cb.png"
-    r = run("render", cornell_blend, "-o", str(out), "--resolution", "40x30", "--lights", "100", "--bounces", "0",
+    r = run("render", cornell_blend, "-o", str(out), "--resolution", "40x30", "--lights", "100", "--bounces",
+            "0",
             "--stats", str(stats), "--preview", str(png), "--seed", "3")
     assert r.returncode == 0, r.stderr
     # the method is automatic (the file never set one), and the summary line says so
@@ -31,7 +32,8 @@ def test_render_writes_exr_stats_and_one_summary_line(tmp_path, cornell_blend):
     assert "automatic: method lightcuts" in r.stdout and "lights 100" not in r.stdout.split("automatic")[1]
     assert "Traceback" not in r.stderr
     st = json.loads(stats.read_text())
-    for key in ("method", "width", "height", "seconds", "lights", "shadow_rays", "mean_cut_size", "max_cut_size"):
+    for key in ("method", "width", "height", "seconds", "lights", "shadow_rays", "mean_cut_size",
+                "max_cut_size"):
         assert key in st
     assert (st["width"], st["height"], st["lights"], st["settings"]["seed"]) == (40, 30, 100, 3)
     img = exr.read_pass(out, "Combined")
@@ -64,7 +66,8 @@ def test_bad_input_is_one_line_and_exit_code_2(args, message):
 def test_a_full_disk_loses_nothing(cornell_blend):
     """/dev/full: every write fails with ENOSPC (OpenEXR itself does not notice). Where the
     folder check lets it through (as root), the render must be kept and the message say where."""
-    r = run("render", cornell_blend, "-o", "/dev/full", "--resolution", "16x16", "--lights", "50", "--bounces", "0")
+    r = run("render", cornell_blend, "-o", "/dev/full", "--resolution", "16x16", "--lights", "50",
+            "--bounces", "0")
     assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
     last = r.stderr.strip().splitlines()[-1]
     assert last.startswith("manylights: error:"), r.stderr
@@ -87,16 +90,19 @@ def test_help_names_only_methods_that_exist():
 
 def test_explicit_flags_win_over_the_automatic_mode(tmp_path, cornell_blend):
     stats = tmp_path / "st.json"
-    r = run("render", cornell_blend, "-o", str(tmp_path / "x.exr"), "--resolution", "24x24", "--method", "mrcs",
+    r = run("render", cornell_blend, "-o", str(tmp_path / "x.exr"), "--resolution", "24x24", "--method",
+            "mrcs",
             "--lights", "2000", "--clamp", "4", "--compensation", "0", "--indirect-share", "0.5",
             "--bounces", "1", "--glossy-bounces", "1", "--glossy-samples", "4", "--glossy-max-samples", "16",
             "--stats", str(stats))
     assert r.returncode == 0, r.stderr
     st = json.loads(stats.read_text())
     assert st["automatic"] == {} and st["method"] == "mrcs" and "automatic" not in r.stdout
-    assert (st["settings"]["clamp"], st["settings"]["compensation"], st["settings"]["indirect_fraction"]) == (4, 0, 0.5)
+    assert (st["settings"]["clamp"], st["settings"]["compensation"],
+            st["settings"]["indirect_fraction"]) == (4, 0, 0.5)
     assert (st["settings"]["glossy_samples"], st["settings"]["glossy_max_samples"]) == (4, 16)
-    r = run("render", cornell_blend, "-o", str(tmp_path / "x.exr"), "--resolution", "24x24", "--lights", "auto",
+    r = run("render", cornell_blend, "-o", str(tmp_path / "x.exr"), "--resolution", "24x24", "--lights",
+            "auto",
             "--clamp", "auto", "--bounces", "1", "--stats", str(stats))
     st = json.loads(stats.read_text())
     assert {"method", "lights", "clamp"} <= set(st["automatic"]), st["automatic"]
@@ -105,7 +111,8 @@ def test_explicit_flags_win_over_the_automatic_mode(tmp_path, cornell_blend):
 
 def test_a_budget_that_cannot_fit_is_refused_before_rendering(tmp_path, cornell_blend):
     t0 = time.perf_counter()
-    r = run("render", cornell_blend, "-o", str(tmp_path / "x.exr"), "--resolution", "8x8", "--lights", "100000000")
+    r = run("render", cornell_blend, "-o", str(tmp_path / "x.exr"), "--resolution", "8x8", "--lights",
+            "100000000")
     assert r.returncode == 2 and "GiB of memory" in r.stderr and "Traceback" not in r.stderr, r.stderr
     assert r.stderr.startswith("manylights: error: lightcuts with 100,000,000 lights")
     assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "x.exr").exists()
@@ -122,7 +129,8 @@ def test_scene_without_camera_is_refused(tmp_path, bpy):
 
 def test_ctrl_c_cancels_cleanly(tmp_path, cornell_blend):
     p = subprocess.Popen(CLI + ["render", cornell_blend, "-o", str(tmp_path / "x.exr"), "--lights", "100000",
-                                "--bounces", "0", "--method", "brute"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                "--bounces", "0", "--method", "brute"], stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE,
                          text=True,
                          cwd=ROOT)
     time.sleep(6)  # Blender loaded, render under way (it would take minutes)

@@ -193,7 +193,8 @@ def test_world_node_trees_are_evaluated_by_blender_and_cached(bpy):
 def test_a_world_that_cannot_be_evaluated_warns_and_renders_black(bpy, monkeypatch):
     from manylights_addon import world_bake
     monkeypatch.setattr(world_bake, "_cache", {})
-    monkeypatch.setattr(world_bake, "_command", lambda script, args: [os.sys.executable, "-c", "raise SystemExit('no Blender here')"])
+    monkeypatch.setattr(world_bake, "_command", lambda script,
+                        args: [os.sys.executable, "-c", "raise SystemExit('no Blender here')"])
     scene = bs.stage(8, 8)
     bs.gradient_world()
     img = bs.render_manylights(scene)["Combined"]

@@ -47,7 +47,8 @@ def test_installs_renders_and_uninstalls_cleanly(extension_zip, tmp_path, cornel
     seen = json.loads(line[0][6:])
     assert seen["enabled"] and seen["rendered"] and seen["enabled_twice"] and seen["re_enabled"]
     assert seen["core_file"].startswith(str(home)), seen["core_file"]  # the bundled wheel, not the checkout
-    assert seen["after_disable"] == {"engine_class": False, "scene_property": False, "panels": [], "borrowed": []}
+    assert seen["after_disable"] == {"engine_class": False, "scene_property": False, "panels": [],
+                                     "borrowed": []}
     assert seen["after_uninstall"] == {"engine_class": False, "scene_property": False, "installed": False,
                                        "files_left": False}
     img = exr.read_pass(out, "Combined")

@@ -22,7 +22,8 @@ def test_point_light_total_intensity_is_power_over_4pi():
 def test_soft_point_light_projects_as_a_uniform_disk():
     r = 0.3
     ls = lights_of(points=[ml.PointLight(np.array([0, 0, 1.0]), P, radius=r)])
-    assert ls.count("omni") == 4096 and np.allclose(ls.omni_I.sum(0, dtype=np.float64), P / (4 * np.pi), rtol=1e-5)
+    assert ls.count("omni") == 4096 and np.allclose(ls.omni_I.sum(0, dtype=np.float64), P / (4 * np.pi),
+                                                    rtol=1e-5)
     rel = ls.omni_pos - [0, 0, 1.0]
     assert np.all(np.linalg.norm(rel, axis=1) <= r + 1e-6)
     for axis in np.eye(3):  # projected onto any plane: uniform over the disk of radius r

@@ -59,7 +59,8 @@ def test_layering_tables_are_cycles_definitions():
 def test_rough_dielectric_keeps_its_diffuse_at_grazing_views():
     """The layer below a rough specular coat is attenuated by what the rough lobe reflects, not
     by the smooth Fresnel of the view angle (which tends to 1 and left grazing floors dark)."""
-    t = MaterialTable(ml.Materials.make([{"base_color": (0.8, 0.8, 0.8), "specular": 0.04, "roughness": 0.7}]))
+    t = MaterialTable(ml.Materials.make([{"base_color": (0.8, 0.8, 0.8), "specular": 0.04,
+                                          "roughness": 0.7}]))
     mu = np.array([1.0, 0.5, 0.1, 0.02])
     N = np.tile([0, 0, 1.0], (4, 1)).astype(np.float32)
     wo = np.stack([np.sqrt(1 - mu * mu), 0 * mu, mu], 1).astype(np.float32)

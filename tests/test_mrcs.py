@@ -98,7 +98,8 @@ def test_dark_columns_keep_it_unbiased():
     s = many_points_scene(width=32, height=32)
     ref = lum(ml.render(s, ml.Settings(method="brute", lights=3000))).mean()
     # point lights without radius: the seed changes only MRCS's draws
-    m = np.array([lum(ml.render(s, ml.Settings(method="mrcs", lights=3000, rows=12, columns=200, seed=f))).mean()
+    m = np.array([lum(ml.render(s,
+                                ml.Settings(method="mrcs", lights=3000, rows=12, columns=200, seed=f))).mean()
                   for f in range(40)]) / ref - 1
     se = m.std(ddof=1) / np.sqrt(len(m))
     print("mean", m.mean(), "standard error", se)

@@ -65,7 +65,8 @@ def sphere_scene(kind):
     scene = bpy_scene(180, 64)
     scene.render.film_transparent = True  # alpha tells which pixels the spheres cover
     for i, (r, m) in enumerate(MATERIALS):
-        bs.kit.sphere(f"S{i}", ((i % 6) - 2.5, 0, 0.5 - (i // 6)), 0.45, principled(r, m), segments=64, rings=32)
+        bs.kit.sphere(f"S{i}", ((i % 6) - 2.5, 0, 0.5 - (i // 6)), 0.45, principled(r, m), segments=64,
+                      rings=32)
     bs.camera((0, -6, 0), (90, 0, 0), type="ORTHO", ortho_scale=6.0)
     add_light(kind, sun=(45, 0, -30))  # from the camera's side, upper left: a terminator on the right
     if kind == "area":

@@ -29,7 +29,8 @@ pytestmark = pytest.mark.blender
 def pillar(name, x, mat, n=16, r=0.35, h=1.6, flip_every=3):
     """A smooth open cylinder; every `flip_every`-th face wound backwards, custom normals outward."""
     import bpy
-    v = [(x + r * math.cos(2 * math.pi * k / n), r * math.sin(2 * math.pi * k / n), z) for z in (0, h) for k in range(n)]
+    v = [(x + r * math.cos(2 * math.pi * k / n), r * math.sin(2 * math.pi * k / n), z)
+         for z in (0, h) for k in range(n)]
     f = [(k, (k + 1) % n, n + (k + 1) % n, n + k) for k in range(n)]
     f = [tuple(reversed(q)) if flip_every and i % flip_every == 0 else q for i, q in enumerate(f)]
     me = bpy.data.meshes.new(name)

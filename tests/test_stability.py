@@ -116,7 +116,8 @@ def test_flicker_of_pixels_a_moving_object_never_touches():
     assert still.mean() > 0.8
     flicker = {}
     for method in ("brute", "lightcuts", "mrcs"):
-        imgs = [lum(ml.render(s, ml.Settings(method=method, lights=10000, bounces=2, threads=2))) for s in frames]
+        settings = ml.Settings(method=method, lights=10000, bounces=2, threads=2)
+        imgs = [lum(ml.render(s, settings)) for s in frames]
         flicker[method] = np.mean(hs.flicker(imgs, still))
     print("flicker", flicker)
     assert flicker["brute"] <= 0.01 and flicker["lightcuts"] <= 0.01
@@ -173,7 +174,8 @@ def test_a_method_that_fails_says_so():
     assert f.stats["cut_full_share"] > 0.25
     assert any("reached its maximum (8)" in w for w in f.stats["warnings"]), f.stats["warnings"]
     # MRCS with 10 columns for 400 lights each casting its own shadows
-    f = ml.render(hs.high_rank(40, 30), ml.Settings(method="mrcs", lights=400, rows=60, columns=10, threads=1))
+    f = ml.render(hs.high_rank(40, 30),
+                  ml.Settings(method="mrcs", lights=400, rows=60, columns=10, threads=1))
     assert f.stats["predicted_error"] > 0.15
     assert any("MRCS's own error estimate" in w for w in f.stats["warnings"]), f.stats["warnings"]
     # and where they do not fail, no such warning

@@ -25,7 +25,8 @@ def test_occlusion_respects_segment_length():
 
 def test_empty_scene_occludes_nothing():
     t = Tracer(np.zeros((0, 3, 3), np.float32), 1.0)
-    assert not t.occluded(np.zeros((3, 3), np.float32), np.ones((3, 3), np.float32), np.ones(3, np.float32)).any()
+    assert not t.occluded(np.zeros((3, 3), np.float32), np.ones((3, 3), np.float32),
+                          np.ones(3, np.float32)).any()
 
 
 def test_epsilon_scales_with_scene_size():

@@ -19,7 +19,8 @@ def furnace(albedo=0.5, emission=1.0, width=24, height=24):
     mats = ml.Materials.make([{"base_color": (albedo,) * 3, "emission": (emission,) * 3}])
     cam = np.eye(4)
     cam[:3, 3] = [0.1, 0.2, 0.3]
-    return ml.Scene(np.array(v, float), None, np.zeros(12), mats, ml.Camera(matrix=cam, lens=20), width, height)
+    return ml.Scene(np.array(v, float), None, np.zeros(12), mats, ml.Camera(matrix=cam, lens=20), width,
+                    height)
 
 
 def test_furnace_converges_to_the_geometric_series():
@@ -39,7 +40,8 @@ def test_no_bounces_no_vpls():
 
 
 def test_vpl_count_follows_the_budget_split():
-    f = ml.render(cornell_scene(8, 8), ml.Settings(method="brute", lights=4000, bounces=3, indirect_fraction=0.5))
+    f = ml.render(cornell_scene(8, 8),
+                  ml.Settings(method="brute", lights=4000, bounces=3, indirect_fraction=0.5))
     assert abs(f.stats["vpls"] - 2000) < 200
     assert f.stats["lights_by_kind"]["oriented"] == f.stats["lights"]
 
