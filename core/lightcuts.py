@@ -293,19 +293,21 @@ def cut_points(ctx, pts, forest, strict=False, tally=None):
         total += (np.bincount(kpt, weights=klum, minlength=K)
                   - np.bincount(cpt, weights=lum[cand], minlength=K))
         size += np.bincount(cpt, minlength=K)
-        n = int(np.count_nonzero(keep))
-        pt, node, vis, est, lum, bound = (kept_and(x, keep, n, y) for x, y in (
+        kept = np.flatnonzero(keep)
+        pt, node, vis, est, lum, bound = (kept_and(x, kept, y) for x, y in (
             (pt, kpt), (node, knode), (vis, kvis), (est, kest), (lum, klum), (bound, nb)))
     retire(np.ones(len(pt), bool))
     return out_rgb, size.astype(np.float32), relative_error(out_rgb, out_slack), rays
 
 
-def kept_and(x, keep, n, y):
-    """x's entries where `keep` (n of them) followed by y's, written once into one new array: the
+def kept_and(x, kept, y):
+    """x's entries at the indices `kept` followed by y's, written once into one new array: the
     cut's wavefront after a round (no temporary of the kept part, as x[keep] and a concatenation
-    would make)."""
+    would make). Indices, found once for all the wavefront's arrays, not a mask: six masked
+    compressions of 2M entries took 39 ms, six takes by one index array 18 ms."""
+    n = len(kept)
     out = np.empty((n + len(y),) + x.shape[1:], x.dtype)
-    np.compress(keep, x, axis=0, out=out[:n])
+    np.take(x, kept, axis=0, out=out[:n])
     out[n:] = y
     return out
 

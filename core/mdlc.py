@@ -341,10 +341,10 @@ def cut_pixels(ctx, pts, pm, gt, npix):
         total += np.bincount(kpix, weights=klum, minlength=npix) - np.bincount(cp, weights=lum[cand],
                                                                               minlength=npix)
         size += np.bincount(cp, minlength=npix)
-        n = int(np.count_nonzero(keep))
+        kept = np.flatnonzero(keep)
         pairs = ((gnode, kg), (lnode, kl), (pix, kpix), (vis, kvis), (est, kest), (lum, klum), (bound, nb),
                  (grep, krep))
-        gnode, lnode, pix, vis, est, lum, bound, grep = (lightcuts.kept_and(x, keep, n, y) for x, y in pairs)
+        gnode, lnode, pix, vis, est, lum, bound, grep = (lightcuts.kept_and(x, kept, y) for x, y in pairs)
     retire(np.ones(len(gnode), bool))
     return out_rgb, size.astype(np.float32), lightcuts.relative_error(out_rgb, out_slack), rays
 
