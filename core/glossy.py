@@ -93,42 +93,52 @@ def sample_lobe(pm, wo: np.ndarray, u: np.ndarray, Ng: np.ndarray | None = None,
     N = pm.n_spec.astype(np.float64)
     wo = np.asarray(wo, np.float64)
     t, b = sampling.tangent_frames(N)
-    lo = np.stack([np.sum(wo * t, 1), np.sum(wo * b, 1), np.sum(wo * N, 1)], 1)
+    # per component, not stacked (K, E, 3) arrays: a third less time for paths' single directions,
+    # a third of it for sight rays' many (bench: 500K paths 190 → 126 ms, 1M rays 104 → 35 ms)
+    l0, l1, l2 = (np.einsum("kd,kd->k", wo, x) for x in (t, b, N))  # wo in the frame
     a = np.where(pm.mirror, 0.0, pm.alpha.astype(np.float64))
-    vh = np.stack([a * lo[:, 0], a * lo[:, 1], lo[:, 2]], 1)
-    vh /= np.maximum(np.linalg.norm(vh, axis=1, keepdims=True), 1e-30)
-    lensq = vh[:, 0] ** 2 + vh[:, 1] ** 2
+    v0, v1, v2 = a * l0, a * l1, l2
+    inv = 1 / np.maximum(np.sqrt(v0 * v0 + v1 * v1 + v2 * v2), 1e-30)
+    v0, v1, v2 = v0 * inv, v1 * inv, v2 * inv
+    lensq = v0 * v0 + v1 * v1
     inv = 1 / np.sqrt(np.maximum(lensq, 1e-30))
-    t1 = np.stack([-vh[:, 1] * inv, vh[:, 0] * inv, 0 * inv], 1)
-    t1 = np.where((lensq > 1e-20)[:, None], t1, [[1.0, 0, 0]])
-    t2 = np.cross(vh, t1)
-    if not weights:  # directions for rays only: float32 halves the memory traffic of (K, E, 3)
-        t, b, N, lo, a, vh, t1, t2 = (x.astype(np.float32) for x in (t, b, N, lo, a, vh, t1, t2))
+    deg = lensq <= 1e-20
+    t10, t11 = np.where(deg, 1.0, -v1 * inv), np.where(deg, 0.0, v0 * inv)  # t1 = (t10, t11, 0)
+    t20, t21, t22 = -v2 * t11, v2 * t10, v0 * t11 - v1 * t10  # t2 = v × t1
+    if not weights:  # directions for rays only: float32 halves the memory traffic of (K, E)
+        t, b, N = (x.astype(np.float32) for x in (t, b, N))
+        l0, l1, l2, a, v0, v1, v2, t10, t11, t20, t21, t22 = (x.astype(np.float32) for x in (
+            l0, l1, l2, a, v0, v1, v2, t10, t11, t20, t21, t22))
         u = u.astype(np.float32)
+    col = lambda x: x[:, None]  # noqa: E731  (K,) → (K, 1), against the (K, E) samples
     r, phi = np.sqrt(u[..., 0]), np.float32(2 * np.pi) * u[..., 1]  # (K, E) from here on
     p1, p2 = r * np.cos(phi), r * np.sin(phi)
-    s = 0.5 * (1 + vh[:, 2:])
+    s = 0.5 * (1 + col(v2))
     p2 = (1 - s) * np.sqrt(np.maximum(1 - p1 * p1, 0)) + s * p2
     p3 = np.sqrt(np.maximum(1 - p1 * p1 - p2 * p2, 0))
-    nh = p1[..., None] * t1[:, None] + p2[..., None] * t2[:, None] + p3[..., None] * vh[:, None]
-    m = np.stack([a[:, None] * nh[..., 0], a[:, None] * nh[..., 1], np.maximum(nh[..., 2], 0)], -1)
-    m /= np.maximum(np.linalg.norm(m, axis=-1, keepdims=True), 1e-30)
-    m = np.where(pm.mirror[:, None, None], np.array([0, 0, 1], m.dtype), m)  # a mirror: about N itself
-    c = np.sum(lo[:, None] * m, -1)
-    wi_l = 2 * c[..., None] * m - lo[:, None]
-    wi = wi_l[..., :1] * t[:, None] + wi_l[..., 1:2] * b[:, None] + wi_l[..., 2:] * N[:, None]
+    n0 = p1 * col(t10) + p2 * col(t20) + p3 * col(v0)
+    n1 = p1 * col(t11) + p2 * col(t21) + p3 * col(v1)
+    n2 = p2 * col(t22) + p3 * col(v2)
+    m0, m1, m2 = col(a) * n0, col(a) * n1, np.maximum(n2, 0)
+    inv = 1 / np.maximum(np.sqrt(m0 * m0 + m1 * m1 + m2 * m2), 1e-30)
+    mir = col(pm.mirror)
+    m0, m1, m2 = np.where(mir, 0, m0 * inv), np.where(mir, 0, m1 * inv), np.where(mir, 1, m2 * inv)  # N
+    c = col(l0) * m0 + col(l1) * m1 + col(l2) * m2
+    w0, w1, w2 = 2 * c * m0 - col(l0), 2 * c * m1 - col(l1), 2 * c * m2 - col(l2)
+    wi = (w0[..., None] * t[:, None] + w1[..., None] * b[:, None] + w2[..., None] * N[:, None])
     lobe = pm.glossy | pm.mirror | getattr(pm, "sharp", False)
-    ok = lobe[:, None] & (wi_l[..., 2] > 0) & (lo[:, None, 2] > 0)
+    ok = col(lobe) & (w2 > 0) & col(l2 > 0)
     if Ng is not None:  # below the face itself: the path would leave through it
-        ok &= np.sum(wi * np.asarray(Ng, wi.dtype)[:, None], -1) > 0
+        g = np.asarray(Ng, wi.dtype)
+        ok &= wi[..., 0] * col(g[:, 0]) + wi[..., 1] * col(g[:, 1]) + wi[..., 2] * col(g[:, 2]) > 0
     if not weights:
         return (wi[:, 0], ok[:, 0]) if flat else (wi, ok)
-    a2 = (a * a)[:, None]
-    lam_o = smith_lambda(lo[:, None, 2], a2)
-    lam_i = smith_lambda(np.maximum(wi_l[..., 2], 1e-12), a2)
-    g = np.where(pm.mirror[:, None], 1.0, (1 + lam_o) / (1 + lam_o + lam_i))
+    a2 = col(a * a)
+    lam_o = smith_lambda(col(l2), a2)
+    lam_i = smith_lambda(np.maximum(w2, 1e-12), a2)
+    gg = np.where(mir, 1.0, (1 + lam_o) / (1 + lam_o + lam_i))
     F = lobe_fresnel(pm, np.clip(c, 0, 1))
-    thr = np.where(ok[..., None], F * g[..., None], 0.0)
+    thr = np.where(ok[..., None], F * gg[..., None], 0.0)
     return (wi[:, 0], thr[:, 0]) if flat else (wi, thr)
 
 
