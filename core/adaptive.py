@@ -24,7 +24,9 @@ the mean luminance of the wider (2 LEVEL_RADIUS + 1)² box — and takes more wh
 The second is what the image's error counts at a highlight a few pixels wide: on the
 reflections scene an area light seen in the gold sphere is 5 pixels at luminance ~90 among
 pixels at ~1, its rim's sight rays have a standard error of 4 (4% of the highlight, so the
-relative test left it) and one such pixel held 11% of the frame's squared error. The plan is
+relative test left it) and one such pixel held 11% of the frame's squared error. What the level
+asks of sight rays may go to SIGHT_LEVEL_FACTOR times the paths' most: such pixels are few and
+rays cheap. The plan is
 made on the whole frame after the first round, so it does not depend on tiles; a render border
 is widened by LEVEL_RADIUS for the first round, so that its pixels decide as in the full frame.
 What a mirror shows is sampled as the camera's own points are (glossy.py), so it is judged and
@@ -56,6 +58,12 @@ SIGHT_NOISE = 0.02
 LEVEL_RADIUS = 16
 PATH_LEVEL_NOISE = 0.5
 SIGHT_LEVEL_NOISE = 0.1
+# where the light level asks, sight rays may go to this many times the paths' most: those pixels
+# are few (a highlight bright beside its surroundings; 709 of 43 200 on reflections at seed 1) and
+# rays cheap. Reflections at seeds 0 / 1 / 2: 4.65 / 4.79 / 4.62% → 4.10 / 4.33 / 4.24%, splotch
+# pixels 0.141 / 0.146 / 0.139% → 0.074 / 0.088 / 0.100%, +1–2 s of ~20; 8× gave what 4× did;
+# glossy 3.29 → 3.27% (517 pixels).
+SIGHT_LEVEL_FACTOR = 4
 MAX_FACTOR = 8  # automatic glossy_max_samples: this many times the automatic glossy_samples
 
 
@@ -87,14 +95,16 @@ def box_sum(a: np.ndarray, r: int) -> np.ndarray:
 
 
 def plan(luminance: np.ndarray, variance: np.ndarray, most: int, noise: float, level_noise: float,
-         radius: int | None = None, level_radius: int | None = None) -> np.ndarray:
+         radius: int | None = None, level_radius: int | None = None, level_most: int | None = None
+         ) -> np.ndarray:
     """How many times the first round's samples each pixel takes in all, (H, W) int, a power of
     two up to `most`: enough that the neighbourhood's relative standard error, √(Σ var / Σ lum²)
     over the box, falls to `noise`, and its mean standard error, √(Σ var / count), to
     `level_noise` times the light level around it — the mean luminance over the wider
     (2 level_radius + 1)² box (with f times the samples the variance of the mean is var / f);
     1 where the first round does. Every sum leaves the pixel itself out. The radii default to
-    RADIUS and LEVEL_RADIUS."""
+    RADIUS and LEVEL_RADIUS; what the light level asks for may go up to `level_most` (default
+    `most`)."""
     radius = RADIUS if radius is None else radius
     level_radius = LEVEL_RADIUS if level_radius is None else level_radius
     lum = np.maximum(luminance, 0.0)
@@ -105,7 +115,12 @@ def plan(luminance: np.ndarray, variance: np.ndarray, most: int, noise: float, l
     with np.errstate(divide="ignore", invalid="ignore"):
         need = np.where(lum2 > 0, v / (noise * noise * lum2), 0.0)
         need_level = np.where((level > 0) & (count > 0), v / (level_noise * level) ** 2 / count, 0.0)
-    need = np.maximum(need, need_level)
+    level_most = most if level_most is None else level_most
+    return np.maximum(_doublings(need, most), _doublings(need_level, level_most))
+
+
+def _doublings(need: np.ndarray, most: int) -> np.ndarray:
+    """The least power of two f ≥ need (≥ 1), capped at `most`."""
     f = np.ones(need.shape, np.int64)
     while True:  # a loop over doublings (at most log2(most)), vectorised over pixels
         up = (need > f) & (2 * f <= most)

@@ -52,8 +52,9 @@ summary line and the Render Properties panel.
   cut is a fixed cost the paths share, so 4 paths spent too little beside it; 16 buys a little
   more per second than 8 and takes 1.7× as long.
 - **most glossy samples**: MAX_FACTOR × GLOSSY_SAMPLES (64) paths and 8× the sight rays where a
-  pixel's neighbours' first round was noisy (adaptive.py); with Glossy Samples set, none more
-  unless asked. Measured there: reflections 11.9% → 7.8% in 31.7 → 34.7 s, error² × time 2.1×
+  pixel's neighbours' first round was noisy (adaptive.py; sight rays up to 32× where a small
+  highlight is bright beside the light around it); with Glossy Samples set, none more unless
+  asked. Measured there: reflections 11.9% → 7.8% in 31.7 → 34.7 s, error² × time 2.1×
   better; glossy unchanged (4.41%: its paths are not noisy enough to take more).
 - **sharp lobes**: GGX α below SHARP_ALPHA (roughness 0.1) takes the lights that rays can see
   from its paths (glossy.py). Measured on crops of the reflections scene, lightcuts at the

@@ -412,7 +412,8 @@ def _second_round(settings, wide, first, region, stats):
     most = settings.glossy_max_samples // settings.glossy_samples
     inner = (slice(y0 - wy0, y1 - wy0), slice(x0 - wx0, x1 - wx0))
     fp = adaptive.plan(lum, first["gvar"], most, adaptive.PATH_NOISE, adaptive.PATH_LEVEL_NOISE)[inner]
-    fs = adaptive.plan(lum, first["svar"], most, adaptive.SIGHT_NOISE, adaptive.SIGHT_LEVEL_NOISE)[inner]
+    fs = adaptive.plan(lum, first["svar"], most, adaptive.SIGHT_NOISE, adaptive.SIGHT_LEVEL_NOISE,
+                       level_most=adaptive.SIGHT_LEVEL_FACTOR * most)[inner]
     stats["glossy_more_paths_pixels"] = int(np.count_nonzero(fp > 1))
     stats["glossy_more_sight_pixels"] = int(np.count_nonzero(fs > 1))
     jobs = []

@@ -97,6 +97,11 @@ def test_a_small_highlight_is_judged_against_the_light_around_it_too():
     assert np.all(adaptive.plan(lum, var, 8, 0.05, OFF)[rim] == 1)
     f = adaptive.plan(lum, var, 8, 0.05, 0.1)
     assert np.all(f[rim] == 8) and f[0, 0] == 1
+    # what the level asks may go further than the relative test may (sight rays: cheap, few pixels)
+    deep = adaptive.plan(lum, var, 8, 0.05, 0.1, level_most=32)
+    assert deep[rim].min() >= 16 and deep[rim].max() == 32 and np.all(deep >= f) and deep.max() == 32
+    assert np.array_equal(adaptive.plan(lum, var, 8, 0.05, OFF, level_most=32),
+                          adaptive.plan(lum, var, 8, 0.05, OFF))
     bright = np.full((41, 41), 90.0)
     assert np.all(adaptive.plan(bright, np.full((41, 41), 2.0), 8, 0.05, 0.1) == 1)
 
