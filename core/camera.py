@@ -159,8 +159,11 @@ def project(cam: Camera, width: int, height: int, points: np.ndarray, matrix: np
     return np.stack([(px / hx + 1) / 2 * width, (1 - py / hy) / 2 * height], axis=1)
 
 
-def shade_hits(scene, prim, u, v, origins, directions, dist) -> tuple[np.ndarray, ShadingPoints]:
-    """Shading points for the rays that hit. Returns (hit mask, points in pixel order)."""
+def shade_hits(scene, prim, u, v, origins, directions, dist, shadows: bool = True
+               ) -> tuple[np.ndarray, ShadingPoints]:
+    """Shading points for the rays that hit. Returns (hit mask, points in pixel order).
+    shadows=False: points that cast no shadow ray (a sight ray going on) get no lifted shadow
+    origins (`terminator.lift`, a third of this function's time on the reflections scene)."""
     hit = prim >= 0
     idx = np.nonzero(hit)[0]
     t = prim[idx]
@@ -192,7 +195,7 @@ def shade_hits(scene, prim, u, v, origins, directions, dist) -> tuple[np.ndarray
     smooth = (cutoff > 0) & np.any(np.abs(nrm - nrm[:, :1]) > 1e-6, axis=(1, 2))
     lift = np.zeros((len(idx), 3), np.float32)
     lift_back = np.zeros((len(idx), 3), np.float32)
-    if np.any(smooth):
+    if shadows and np.any(smooth):
         s = np.nonzero(smooth)[0]
         args = (tri[s], nrm[s], bu[s, 0], bv[s, 0])
         lift[s] = terminator.lift(*args, Ng[s])

@@ -374,7 +374,7 @@ def _sight_batch(pts, pm, idx, ctx, out, depth, E, path, moments=None, more=Fals
         at = np.nonzero(go_on)[0]
         if not len(at):
             break
-        _, ys = shade_hits(ctx.scene, prim[at], bu[at], bv[at], ro[at], rd[at], dist[at])
+        _, ys = shade_hits(ctx.scene, prim[at], bu[at], bv[at], ro[at], rd[at], dist[at], shadows=False)
         with sharpening(ctx, depth + bounce):
             pm_y = ctx.materials.shade(ys)
         Ng = ys.Ng.astype(np.float64)
