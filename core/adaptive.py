@@ -26,9 +26,9 @@ reflections scene an area light seen in the gold sphere is 5 pixels at luminance
 pixels at ~1, its rim's sight rays have a standard error of 4 (4% of the highlight, so the
 relative test left it) and one such pixel held 11% of the frame's squared error. What the level
 asks of sight rays may go to SIGHT_LEVEL_FACTOR times the paths' most: such pixels are few and
-rays cheap. The plan is
-made on the whole frame after the first round, so it does not depend on tiles; a render border
-is widened by LEVEL_RADIUS for the first round, so that its pixels decide as in the full frame.
+rays cheap. The plan is made on the whole frame after the first round, so it does not depend on
+tiles; a render border is widened by LEVEL_RADIUS for the first round, so that its pixels decide
+as in the full frame.
 What a mirror shows is sampled as the camera's own points are (glossy.py), so it is judged and
 given more as they are, at the mirror's pixel. Not yet for mdlc, whose gather points share one
 cut per pixel.
