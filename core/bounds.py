@@ -46,7 +46,7 @@ from __future__ import annotations
 import numpy as np
 
 from .lighttree import LUMA
-from .materials import ggx_d
+from .materials import fresnel_dielectric, ggx_d
 
 HALF_PI = np.float32(np.pi / 2)
 # Lightcuts evaluates bounds in float32 (2.5-3× faster than float64 here); a bound is raised by
@@ -170,13 +170,8 @@ def _fresnel_bound(c, X):
     """The dielectric lobe's remapped Fresnel (materials.lobe_fresnel, its largest channel),
     bounded over half-vector cosines wo·h in [c, 1] (n,): its value at c (see the module's note),
     in float32, with 1e-6 added for rounding where F is near F0."""
-    eta, one = X[ETA], np.float32(1)
-    g2 = eta * eta - one + c * c
-    g = np.sqrt(np.maximum(g2, 0))
-    tiny = np.float32(1e-12)
-    a = (g - c) / np.maximum(g + c, tiny)
-    b = (c * (g + c) - one) / np.maximum(c * (g - c) + one, tiny)
-    F = np.where(g2 > 0, np.float32(0.5) * a * a * (one + b * b), one)
+    one = np.float32(1)
+    F = fresnel_dielectric(c, X[ETA])  # float32 in, float32 out
     f0r, f0t = X[F0R], X[F0T]
     s = np.clip((F - f0r) / np.maximum(one - f0r, np.float32(1e-6)) + np.float32(1e-6), 0, 1)
     return np.maximum(f0t, f0t + (one - f0t) * s)
