@@ -264,11 +264,18 @@ def whole_rows(kind: str, X: np.ndarray, Cn: np.ndarray) -> np.ndarray:
     v, h = Cn[C] - X[P], Cn[H]
     ok = _dot(nrm, v) - _dot(np.abs(nrm), h) > 0
     if kind == "oriented":
-        front = -_dot(axis, v) - _dot(np.abs(axis), h) > 0  # one normal: the box's support function
-        D = np.sqrt(_dot(v, v))
-        r = Cn[RAD]
-        ang = _acos_of(axis, -v, D) + np.arcsin(np.minimum(r / np.maximum(D, np.float32(1e-30)), 1)) + beta
-        ok &= np.where(beta <= 0, front, (D > r) & (ang < HALF_PI))
+        out = -_dot(axis, v)  # towards the receiver, along the cone's axis
+        cone = beta > 0
+        one = ok & ~cone  # one normal: the box's support function
+        ok[one] = out[one] - _dot(np.abs(axis[:, one]), h[:, one]) > 0
+        i = np.nonzero(ok & cone)[0]  # a cone of normals: only where the first test passed
+        if len(i):
+            vi = v[:, i]
+            D, r = np.sqrt(_dot(vi, vi)), Cn[RAD][i]
+            tiny = np.float32(1e-30)
+            ang = (np.arccos(np.clip(out[i] / np.maximum(D, tiny), -1, 1))
+                   + np.arcsin(np.minimum(r / np.maximum(D, tiny), 1)) + beta[i])
+            ok[i] = (D > r) & (ang < HALF_PI)
     return ok
 
 

@@ -34,7 +34,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from . import glossy, lightcuts, motion, sampling
-from .bounds import (BETA, H, NODE_ROWS, RAD, bound_rows, node_rows, receiver_columns, receiver_rows,
+from .bounds import (BETA, H, N, NODE_ROWS, RAD, bound_rows, node_rows, receiver_columns, receiver_rows,
                      whole_rows)
 from .brute import Cancelled
 from .camera import ShadingPoints
@@ -91,6 +91,12 @@ class GatherTree:
     cone: np.ndarray  # (m,) the normals' cone half-angle (0 at leaves)
     ident: np.ndarray  # (m,) uint32: a hash naming the node from its pixel's content (tile-free)
     roots: np.ndarray  # every root (one per pixel's clustered points, one per unclustered point)
+    # A node's points are a run of `order` (pixel, then Morton order: pairs join neighbours), at
+    # positions start[i] ≤ p < end[i]; `pos` each point's position.
+    order: np.ndarray
+    start: np.ndarray
+    end: np.ndarray
+    pos: np.ndarray
 
 
 def _morton(p: np.ndarray, pix: np.ndarray) -> np.ndarray:
@@ -110,9 +116,10 @@ def _morton(p: np.ndarray, pix: np.ndarray) -> np.ndarray:
 
 
 def build_gather(pts, pm, weight, pix, keys, clusterable, seed) -> GatherTree:
-    """Gather trees over points `pts` (materials `pm`, weights (K,), tile pixel (K,), random keys
-    (K,)): per pixel a binary tree over its clusterable points, built bottom-up a level at a time
-    for every pixel at once (neighbours in Morton order pair up; an odd one waits a level)."""
+    """Gather trees over points `pts` (materials `pm`, weights (K,), equal within a pixel, tile
+    pixel (K,), random keys (K,)): per pixel a binary tree over its clusterable points, built
+    bottom-up a level at a time for every pixel at once (neighbours in Morton order pair up; an
+    odd one waits a level)."""
     K = len(pts)
     P, Nn = pts.P.astype(np.float64), pts.N.astype(np.float64)
     kd = pm.kd.astype(np.float64) / np.pi
@@ -124,6 +131,10 @@ def build_gather(pts, pm, weight, pix, keys, clusterable, seed) -> GatherTree:
     cl = np.nonzero(clusterable)[0]
     roots = [np.nonzero(~clusterable)[0]]
     level = cl[np.lexsort((_morton(P[cl], pix[cl]) if len(cl) else np.zeros(0, np.int64), pix[cl]))]
+    run_order = np.concatenate([level, roots[0]])  # the unclustered points: runs of one, at the end
+    pos = np.empty(K, np.int64)
+    pos[run_order] = np.arange(K)
+    run_lo, run_hi = [pos.copy()], [pos + 1]  # each node's run of `order`
     count, depth = K, 0
     cat = lambda xs: np.concatenate(xs)  # noqa: E731
     while len(level):
@@ -154,6 +165,8 @@ def build_gather(pts, pm, weight, pix, keys, clusterable, seed) -> GatherTree:
         alb.append(np.maximum(AL[a], AL[b]))
         W.append(wa + wb)
         pixel.append(PX[a])
+        run_lo.append(cat(run_lo)[a])
+        run_hi.append(cat(run_hi)[b])
         left.append(a)
         right.append(b)
         new = np.arange(count, count + len(a))
@@ -168,7 +181,7 @@ def build_gather(pts, pm, weight, pix, keys, clusterable, seed) -> GatherTree:
     table[:, :K] = leaf_rows
     inner = slice(K, count)
     centre, half = (LO + HI) / 2, (HI - LO) / 2
-    from .bounds import ALPHA, KD, N, NR, P as PR, R as RR, ROUGH, SPEC_D, SPEC_K, VIEW
+    from .bounds import ALPHA, KD, NR, P as PR, R as RR, ROUGH, SPEC_D, SPEC_K, VIEW
     table[PR, inner], table[N, inner], table[RR, inner], table[NR, inner] = (
         centre[K:].T, AX[K:].T, AX[K:].T, AX[K:].T)
     table[KD, inner] = AL[K:].T
@@ -181,36 +194,37 @@ def build_gather(pts, pm, weight, pix, keys, clusterable, seed) -> GatherTree:
     with np.errstate(over="ignore"):
         ident = sampling._mix32(sampling._mix32(np.asarray(keys, np.uint64).astype(np.uint32)[RP]) + leaves)
     return GatherTree(left=cat(left), right=cat(right), rep=RP, weight=WW, pixel=cat(pixel),
-                      table=table, half=half32, cone=CO.astype(np.float32), ident=ident, roots=cat(roots))
+                      table=table, half=half32, cone=CO.astype(np.float32), ident=ident, roots=cat(roots),
+                      order=run_order, start=cat(run_lo), end=cat(run_hi), pos=pos)
 
 
-def _goes_left(gt, node, light):
-    """Per (inner gather node, representative light): whether the pair's representative gather
-    point lies in the left child — drawn ∝ the children's weights from a hash of the node and the
+def _draw(gt, node, light):
+    """Per (gather node, representative light): a number in [0, 1) hashed from the node and the
     light, so a gather node's representative differs from light cluster to light cluster (one
-    shared point would make every cluster's error the same sign) and is the same for a light
-    node and its child that keeps its representative light."""
+    shared point would make every cluster's error the same sign)."""
     with np.errstate(over="ignore"):
         h = sampling._mix32(gt.ident[node] ^ sampling._mix32(np.asarray(light, np.uint64).astype(np.uint32)))
-    u = (h >> np.uint32(8)).astype(np.float64) / float(1 << 24)
-    return u * gt.weight[node] < gt.weight[gt.left[node]]
+    return (h >> np.uint32(8)).astype(np.float64) / float(1 << 24)
 
 
 def representatives(gt, node, light):
-    """The representative gather point (a leaf) of each (gather node, representative light)."""
-    node = np.array(node, np.int64)
-    inner = np.nonzero(gt.left[node] >= 0)[0]
-    while len(inner):  # a loop over tree levels, vectorised over the pairs
-        n = node[inner]
-        node[inner] = np.where(_goes_left(gt, n, light[inner]), gt.left[n], gt.right[n])
-        inner = inner[gt.left[node[inner]] >= 0]
-    return gt.rep[node]
+    """The representative gather point (a leaf) of each (gather node, representative light),
+    drawn ∝ weight among the node's points: uniformly along their run of `order`, as a pixel's
+    gather points weigh the same (1/n each). When the gather side is refined the child holding
+    it keeps the pair's representative (and its visibility) and needs no draw (`cut_pixels`)."""
+    node = np.asarray(node, np.int64)
+    s, e = gt.start[node], gt.end[node]
+    p = s + (_draw(gt, node, light) * (e - s)).astype(np.int64)
+    return gt.order[np.minimum(p, e - 1)]
 
 
-def _pair_bounds(gt, rows, forest, gnode, lnode, glossy_any):
-    """W_G × the bound (n,) of each (gather node, light node) pair; 0 where both are leaves."""
+def _pair_bounds(gt, rows, forest, gnode, lnode, glossy_any, rep):
+    """Per (gather node, light node) pair: W_G × the bound (n,), 0 where both are leaves; and
+    where the light node may be evaluated at its centroid from the pair's representative gather
+    point `rep` (lightcuts' `bounds.whole_rows`, on the same node rows; always at a leaf)."""
     out = np.zeros(len(gnode), np.float32)
-    exact = (gt.left[gnode] < 0) & forest.leaf[lnode]
+    whole = forest.leaf[lnode]
+    exact = (gt.left[gnode] < 0) & whole
     for kind, code in forest.kinds:
         sel = np.nonzero(~exact & (forest.kind[lnode] == code) if len(forest.kinds) > 1 else ~exact)[0]
         if len(sel) == 0:
@@ -218,28 +232,15 @@ def _pair_bounds(gt, rows, forest, gnode, lnode, glossy_any):
         g = gnode[sel]
         X = receiver_columns(gt.table, g, glossy_any)
         Cn = np.take(rows, lnode[sel], axis=1)
+        if forest.centroid:  # from the representatives' positions and normals: what it reads
+            whole[sel] |= whole_rows(kind, np.take(gt.table[:N.stop], rep[sel], axis=1), Cn)
         if kind != "directional":  # the Minkowski sum of the light's box and the gather box
             Cn[H] += np.take(gt.half, g, axis=1)
             Cn[RAD] = np.sqrt(Cn[H.start] ** 2 + Cn[H.start + 1] ** 2 + Cn[H.start + 2] ** 2)
         cone = np.take(gt.cone, g)
         b = bound_rows(kind, X, Cn, glossy_any, spots=kind == "omni" and forest.spots, cone=cone)
         out[sel] = b * gt.weight[g].astype(np.float32)
-    return out
-
-
-def _whole(leaf_table, forest, pt, node):
-    """Where a light node may be evaluated at its centroid from gather point pt (lightcuts)."""
-    whole = np.ones(len(pt), bool)
-    if not forest.centroid:
-        whole[:] = forest.leaf[node]
-        return whole
-    inner = ~forest.leaf[node]
-    for kind, code in forest.kinds:
-        sel = np.nonzero(inner & (forest.kind[node] == code) if len(forest.kinds) > 1 else inner)[0]
-        if len(sel):
-            X = receiver_columns(leaf_table, pt[sel], False)  # positions and normals only
-            whole[sel] = whole_rows(kind, X, np.take(forest.bound_table, forest.row[node[sel]], axis=1))
-    return whole
+    return out, whole
 
 
 def _refine_gather(gt, forest, rows, gnode, lnode):
@@ -249,8 +250,8 @@ def _refine_gather(gt, forest, rows, gnode, lnode):
     g_inner = gt.left[gnode] >= 0
     l_inner = ~forest.leaf[lnode]
     gh = np.take(gt.half, gnode, axis=1)
-    h = np.take(rows, lnode, axis=1)
-    d = np.take(gt.table, gnode, axis=1)[0:3] - h[0:3]
+    h = np.take(rows[:BETA + 1], lnode, axis=1)  # centre, half-extents, radius, axis, cone: what it reads
+    d = np.take(gt.table[0:3], gnode, axis=1) - h[0:3]
     dist = np.maximum(np.sqrt(np.sum(d * d, axis=0)), np.float32(1e-9))
     distant = forest.kind[lnode] == lightcuts.KIND_CODE["directional"]
     g_ang = np.where(distant, 0, np.sqrt(np.sum(gh * gh, axis=0)) / dist) + np.take(gt.cone, gnode)
@@ -272,14 +273,13 @@ def cut_pixels(ctx, pts, pm, gt, npix):
     vis = np.full(len(gnode), -1, np.int8)
     intensity = forest.intensity32
 
-    def evaluate(gnode, lnode, vis, pt):
-        whole = _whole(gt.table, forest, pt, lnode)  # pt are leaves: their columns are the points' rows
+    def evaluate(gnode, lnode, vis, pt, whole):
         mgv, r = lightcuts._evaluate(ctx, pts, pm, forest, pt, lnode, vis, whole)
         return mgv * intensity[lnode] * gt.weight[gnode].astype(np.float32)[:, None], r
 
-    bound = _pair_bounds(gt, rows, forest, gnode, lnode, pm.any_glossy)
     grep = representatives(gt, gnode, forest.rep[lnode])  # each pair's representative gather point
-    est, rays = evaluate(gnode, lnode, vis, grep)
+    bound, whole = _pair_bounds(gt, rows, forest, gnode, lnode, pm.any_glossy, grep)
+    est, rays = evaluate(gnode, lnode, vis, grep, whole)
     lum = est.astype(np.float64) @ LUMA
     total = np.bincount(pix, weights=lum, minlength=npix)
     size = np.bincount(pix, minlength=npix)
@@ -325,7 +325,7 @@ def cut_pixels(ctx, pts, pm, gt, npix):
         ga, gb = np.where(on_g, gt.left[g], g), np.where(on_g, gt.right[g], g)
         la, lb = np.where(on_g, l_, forest.left[l_]), np.where(on_g, l_, forest.right[l_])
         # the child keeping the representative pair keeps its visibility
-        keeps_a = np.where(on_g, _goes_left(gt, g, forest.rep[l_]) if len(g) else on_g,
+        keeps_a = np.where(on_g, gt.pos[grep[cand]] < gt.end[np.maximum(ga, 0)],
                            forest.rep[np.maximum(la, 0)] == forest.rep[l_])
         kg = np.concatenate([np.where(keeps_a, ga, gb), np.where(keeps_a, gb, ga)])
         kl = np.concatenate([np.where(keeps_a, la, lb), np.where(keeps_a, lb, la)])
@@ -334,8 +334,8 @@ def cut_pixels(ctx, pts, pm, gt, npix):
         # the keeping child's representative is its parent's; the other's is drawn afresh
         m = len(cand)
         krep = np.concatenate([grep[cand], representatives(gt, kg[m:], forest.rep[kl[m:]])])
-        nb = _pair_bounds(gt, rows, forest, kg, kl, pm.any_glossy)
-        kest, r = evaluate(kg, kl, kvis, krep)
+        nb, kwhole = _pair_bounds(gt, rows, forest, kg, kl, pm.any_glossy, krep)
+        kest, r = evaluate(kg, kl, kvis, krep, kwhole)
         rays += r
         klum = kest.astype(np.float64) @ LUMA
         total += np.bincount(kpix, weights=klum, minlength=npix) - np.bincount(cp, weights=lum[cand],

@@ -64,6 +64,59 @@ def test_the_pair_bound_holds_for_every_gather_point_and_light(kind):
         assert b >= worst * (1 - 1e-4) - 1e-9, (b, worst)
 
 
+def _gather_tree(sizes, seed=0):
+    """Gather trees over random diffuse points, sizes[i] of them in pixel i, each weighing 1/n."""
+    from manylights.camera import ShadingPoints
+    from manylights.materials import PointMaterial
+    rng = np.random.default_rng(seed)
+    pix = np.repeat(np.arange(len(sizes)), sizes)
+    K = len(pix)
+    f = np.float32
+    P = rng.normal(size=(K, 3)).astype(f)
+    N = _unit(rng.normal(size=(K, 3))).astype(f)
+    pts = ShadingPoints(P=P, Ng=N, N=N, wo=N, material=np.zeros(K, np.int32), pixel=np.arange(K),
+                        weight=np.ones(K, f))
+    z3 = np.zeros((K, 3), f)
+    pm = PointMaterial(rng.uniform(0, 1, (K, 3)).astype(f), np.zeros(K, f), np.zeros(K, bool), N, np.ones(K, f),
+                       z3, z3, z3, z3, z3, np.ones(K, f), np.zeros(K, f))
+    w = 1.0 / np.asarray(sizes)[pix]
+    return mdlc.build_gather(pts, pm, w, pix, np.arange(K) * 7 + 3, np.ones(K, bool), 0), pix
+
+
+def _leaves(gt, node):
+    out, todo = [], [node]
+    while todo:
+        n = todo.pop()
+        if gt.left[n] < 0:
+            out.append(n)
+        else:
+            todo += [gt.left[n], gt.right[n]]
+    return sorted(out)
+
+
+def test_a_gather_nodes_representatives_are_its_points_drawn_evenly():
+    """Every gather node's points are its run of the tree's order; its representative for a
+    light is one of them, drawn evenly over many lights (64 points, 64 000 draws: each point
+    1 000 ± 4σ); and when the gather side is refined, the representative lies in the child the
+    cut says keeps it (`pos` against the left child's run)."""
+    gt, pix = _gather_tree([1, 5, 64, 33])
+    for node in range(len(gt.left)):
+        assert _leaves(gt, node) == sorted(gt.order[gt.start[node]:gt.end[node]])
+        assert gt.pixel[node] == pix[gt.order[gt.start[node]]]
+    root = int(np.argmax(gt.end - gt.start))  # the 64-point pixel's root
+    assert gt.end[root] - gt.start[root] == 64 and gt.weight[root] == pytest.approx(1)
+    lights = np.arange(64000)
+    rep = mdlc.representatives(gt, np.full(len(lights), root), lights)
+    counts = np.bincount(rep, minlength=len(pix))
+    assert set(np.nonzero(counts)[0]) == set(_leaves(gt, root))
+    assert np.all(np.abs(counts[_leaves(gt, root)] - 1000) < 4 * np.sqrt(1000)), counts
+    inner = np.nonzero(gt.left >= 0)[0]
+    nodes = np.repeat(inner, 50)
+    r = mdlc.representatives(gt, nodes, np.tile(np.arange(50), len(inner)))
+    in_left = np.array([x in set(_leaves(gt, gt.left[n])) for n, x in zip(nodes, r)])
+    assert np.array_equal(in_left, gt.pos[r] < gt.end[gt.left[nodes]])
+
+
 def _scene(dof=0.0, size=40):
     s = cornell_scene(size, size)
     s.camera.aperture_radius, s.camera.focus_distance = dof, 3.0
@@ -103,7 +156,7 @@ def test_the_product_cut_is_lightcuts_per_pixel():
 def test_depth_of_field_and_motion_against_brute_force():
     """The same with a wide lens (8 cm aperture: most pixels' gather points spread over a few
     centimetres and two surfaces) and a block sliding over the shutter, 32 samples: measured
-    99.6% within ε, 100% within 2ε, certificate 100%, mean 1.001 (cut 1168 pairs; before the
+    99.9% within ε, 100% within 2ε, certificate 100%, mean 1.001 (cut 1167 pairs; before the
     pairs shared ε as √pairs and the cut could grow past Max Cut, 94.5% / 98.3% with 492);
     asserted at the issue's 95% / 99% / 99.9%."""
     _meets_the_issue(_figures(*_pair(_lens_and_block(40), 32)))
@@ -126,7 +179,7 @@ def _meets_the_issue(f):
 def test_256_gather_samples_against_brute_force():
     """256 gather samples a pixel (the issue's largest count): the same lens and sliding block on a
     20 × 20 Cornell box. Measured 99.5% within ε (one of 196 lit pixels missed), 100% within 2ε,
-    certificate 100%, mean 1.0008, cut 2 550 pairs (48 s); asserted at the issue's 95% / 99% /
+    certificate 100%, mean 1.0012, cut 2 548 pairs (48 s); asserted at the issue's 95% / 99% /
     99.9%, mean within 0.5%."""
     _meets_the_issue(_figures(*_pair(_lens_and_block(20), 256)))
 
