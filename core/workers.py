@@ -25,14 +25,31 @@ import subprocess
 import sys
 import threading
 
-MIN_PIXELS = 128 * 128  # below this, starting interpreters costs more than it gains
+# below this many pixel samples (pixels × gather samples), starting interpreters costs more than
+# it gains
+MIN_PIXELS = 128 * 128
+MIN_TILE = 16  # the smallest edge `tile_size` gives a tile
 START = "import manylights.workers as w; w.serve()"
 
 
-def wanted(settings, threads: int, tiles: int, pixels: int) -> bool:
+def wanted(settings, threads: int, tiles: int, work: int) -> bool:
+    """Whether tiles go to worker processes: `work` the pixels × gather samples to render."""
     if settings.processes is not None:
         return bool(settings.processes) and threads > 1 and tiles > 1
-    return threads > 1 and tiles > 1 and pixels >= MIN_PIXELS
+    return threads > 1 and tiles > 1 and work >= MIN_PIXELS
+
+
+def tile_size(settings, threads: int, width: int, height: int, work: int) -> int:
+    """The tiles' edge for a region of width × height pixels: Settings.tile_size, halved (down to
+    MIN_TILE) while workers would get fewer than two tiles each — a small border with many gather
+    samples a pixel is work for every core (a 40 × 40 border is one tile of 64: one core). A
+    pixel does not depend on its tile."""
+    size = settings.tile_size
+    if not wanted(settings, threads, 2, work):
+        return size
+    while size > MIN_TILE and -(-width // size) * -(-height // size) < 2 * threads:
+        size //= 2
+    return size
 
 
 class WorkerError(RuntimeError):

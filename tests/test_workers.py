@@ -29,6 +29,23 @@ def test_workers_render_the_same_image_as_one_process(method):
     assert one.stats["shadow_rays"] == many.stats["shadow_rays"]
 
 
+def test_a_small_border_with_many_samples_is_split_for_every_worker():
+    """Many gather samples on few pixels is work enough for processes, and its tiles are made
+    small enough for two per worker; few samples on the same pixels stay in one process, their
+    tiles as set. The image does not depend on it (test_mdlc: tiles)."""
+    s = ml.Settings(method="mdlc", samples=256)
+    work = 128 * 96 * 256
+    assert workers.wanted(s, 2, 8, work)
+    assert workers.tile_size(s, 2, 128, 96, work) == 64  # four tiles: two each
+    assert workers.tile_size(s, 2, 40, 40, work) == 32  # one tile of 64, four of 32
+    assert workers.tile_size(s, 8, 40, 40, work) == workers.MIN_TILE
+    one = ml.Settings(method="mdlc", samples=1)
+    assert not workers.wanted(one, 2, 2, 128 * 96) and workers.tile_size(one, 2, 128, 96, 128 * 96) == 64
+    assert workers.tile_size(ml.Settings(samples=256, processes=False), 2, 128, 96, work) == 64
+    f = ml.render(cornell_scene(24, 24), ml.Settings(method="mdlc", lights=300, samples=64, threads=2))
+    assert f.stats["processes"] == 2
+
+
 def test_workers_that_cannot_start_leave_the_render_on_threads(monkeypatch):
     monkeypatch.setattr(workers, "START", "import sys; sys.exit(3)")
     s = cornell_scene(32, 32)
