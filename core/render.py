@@ -531,7 +531,7 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
     # the first round's region: with a second one, the border's neighbourhood too (adaptive.py)
     wx0, wy0, wx1, wy1 = (adaptive.widened((x0, y0, x1, y1), scene.width, scene.height) if adapt
                           else (x0, y0, x1, y1))
-    work = (x1 - x0) * (y1 - y0) * (settings.samples or 1)  # pixel samples
+    work = workers.work(settings, (x1 - x0) * (y1 - y0))
     size = workers.tile_size(settings, threads, wx1 - wx0, wy1 - wy0, work)
     tiles = list(_tiles(wx0, wy0, wx1, wy1, size))
     procs = None

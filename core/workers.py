@@ -25,21 +25,31 @@ import subprocess
 import sys
 import threading
 
-# below this many pixel samples (pixels × gather samples), starting interpreters costs more than
-# it gains
+import numpy as np
+
+# below this much `work`, starting interpreters costs more than it gains (the Cornell box, 10K
+# lights: a 128² border on threads 3.3 s, on two processes 4.0 s)
 MIN_PIXELS = 128 * 128
 MIN_TILE = 16  # the smallest edge `tile_size` gives a tile
 START = "import manylights.workers as w; w.serve()"
 
 
-def wanted(settings, threads: int, tiles: int, work: int) -> bool:
-    """Whether tiles go to worker processes: `work` the pixels × gather samples to render."""
+def work(settings, pixels: int) -> float:
+    """A render's work in pixels of one sample: the other methods render each gather sample as a
+    pass; multidimensional lightcuts' cut grows with their logarithm (dof_motion, a 128 × 96
+    border, one core: 256 samples cost 6.6× one — 1 + log2 256 = 9)."""
+    n = max(1, settings.samples or 1)
+    return pixels * (1 + np.log2(n) if settings.method == "mdlc" else n)
+
+
+def wanted(settings, threads: int, tiles: int, work: float) -> bool:
+    """Whether tiles go to worker processes: `work` as `work` counts it."""
     if settings.processes is not None:
         return bool(settings.processes) and threads > 1 and tiles > 1
     return threads > 1 and tiles > 1 and work >= MIN_PIXELS
 
 
-def tile_size(settings, threads: int, width: int, height: int, work: int) -> int:
+def tile_size(settings, threads: int, width: int, height: int, work: float) -> int:
     """The tiles' edge for a region of width × height pixels: Settings.tile_size, halved (down to
     MIN_TILE) while workers would get fewer than two tiles each — a small border with many gather
     samples a pixel is work for every core (a 40 × 40 border is one tile of 64: one core). A

@@ -34,15 +34,17 @@ def test_a_small_border_with_many_samples_is_split_for_every_worker():
     small enough for two per worker; few samples on the same pixels stay in one process, their
     tiles as set. The image does not depend on it (test_mdlc: tiles)."""
     s = ml.Settings(method="mdlc", samples=256)
-    work = 128 * 96 * 256
+    work = workers.work(s, 128 * 96)
+    assert work == 128 * 96 * 9 and workers.work(ml.Settings(method="lightcuts", samples=8), 10) == 80
     assert workers.wanted(s, 2, 8, work)
     assert workers.tile_size(s, 2, 128, 96, work) == 64  # four tiles: two each
     assert workers.tile_size(s, 2, 40, 40, work) == 32  # one tile of 64, four of 32
     assert workers.tile_size(s, 8, 40, 40, work) == workers.MIN_TILE
     one = ml.Settings(method="mdlc", samples=1)
+    assert workers.work(one, 128 * 96) == 128 * 96
     assert not workers.wanted(one, 2, 2, 128 * 96) and workers.tile_size(one, 2, 128, 96, 128 * 96) == 64
     assert workers.tile_size(ml.Settings(samples=256, processes=False), 2, 128, 96, work) == 64
-    f = ml.render(cornell_scene(24, 24), ml.Settings(method="mdlc", lights=300, samples=64, threads=2))
+    f = ml.render(cornell_scene(48, 48), ml.Settings(method="mdlc", lights=300, samples=128, threads=2))
     assert f.stats["processes"] == 2
 
 
