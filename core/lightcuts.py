@@ -117,6 +117,12 @@ class Forest:
         self.spots = omni is not None and bool(np.any(omni.reach < np.pi))
 
 
+def forest_bytes(forest) -> int:
+    """The bytes of a forest's arrays and its trees': what pickling it for a worker writes."""
+    parts = [vars(forest)] + [vars(t) for t in forest.trees.values()]
+    return sum(v.nbytes for d in parts for v in d.values() if isinstance(v, np.ndarray))
+
+
 def _estimate_at(lights, forest, kind, light, nd, whole):
     """Where nodes nd are evaluated: at their centroids (mean position, mean normal — or mean
     direction) where `whole` (the node lies wholly in front of the receiver, `_bounds`), else at

@@ -17,6 +17,7 @@ import os
 
 PER_LIGHT = 200
 PER_LIGHT_TREE = 800  # the forest with its bound table
+TREE_PICKLE = 520  # the forest as handed to workers (handoff.py; the Cornell box, 300K lights: 149 MB)
 PER_PIXEL = 100
 SHARE = 0.8  # of the memory free now, the most a render may plan to use
 
@@ -31,6 +32,9 @@ def estimate(scene, settings, workers: int = 1) -> int:
         need += scene.width * scene.height * PER_PIXEL
     if settings.method in ("lightcuts", "mdlc") or settings.compensation:
         need += n * PER_LIGHT_TREE * workers
+        if workers > 1:  # the parent's own (the pilot's, auto.py), and the copy handed to the workers
+            from .workers import SEND_TREES
+            need += n * PER_LIGHT_TREE + min(n * TREE_PICKLE, SEND_TREES)
     if settings.method == "mrcs":
         from .mrcs import VALIDATION
         need += int(n * settings.rows * (1 + VALIDATION) * 4 * 2)  # the matrix and one working copy

@@ -567,10 +567,13 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
                 rays += ctx.cache("mrcs", lambda: mrcs.prepare(ctx)).pop("row_rays", 0)
             scalable = (settings.method in ("lightcuts", "mdlc")
                         or (settings.method == "mrcs" and settings.compensation))
+            cache = dict(ctx._cache)
+            trees = cache.pop("forest", None)
+            if trees is not None and lightcuts.forest_bytes(trees) <= workers.SEND_TREES:
+                cache["forest"] = trees  # the pilot's: sent, not built again (else built there)
             try:
                 procs.init({"scene": scene, "settings": settings, "lights": lights, "n_vpl": n_vpl,
-                            "cache": {k: v for k, v in ctx._cache.items() if k != "forest"},  # rebuilt there
-                            "forest": bool(scalable and len(lights))})
+                            "cache": cache, "forest": bool(scalable and len(lights))})
             except workers.WorkerError as exc:
                 warnings.append(f"worker processes did not start, rendering on threads: {exc}")
                 procs.close()
@@ -691,6 +694,7 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
         "triangles": scene.triangle_count,
         "motion_instants": scene.motion.count if scene.motion is not None else 0,
         "threads": threads, "processes": len(procs.procs) if procs else 0,
+        "workers_context": procs.handoff if procs else None,
         "settings": asdict(settings), "automatic": chosen, **found, **ctx.stats,
         "warnings": warnings,
     }

@@ -27,10 +27,17 @@ import threading
 
 import numpy as np
 
+from . import handoff
+
 # below this much `work`, starting interpreters costs more than it gains (the Cornell box, 10K
 # lights: a 128² border on threads 3.3 s, on two processes 4.0 s)
 MIN_PIXELS = 128 * 128
 MIN_TILE = 16  # the smallest edge `tile_size` gives a tile
+# Light trees the parent already built (the automatic method's pilot) are handed to the workers
+# (handoff.py) rather than built again in each, up to this size (the Cornell box, 300K lights:
+# 149 MB, written in ~0.1 s against a 0.86 s build); larger ones are built there, so the render
+# never holds a second copy of more than this
+SEND_TREES = 1 << 30
 START = "import manylights.workers as w; w.serve()"
 
 
@@ -85,6 +92,10 @@ class Pool:
         self.stats = {}
         self.started = False  # a worker said it was ready
         self.idle = []  # workers ready and waiting for a tile, between runs
+        self.ready = 0
+        self.shared = None  # the file the context was handed over in (handoff.py)
+        self.handoff = None
+        handoff.sweep()
 
     def _send(self, k, msg):
         try:
@@ -103,7 +114,8 @@ class Pool:
             self.inbox.put((k, ("gone",)))
 
     def init(self, payload: dict):
-        blob = pickle.dumps(("init", payload), protocol=5)
+        blob, self.shared = handoff.write("init", payload)
+        self.handoff = "file" if self.shared else "pipes"  # said in the stats
         for k in range(len(self.procs)):
             self._send(k, blob)
             t = threading.Thread(target=self._read, args=(k,), daemon=True)
@@ -136,6 +148,9 @@ class Pool:
                 self.started = True
                 if not self.stats:
                     self.stats = msg[1]
+                self.ready += 1
+                if self.ready == len(self.procs):  # every worker has the context mapped
+                    handoff.remove(self.shared)
             elif msg[0] == "done" and k in busy:
                 land(tiles[busy.pop(k)], msg[1])
             else:
@@ -155,6 +170,7 @@ class Pool:
         raise WorkerError("a render worker stopped unexpectedly (out of memory?)", startup=not self.started)
 
     def close(self):
+        handoff.remove(self.shared)
         for p in self.procs:
             if p.poll() is None:
                 p.kill()
@@ -194,7 +210,7 @@ def serve():
         R = importlib.import_module(__package__ + ".render")  # the module (the package exports its function)
         from .materials import MaterialTable
         from .tracer import Tracer
-        kind, p = pickle.load(inp)
+        kind, p = handoff.read(pickle.load(inp))
         scene, settings, lights = p["scene"], p["settings"], p["lights"]
         from . import cutout
         tracer = Tracer(scene.vertices, scene.size, 1, cutout.of_scene(scene), scene.motion)

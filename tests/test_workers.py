@@ -17,16 +17,22 @@ from scenes import cornell_scene
 workers = importlib.import_module("manylights.workers")
 
 
-@pytest.mark.parametrize("method", ["brute", "lightcuts", "mrcs"])
+@pytest.mark.parametrize("method", ["brute", "lightcuts", "mrcs", "auto"])
 def test_workers_render_the_same_image_as_one_process(method):
+    """Also through the automatic method, whose pilot's light trees are sent to the workers."""
     s = cornell_scene(48, 40)
     kw = dict(method=method, lights=3000, bounces=1, tile_size=16, rows=40, columns=80)
     one = ml.render(s, ml.Settings(threads=1, **kw))
     many = ml.render(s, ml.Settings(threads=2, processes=True, **kw))
     assert one.stats["processes"] == 0 and many.stats["processes"] == 2
+    if method == "auto":  # the pilot's trees for 3 000 lights and more: over handoff.MIN_BYTES
+        assert many.stats["workers_context"] == "file"
     for a, b in ((one.rgb, many.rgb), (one.cut_size, many.cut_size), (one.error, many.error)):
         assert np.array_equal(a, b)
     assert one.stats["shadow_rays"] == many.stats["shadow_rays"]
+    from manylights import handoff  # the context's file (handoff.py) is gone once the workers have it
+    assert not [p for d in handoff._dirs() for p in os.listdir(d)
+                if p.startswith(f"{handoff.PREFIX}{os.getpid()}-")]
 
 
 def test_a_small_border_with_many_samples_is_split_for_every_worker():
