@@ -74,12 +74,7 @@ def _occluded(ctx, pts, k, o, d, tmax, parallel):
     """The tracer's occlusion test, at each point's own motion instant where pts carry them."""
     if pts.instant is None:
         return ctx.tracer.occluded(o, d, tmax, parallel=parallel)
-    out = np.zeros(len(o), bool)
-    inst = np.take(pts.instant, k)
-    for j in np.unique(inst):  # a loop over the instants present, each a batch of rays
-        sel = np.nonzero(inst == j)[0]
-        out[sel] = ctx.tracer.at(int(j)).occluded(o[sel], d[sel], tmax[sel], parallel=parallel)
-    return out
+    return ctx.tracer.occluded_at(np.take(pts.instant, k), o, d, tmax, parallel=parallel)
 
 
 def shadow_rays(ctx, pts, wi, dist, live, light_normal=None):

@@ -114,6 +114,29 @@ class Tracer:
             out[idx] = prim >= 0
         return out
 
+    def occluded_at(self, instants: np.ndarray, origins: np.ndarray, directions: np.ndarray,
+                    tmax: np.ndarray, parallel: bool = True) -> np.ndarray:
+        """`occluded` with each ray in the world at its own motion instant (n,): the still
+        triangles traced once for every ray, the moving ones per instant for the rays they left
+        open (through cut-outs: every instant's world whole, as `at(j).occluded`)."""
+        out = np.zeros(len(origins), bool)
+        if self._moving_ids is None or self.cutout is not None:
+            for j in np.unique(instants):  # a loop over the instants present, each a batch of rays
+                sel = np.nonzero(instants == j)[0]
+                out[sel] = self.at(int(j)).occluded(origins[sel], directions[sel], tmax[sel], parallel)
+            return out
+        still = copy.copy(self)
+        still._owner, still._moving = False, None
+        out[:] = still.occluded(origins, directions, tmax, parallel)
+        open_ = np.nonzero(~out)[0]
+        inst = instants[open_]
+        for j in np.unique(inst):
+            sel = open_[inst == j]
+            moving = copy.copy(still)
+            moving._scene = self._instants[int(j)]
+            out[sel] = moving.occluded(origins[sel], directions[sel], tmax[sel], parallel)
+        return out
+
     def intersect(self, origins: np.ndarray, directions: np.ndarray, tmax: np.ndarray | float = 1e30,
                   parallel: bool = True):
         """Closest hits: (triangle index or -1, distance, barycentric u, v); through cut-outs."""

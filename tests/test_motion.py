@@ -101,6 +101,25 @@ def test_tracer_at_an_instant():
     tr.close()
 
 
+def test_occlusion_at_each_rays_own_instant():
+    """`occluded_at` (the still triangles once, the moving ones per instant) answers as each
+    ray's own instant's world does, for rays of every instant mixed, the square in their way at
+    some instants and not at others."""
+    scene = _occluder_scene()
+    scene.motion = _sweep(scene)
+    tr = Tracer(scene.vertices, scene.size, 1, None, scene.motion)
+    rng = np.random.default_rng(3)
+    n = 500
+    o = np.column_stack([rng.uniform(-0.7, 0.7, n), rng.uniform(-0.3, 0.3, n), np.full(n, 3.0)]).astype(np.float32)
+    d = np.tile(np.array([[0, 0, -1]], np.float32), (n, 1))
+    t = rng.uniform(1.5, 2.5, n).astype(np.float32)  # some segments end above the square
+    inst = rng.integers(0, 16, n)
+    want = np.array([tr.at(int(j)).occluded(o[i:i + 1], d[i:i + 1], t[i:i + 1])[0] for i, j in enumerate(inst)])
+    got = tr.occluded_at(inst, o, d, t)
+    assert 0.1 < want.mean() < 0.9 and np.array_equal(got, want)
+    tr.close()
+
+
 def test_one_sample_sees_its_instant():
     """One eye sample per pixel: each pixel shows the world at the instant it drew, exactly: dark
     where the square covered the pixel's centre then, the floor's emission elsewhere."""
