@@ -253,10 +253,17 @@ def _light_nodes_matter(tree) -> bool:
     return False
 
 
+def _uses_nodes(data) -> bool:
+    """A light's Use Nodes: newer Blenders deprecate it (always True, read with a warning) and
+    will remove it, and then a light always uses its node tree."""
+    prop = data.bl_rna.properties.get("use_nodes")
+    return prop is None or getattr(prop, "is_deprecated", False) or bool(data.use_nodes)
+
+
 def export_light(ob, matrix, scene_out, warn):
     data = ob.data
     name = ob.name
-    if getattr(data, "use_nodes", False) and _light_nodes_matter(data.node_tree):
+    if _uses_nodes(data) and _light_nodes_matter(getattr(data, "node_tree", None)):
         warn(f"light '{name}': light node trees are not modelled")
     if not getattr(data, "use_shadow", True):
         warn(f"light '{name}': 'Cast Shadow' off is not modelled; it casts shadows")
