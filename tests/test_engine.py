@@ -160,6 +160,28 @@ def test_unmodelled_shader_node_warns_by_name_and_renders_grey(bpy):
     assert any("Glassy" in w and "ShaderNodeBsdfGlass" in w for w in warnings), warnings
 
 
+def test_a_light_node_tree_is_warned_about_and_the_default_one_is_not(bpy):
+    """A light whose node tree changes its light is named in a warning (not modelled); the default
+    tree newer Blenders give every light is not. Where Blender deprecates Use Nodes (5.3: always
+    on) it is not read, so no DeprecationWarning either."""
+    import warnings as w_
+    scene = bs.stage(8, 8)
+    ob = bs.light("POINT", energy=50.0)
+    data = ob.data
+    prop = data.bl_rna.properties["use_nodes"]
+    if not getattr(prop, "is_deprecated", False):
+        data.use_nodes = True
+    bs.render_manylights(scene, lights=1)
+    assert not any("light node trees" in w for w in hooks().last_warnings), hooks().last_warnings
+    emission = next(n for n in data.node_tree.nodes if n.bl_idname == "ShaderNodeEmission")
+    emission.inputs["Strength"].default_value = 2.0
+    with w_.catch_warnings(record=True) as caught:
+        w_.simplefilter("always")
+        bs.render_manylights(scene, lights=1)
+    assert any(ob.name in w and "light node trees are not modelled" in w for w in hooks().last_warnings)
+    assert not [c for c in caught if issubclass(c.category, DeprecationWarning) and "use_nodes" in str(c.message)]
+
+
 def test_linked_texture_input_warns(bpy):
     scene = bs.stage(8, 8)
     bs.light("SUN", energy=1.0)
