@@ -196,7 +196,7 @@ def test_linked_texture_input_warns(bpy):
 def test_world_node_trees_are_evaluated_by_blender_and_cached(bpy):
     """A Sky Texture world becomes an equirectangular map (its sun the brightest texel, at the
     sun's elevation); the same tree is baked once; a changed tree is baked again."""
-    from manylights_addon import export, world_bake
+    from manylights_addon import export
     bs.stage(8, 8)
     w = bs.sky_world(elevation_deg=30.0, rotation_deg=0.0)
     warn = export.Warnings()
