@@ -267,9 +267,11 @@ def cut_pixels(ctx, pts, pm, gt, npix):
     rows = ctx.cache("mdlc_rows", lambda: full_rows(forest))
     lroots = np.array(forest.roots, np.int64)
     groots = gt.roots
-    gnode = np.repeat(groots, len(lroots))
-    lnode = np.tile(lroots, len(groots))
-    pix = gt.pixel[gnode]
+    # the wavefront's indices in int32 (children are written into these by `kept_and`): half
+    # the bytes its compaction moves each round
+    gnode = np.repeat(groots, len(lroots)).astype(np.int32)
+    lnode = np.tile(lroots, len(groots)).astype(np.int32)
+    pix = gt.pixel[gnode].astype(np.int32)
     vis = np.full(len(gnode), -1, np.int8)
     intensity = forest.intensity32
 
@@ -277,7 +279,7 @@ def cut_pixels(ctx, pts, pm, gt, npix):
         mgv, r = lightcuts._evaluate(ctx, pts, pm, forest, pt, lnode, vis, whole)
         return mgv * intensity[lnode] * gt.weight[gnode].astype(np.float32)[:, None], r
 
-    grep = representatives(gt, gnode, forest.rep[lnode])  # each pair's representative gather point
+    grep = representatives(gt, gnode, forest.rep[lnode]).astype(np.int32)  # each pair's gather point
     bound, whole = _pair_bounds(gt, rows, forest, gnode, lnode, pm.any_glossy, grep)
     est, rays = evaluate(gnode, lnode, vis, grep, whole)
     lum = est.astype(np.float64) @ LUMA
