@@ -83,7 +83,6 @@ class GatherTree:
 
     left: np.ndarray  # child ids, -1 for leaves
     right: np.ndarray
-    rep: np.ndarray  # representative gather point
     weight: np.ndarray  # W: the node's share of its pixel
     pixel: np.ndarray  # the pixel it belongs to
     table: np.ndarray  # (POINT_ROWS, m) bound rows: box centre, cone axis, largest albedo / π, …
@@ -115,7 +114,7 @@ def _morton(p: np.ndarray, pix: np.ndarray) -> np.ndarray:
     return code
 
 
-def build_gather(pts, pm, weight, pix, keys, clusterable, seed) -> GatherTree:
+def build_gather(pts, pm, weight, pix, keys, clusterable) -> GatherTree:
     """Gather trees over points `pts` (materials `pm`, weights (K,), equal within a pixel, tile
     pixel (K,), random keys (K,)): per pixel a binary tree over its clusterable points, built
     bottom-up a level at a time for every pixel at once (neighbours in Morton order pair up; an
@@ -126,7 +125,7 @@ def build_gather(pts, pm, weight, pix, keys, clusterable, seed) -> GatherTree:
     R = reflect(pts.wo.astype(np.float64), pm.n_spec.astype(np.float64))
     leaf_rows = receiver_rows(pts.P, pts.N, R, pm)
     lo, hi, axis, cone = [P], [P], [Nn], [np.zeros(K)]
-    alb, W, rep, pixel = [kd], [weight.astype(np.float64)], [np.arange(K)], [pix]
+    alb, W, pixel = [kd], [weight.astype(np.float64)], [pix]
     left, right = [np.full(K, -1, np.int64)], [np.full(K, -1, np.int64)]
     cl = np.nonzero(clusterable)[0]
     roots = [np.nonzero(~clusterable)[0]]
@@ -135,7 +134,7 @@ def build_gather(pts, pm, weight, pix, keys, clusterable, seed) -> GatherTree:
     pos = np.empty(K, np.int64)
     pos[run_order] = np.arange(K)
     run_lo, run_hi = [pos.copy()], [pos + 1]  # each node's run of `order`
-    count, depth = K, 0
+    count = K
     cat = lambda xs: np.concatenate(xs)  # noqa: E731
     while len(level):
         lp = np.concatenate(pixel)[level]
@@ -149,10 +148,9 @@ def build_gather(pts, pm, weight, pix, keys, clusterable, seed) -> GatherTree:
         if len(a_i) == 0:
             break
         a, b = level[a_i], level[a_i + 1]
-        LO, HI, AX, CO, AL, WW, RP, PX = (cat(x) for x in (lo, hi, axis, cone, alb, W, rep, pixel))
+        LO, HI, AX, CO, AL, WW, PX, RL, RH = (cat(x) for x in (lo, hi, axis, cone, alb, W, pixel,
+                                                               run_lo, run_hi))
         wa, wb = WW[a], WW[b]
-        u = sampling.pixel_random_pair(seed, f"gather/{depth}", keys[RP[a]], np.zeros(len(a), np.int64))[:, 0]
-        rep.append(np.where(u * (wa + wb) < wa, RP[a], RP[b]))
         lo.append(np.minimum(LO[a], LO[b]))
         hi.append(np.maximum(HI[a], HI[b]))
         m = AX[a] * wa[:, None] + AX[b] * wb[:, None]
@@ -165,8 +163,8 @@ def build_gather(pts, pm, weight, pix, keys, clusterable, seed) -> GatherTree:
         alb.append(np.maximum(AL[a], AL[b]))
         W.append(wa + wb)
         pixel.append(PX[a])
-        run_lo.append(cat(run_lo)[a])
-        run_hi.append(cat(run_hi)[b])
+        run_lo.append(RL[a])
+        run_hi.append(RH[b])
         left.append(a)
         right.append(b)
         new = np.arange(count, count + len(a))
@@ -175,7 +173,6 @@ def build_gather(pts, pm, weight, pix, keys, clusterable, seed) -> GatherTree:
         lone = np.nonzero(~done & (rank % 2 == 0) & (rank + 1 >= size))[0]
         order = np.argsort(np.concatenate([a_i, lone]), kind="stable")
         level = np.concatenate([new, level[lone]])[order]
-        depth += 1
     LO, HI, AX, CO, AL = (cat(x) for x in (lo, hi, axis, cone, alb))
     table = np.empty((leaf_rows.shape[0], count), np.float32)
     table[:, :K] = leaf_rows
@@ -189,13 +186,15 @@ def build_gather(pts, pm, weight, pix, keys, clusterable, seed) -> GatherTree:
     table[SPEC_D:VIEW + 1, inner] = 0
     half32 = np.zeros((3, count), np.float32)
     half32[:, inner] = half[K:].T
-    WW, RP = cat(W), cat(rep)
-    leaves = np.rint(WW / max(float(weight.max()), 1e-30)).astype(np.uint32) if K else np.zeros(0, np.uint32)
+    start, end = cat(run_lo), cat(run_hi)
+    # named by the first point of its run and its point count: only its pixel's content (tile-free),
+    # and distinct within the pixel (nodes sharing a first point are nested, of different counts)
     with np.errstate(over="ignore"):
-        ident = sampling._mix32(sampling._mix32(np.asarray(keys, np.uint64).astype(np.uint32)[RP]) + leaves)
-    return GatherTree(left=cat(left), right=cat(right), rep=RP, weight=WW, pixel=cat(pixel),
+        first = np.asarray(keys, np.uint64).astype(np.uint32)[run_order[start]]
+        ident = sampling._mix32(sampling._mix32(first) + (end - start).astype(np.uint32))
+    return GatherTree(left=cat(left), right=cat(right), weight=cat(W), pixel=cat(pixel),
                       table=table, half=half32, cone=CO.astype(np.float32), ident=ident, roots=cat(roots),
-                      order=run_order, start=cat(run_lo), end=cat(run_hi), pos=pos)
+                      order=run_order, start=start, end=end, pos=pos)
 
 
 def _draw(gt, node, light):
@@ -486,7 +485,7 @@ def _cut_in_jobs(ctx, pts, pm, w, gpix, keys, clusterable, npix):
         if len(idx) == 0:
             continue
         sub, sub_pm = pts.take(idx), pm.take(idx)
-        gt = build_gather(sub, sub_pm, w[idx], gpix[idx] - a, keys[idx], clusterable[idx], ctx.settings.seed)
+        gt = build_gather(sub, sub_pm, w[idx], gpix[idx] - a, keys[idx], clusterable[idx])
         c, cs, e, r = cut_pixels(ctx, sub, sub_pm, gt, b - a)
         rgb[a:b], cut[a:b], err[a:b] = c, cs, e
         rays += r

@@ -694,7 +694,7 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
         "triangles": scene.triangle_count,
         "motion_instants": scene.motion.count if scene.motion is not None else 0,
         "threads": threads, "processes": len(procs.procs) if procs else 0,
-        "workers_context": procs.handoff if procs else None,
+        "workers_context": ("file" if procs.shared else "pipes") if procs else None,
         "settings": asdict(settings), "automatic": chosen, **found, **ctx.stats,
         "warnings": warnings,
     }

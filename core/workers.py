@@ -93,8 +93,7 @@ class Pool:
         self.started = False  # a worker said it was ready
         self.idle = []  # workers ready and waiting for a tile, between runs
         self.ready = 0
-        self.shared = None  # the file the context was handed over in (handoff.py)
-        self.handoff = None
+        self.shared = None  # the file the context was handed over in (handoff.py), None: the pipes
         handoff.sweep()
 
     def _send(self, k, msg):
@@ -115,7 +114,6 @@ class Pool:
 
     def init(self, payload: dict):
         blob, self.shared = handoff.write("init", payload)
-        self.handoff = "file" if self.shared else "pipes"  # said in the stats
         for k in range(len(self.procs)):
             self._send(k, blob)
             t = threading.Thread(target=self._read, args=(k,), daemon=True)

@@ -80,7 +80,7 @@ def _gather_tree(sizes, seed=0):
     pm = PointMaterial(rng.uniform(0, 1, (K, 3)).astype(f), np.zeros(K, f), np.zeros(K, bool), N, np.ones(K, f),
                        z3, z3, z3, z3, z3, np.ones(K, f), np.zeros(K, f))
     w = 1.0 / np.asarray(sizes)[pix]
-    return mdlc.build_gather(pts, pm, w, pix, np.arange(K) * 7 + 3, np.ones(K, bool), 0), pix
+    return mdlc.build_gather(pts, pm, w, pix, np.arange(K) * 7 + 3, np.ones(K, bool)), pix
 
 
 def _leaves(gt, node):
@@ -156,7 +156,7 @@ def test_the_product_cut_is_lightcuts_per_pixel():
 def test_depth_of_field_and_motion_against_brute_force():
     """The same with a wide lens (8 cm aperture: most pixels' gather points spread over a few
     centimetres and two surfaces) and a block sliding over the shutter, 32 samples: measured
-    99.9% within ε, 100% within 2ε, certificate 100%, mean 1.001 (cut 1167 pairs; before the
+    99.6% within ε, 100% within 2ε, certificate 100%, mean 1.001 (cut 1166 pairs; before the
     pairs shared ε as √pairs and the cut could grow past Max Cut, 94.5% / 98.3% with 492);
     asserted at the issue's 95% / 99% / 99.9%."""
     _meets_the_issue(_figures(*_pair(_lens_and_block(40), 32)))
@@ -179,7 +179,7 @@ def _meets_the_issue(f):
 def test_256_gather_samples_against_brute_force():
     """256 gather samples a pixel (the issue's largest count): the same lens and sliding block on a
     20 × 20 Cornell box. Measured 99.5% within ε (one of 196 lit pixels missed), 100% within 2ε,
-    certificate 100%, mean 1.0012, cut 2 548 pairs (48 s); asserted at the issue's 95% / 99% /
+    certificate 100%, mean 1.0017, cut 2 538 pairs (48 s); asserted at the issue's 95% / 99% /
     99.9%, mean within 0.5%."""
     _meets_the_issue(_figures(*_pair(_lens_and_block(20), 256)))
 
