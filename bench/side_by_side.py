@@ -1,7 +1,7 @@
 """Two revisions of the core on the same exported scenes, render after render, at the defaults.
 
     .venv/bin/python bench/side_by_side.py --old REV [--new REV] [--scenes textured,glossy]
-                                           [--repeat 2] [--seed 0] [--out side_by_side]
+                                           [--repeat 2] [--seed 0] [--method mdlc] [--out side_by_side]
 
 Each scene is exported once through the add-on (bpy, every Many Lights setting reset to what a
 new user gets, the Film filter as its reference was rendered), pickled, and rendered by the core
@@ -35,6 +35,8 @@ from chart import GREY, rel_rmse
 from settings_chart import flip_error, load_reference, splotches
 scene, settings = pickle.load(open(sys.argv[1], "rb"))
 settings = dataclasses.replace(settings, seed=int(sys.argv[2]))
+if sys.argv[4:]:  # a method chosen by hand, the rest at the defaults
+    settings = dataclasses.replace(settings, method=sys.argv[4])
 t0 = time.perf_counter()
 frame = manylights.render(scene, settings)
 seconds = time.perf_counter() - t0
@@ -110,6 +112,7 @@ def main(argv=None):
     p.add_argument("--scenes", default="textured,glossy,reflections")
     p.add_argument("--repeat", type=int, default=1)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--method", default=None, help="a method for every render (default: the scene's automatic)")
     p.add_argument("--out", default="side_by_side", help="results file name in bench/results (no suffix)")
     a = p.parse_args(argv)
     import manylights_addon
@@ -124,7 +127,8 @@ def main(argv=None):
             for _ in range(a.repeat):
                 for which in ("old", "new"):
                     env = dict(os.environ, PYTHONPATH=os.pathsep.join([cores[which], HERE]))  # workers too
-                    r = subprocess.run([sys.executable, "-c", RENDER, path, str(a.seed), name], env=env,
+                    args = [path, str(a.seed), name] + ([a.method] if a.method else [])
+                    r = subprocess.run([sys.executable, "-c", RENDER, *args], env=env,
                                        capture_output=True, text=True)
                     if r.returncode:
                         sys.exit(f"{name} ({which}): {r.stderr.strip().splitlines()[-1]}")

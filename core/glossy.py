@@ -390,7 +390,7 @@ def _sight_batch(pts, pm, idx, ctx, out, depth, E, path, moments=None, more=Fals
 
 
 def reflect(pts, pm, ctx, integrate, depth: int = 1, path=None, quiet=None, light=None, primary=None,
-            more=None, moments=None):
+            more=None, moments=None, collect=None):
     """Glossy indirect light at points `pts` (with `pm` their materials, shaded at this depth):
     rgb (K, 3), the cut sizes of the path vertices (K,), their throughput-weighted absolute
     errors (K,) and the rays cast. `integrate(points, ctx, purpose)` shades a vertex (the
@@ -414,7 +414,13 @@ def reflect(pts, pm, ctx, integrate, depth: int = 1, path=None, quiet=None, ligh
     cut. `more` (a namespace of (K,) `paths` and `sight` counts and the first round's `first`
     paths) makes this call that second round: primary points take those many more paths and sight
     rays (numbered after the first round's), a mirror's path adds none of its own light, and only
-    `moments` holds the result."""
+    `moments` holds the result.
+
+    `collect(points, materials, owner, weight, purpose)`, when given, takes this depth's vertices
+    instead of `integrate`: multidimensional lightcuts clusters them with their pixel's gather
+    points (mdlc.py), `weight` (n, 3) their throughput × path share and `owner` the point each
+    leaves; it returns what the cut will not count (rgb, rays). Deeper vertices go to it too,
+    their weight the whole path's and `owner` the point at this depth their path left."""
     s = ctx.settings
     K = len(pts)
     rgb, cut, err = np.zeros((K, 3)), np.zeros(K), np.zeros(K)
@@ -496,7 +502,12 @@ def reflect(pts, pm, ctx, integrate, depth: int = 1, path=None, quiet=None, ligh
             lit = np.nonzero((pm_y.glossy | pm_y.sharp | np.any(pm_y.kd > 0, axis=1)) & ~again[at])[0]
             r = 0
             if len(lit):
-                c[lit], cs[lit], e[lit], r = integrate(ys.take(lit), ctx, f"glossy/{ctx.sample}/{depth}")
+                q, purpose = ys.take(lit), f"glossy/{ctx.sample}/{depth}"
+                if collect is None:
+                    c[lit], cs[lit], e[lit], r = integrate(q, ctx, purpose)
+                else:  # the vertices are gather points of their pixels' cut: here only the rest
+                    j = at[lit]
+                    c[lit], r = collect(q, pm_y.take(lit), owner[j], thr[j] * share[j, None], purpose)
         child_m = child_more = None
         if moments is not None and np.any(pc):
             child_m = {k: np.zeros((len(ys),) + v.shape[1:]) for k, v in moments.items()}
@@ -504,8 +515,14 @@ def reflect(pts, pm, ctx, integrate, depth: int = 1, path=None, quiet=None, ligh
             o_at = owner[at]
             child_more = SimpleNamespace(paths=np.where(pc, more.paths[o_at], 0),
                                          sight=np.where(pc, more.sight[o_at], 0), first=more.first)
+        child_collect = None
+        if collect is not None:  # deeper vertices too, weighted by the whole path to them
+            o_at, w_at = owner[at], thr[at] * share[at, None]
+
+            def child_collect(q, pm_q, o, w, purpose):
+                return collect(q, pm_q, o_at[o], w * w_at[o], purpose)
         c2, cs2, e2, r2 = reflect(ys, pm_y, ctx, integrate, depth + 1, path_no[at], quiet_child[at], ys.scale,
-                                  pc, child_more, child_m)
+                                  pc, child_more, child_m, child_collect)
         L[at] = c + c2
         np.add.at(cut, owner[at], (cs + cs2) * share[at])
         w_y = (thr[at] @ LUMA) * share[at]

@@ -399,6 +399,10 @@ class PointMaterial:
     def take(self, idx):
         return PointMaterial(*(getattr(self, f)[idx] for f in self.FIELDS))
 
+    @staticmethod
+    def concat(parts: list) -> "PointMaterial":
+        return PointMaterial(*(np.concatenate([getattr(p, f) for p in parts]) for f in PointMaterial.FIELDS))
+
     def lobe_bound_terms(self):
         """The glossy bound's factors per point (bounds.py): the metal lobe's weight / (4 Nr·wo),
         its Fresnel bounded by 1; and the dielectric lobe's — its weight / (4 Nr·wo), the largest

@@ -20,11 +20,15 @@ The cut's sum is within its summed bounds of the exact sum over all pairs: the E
 that certificate over the estimate, as with lightcuts.
 
 Gather points with a glossy, sharp or mirror lobe are not clustered (each is its own root): the
-glossy bound takes one mirror direction. What is not a (gather, light) pair is added per gather
-point as the other methods add it: emission and the world seen directly, glossy paths (their
-vertices by lightcuts; one path per gather point where the samples outnumber Glossy Samples),
-and bias compensation for clamped VPLs (one ray from each of the first `compensation` samples
-of a pixel). Time: every gather point carries its motion instant, and its shadow rays trace the
+glossy bound takes one mirror direction. The vertices of the glossy eye paths (glossy.reflect;
+one path per gather point where the samples outnumber Glossy Samples) are gather points too, in
+a second cut per pixel whose ε is taken of the pixel's whole light (`_vertex_cut`): each weighs
+its path's throughput × its share of the pixel, the largest channel as the cluster weight W
+(so the bounds' albedo stands) and the colour as a tint of its terms; their representatives
+are drawn ∝ weight. What is not a (gather, light) pair is added per gather point as the other
+methods add it: emission and the world seen directly, what the glossy paths see directly, and
+bias compensation for clamped VPLs (one ray from each of the first `compensation` samples of a
+pixel; at every path vertex). Time: every gather point carries its motion instant, and its shadow rays trace the
 world at that instant (`brute._occluded`); lights are where the frame has them (motion.py).
 """
 from __future__ import annotations
@@ -39,7 +43,7 @@ from .bounds import (BETA, H, N, NODE_ROWS, RAD, bound_rows, node_rows, receiver
 from .brute import Cancelled
 from .camera import ShadingPoints
 from .lighttree import LUMA
-from .materials import reflect
+from .materials import PointMaterial, reflect
 
 SAMPLES = 32  # gather samples per pixel when the method is chosen with Gather Samples at 1
 # A pair is refined while its bound passes this share of ε × the pixel's estimate. The pixel's
@@ -96,6 +100,12 @@ class GatherTree:
     start: np.ndarray
     end: np.ndarray
     pos: np.ndarray
+    # (m + 1,) float64 the weights summed along `order` (cw[p]: of order[:p]) where a pixel's
+    # points weigh differently (glossy path vertices), else None
+    cw: np.ndarray | None = None
+    # (K, 3) float32 each point's colour of weight (its largest channel 1: the bounds' albedo
+    # stands), else None
+    tint: np.ndarray | None = None
 
 
 def _morton(p: np.ndarray, pix: np.ndarray) -> np.ndarray:
@@ -114,11 +124,11 @@ def _morton(p: np.ndarray, pix: np.ndarray) -> np.ndarray:
     return code
 
 
-def build_gather(pts, pm, weight, pix, keys, clusterable) -> GatherTree:
-    """Gather trees over points `pts` (materials `pm`, weights (K,), equal within a pixel, tile
-    pixel (K,), random keys (K,)): per pixel a binary tree over its clusterable points, built
-    bottom-up a level at a time for every pixel at once (neighbours in Morton order pair up; an
-    odd one waits a level)."""
+def build_gather(pts, pm, weight, pix, keys, clusterable, tint=None) -> GatherTree:
+    """Gather trees over points `pts` (materials `pm`, weights (K,), tile pixel (K,), random keys
+    (K,), colours of weight `tint` (K, 3) ≤ 1 or None): per pixel a binary tree over its
+    clusterable points, built bottom-up a level at a time for every pixel at once (neighbours in
+    Morton order pair up; an odd one waits a level)."""
     K = len(pts)
     P, Nn = pts.P.astype(np.float64), pts.N.astype(np.float64)
     kd = pm.kd.astype(np.float64) / np.pi
@@ -192,9 +202,14 @@ def build_gather(pts, pm, weight, pix, keys, clusterable) -> GatherTree:
     with np.errstate(over="ignore"):
         first = np.asarray(keys, np.uint64).astype(np.uint32)[run_order[start]]
         ident = sampling._mix32(sampling._mix32(first) + (end - start).astype(np.uint32))
+    # the clustered points' runs: whether each pixel's weigh the same (else draws go by weight)
+    w, o = np.asarray(weight, np.float64)[run_order[:len(cl)]], run_order[:len(cl)]
+    same = np.all((w[1:] == w[:-1]) | (pix[o[1:]] != pix[o[:-1]]))
+    cw = None if same else np.r_[0.0, np.cumsum(np.asarray(weight, np.float64)[run_order])]
     return GatherTree(left=cat(left), right=cat(right), weight=cat(W), pixel=cat(pixel),
                       table=table, half=half32, cone=CO.astype(np.float32), ident=ident, roots=cat(roots),
-                      order=run_order, start=start, end=end, pos=pos)
+                      order=run_order, start=start, end=end, pos=pos, cw=cw,
+                      tint=None if tint is None else np.asarray(tint, np.float32))
 
 
 def _draw(gt, node, light):
@@ -208,12 +223,18 @@ def _draw(gt, node, light):
 
 def representatives(gt, node, light):
     """The representative gather point (a leaf) of each (gather node, representative light),
-    drawn ∝ weight among the node's points: uniformly along their run of `order`, as a pixel's
-    gather points weigh the same (1/n each). When the gather side is refined the child holding
-    it keeps the pair's representative (and its visibility) and needs no draw (`cut_pixels`)."""
+    drawn ∝ weight among the node's points: uniformly along their run of `order` where a pixel's
+    gather points weigh the same (1/n each), else where the draw falls in their summed weights.
+    When the gather side is refined the child holding it keeps the pair's representative (and
+    its visibility) and needs no draw (`cut_pixels`)."""
     node = np.asarray(node, np.int64)
     s, e = gt.start[node], gt.end[node]
-    p = s + (_draw(gt, node, light) * (e - s)).astype(np.int64)
+    u = _draw(gt, node, light)
+    if gt.cw is None:
+        p = s + (u * (e - s)).astype(np.int64)
+    else:
+        lo, hi = gt.cw[s], gt.cw[e]
+        p = np.maximum(np.searchsorted(gt.cw, lo + u * (hi - lo), side="right") - 1, s)
     return gt.order[np.minimum(p, e - 1)]
 
 
@@ -258,9 +279,10 @@ def _refine_gather(gt, forest, rows, gnode, lnode):
     return g_inner & (~l_inner | (g_ang > l_ang))
 
 
-def cut_pixels(ctx, pts, pm, gt, npix):
+def cut_pixels(ctx, pts, pm, gt, npix, base=None):
     """The product cut for every pixel of a batch: rgb (npix, 3), pairs in the cut (npix,),
-    summed bounds / estimate (npix,), shadow rays."""
+    summed bounds / estimate (npix,), shadow rays. `base` (npix,): luminance the pixel already
+    has from elsewhere, which ε is taken of too (its camera points' cut, for its path vertices)."""
     s = ctx.settings
     forest = lightcuts.forest(ctx)
     rows = ctx.cache("mdlc_rows", lambda: full_rows(forest))
@@ -276,13 +298,14 @@ def cut_pixels(ctx, pts, pm, gt, npix):
 
     def evaluate(gnode, lnode, vis, pt, whole):
         mgv, r = lightcuts._evaluate(ctx, pts, pm, forest, pt, lnode, vis, whole)
-        return mgv * intensity[lnode] * gt.weight[gnode].astype(np.float32)[:, None], r
+        out = mgv * intensity[lnode] * gt.weight[gnode].astype(np.float32)[:, None]
+        return (out if gt.tint is None else out * gt.tint[pt]), r
 
     grep = representatives(gt, gnode, forest.rep[lnode]).astype(np.int32)  # each pair's gather point
     bound, whole = _pair_bounds(gt, rows, forest, gnode, lnode, pm.any_glossy, grep)
     est, rays = evaluate(gnode, lnode, vis, grep, whole)
     lum = est.astype(np.float64) @ LUMA
-    total = np.bincount(pix, weights=lum, minlength=npix)
+    total = np.bincount(pix, weights=lum, minlength=npix) + (0 if base is None else base)
     size = np.bincount(pix, minlength=npix)
     out_rgb, out_slack = np.zeros((npix, 3)), np.zeros(npix)
 
@@ -401,7 +424,7 @@ def _per_instant(ctx, pts, fn):
 
 def render_tile(ctx, tile):
     """`render.render_tile` for multidimensional lightcuts."""
-    from .render import compensate, shade
+    from .render import compensate, shade, shade_extras
     scene, s = ctx.scene, ctx.settings
     tx0, ty0, tx1, ty1 = tile
     ys, xs = np.mgrid[ty0:ty1, tx0:tx1]
@@ -448,11 +471,16 @@ def render_tile(ctx, tile):
             per_point = max(1, int(round((s.glossy_samples or 1) / n)))
             ctx.settings = replace(s, glossy_samples=per_point)
             light = (c @ LUMA)[gpix] * n  # the pixel's light judges the paths' cuts (glossy.reflect)
+            verts = []
             try:
                 def paths(sub, idx):
                     with glossy.sharpening(ctx, 1):
                         q = ctx.materials.shade(sub)
-                    return glossy.reflect(sub, q, ctx, shade, light=light[idx])
+
+                    def collect(v, pm_v, owner, weight, purpose):  # the paths' vertices, every depth
+                        verts.append((v, pm_v, idx[owner], weight))
+                        return shade_extras(v, ctx, purpose)
+                    return glossy.reflect(sub, q, ctx, shade, light=light[idx], collect=collect)
                 for idx, (g, gcut, gerr, r) in _per_instant(ctx, pts, paths):
                     extra[idx] += g
                     np.add.at(cut, gpix[idx], gcut)
@@ -460,6 +488,12 @@ def render_tile(ctx, tile):
                     rays += r
             finally:
                 ctx.settings = s
+            if verts:
+                vc, vcut, ve, r = _vertex_cut(ctx, pts, verts, gpix, keys, c, n)
+                rgb += vc * n
+                cut += vcut
+                err += n * ve
+                rays += r
         np.add.at(rgb, gpix, extra)
     ctx.tile_pixels = ids
     rgb /= n
@@ -472,7 +506,38 @@ def render_tile(ctx, tile):
             cut.reshape(h, w_).astype(f), err.reshape(h, w_).astype(f), int(rays), int(bad.sum()))
 
 
-def _cut_in_jobs(ctx, pts, pm, w, gpix, keys, clusterable, npix):
+def _vertex_cut(ctx, pts, verts, gpix, keys, c, n):
+    """The product cut over the glossy paths' vertices, per pixel, with ε of the pixel's light
+    (its camera points' cut `c` included): `verts` [(points, materials, owner gather point,
+    weight (k, 3) = path throughput × share)], each vertex weighing 1/n of that, its largest
+    channel the cluster weight, the colour its tint: a pixel's vertices share one cut, where a
+    lightcut each would refine every path alone. rgb (npix, 3), pairs, summed bounds over the
+    pixel's light, rays."""
+    V = ShadingPoints.concat([v for v, *_ in verts])
+    pm = PointMaterial.concat([m for _, m, *_ in verts])
+    owner = np.concatenate([o for *_, o, _ in verts])
+    weight = np.concatenate([w for *_, w in verts])
+    V.pixel, V.scale = np.arange(len(V)), None
+    if pts.instant is not None:
+        V.instant = pts.instant[owner]
+    top = np.maximum(weight.max(axis=1), 1e-30)
+    # random keys of their own: the owner's, past every gather point's, by rank among its vertices
+    order = np.argsort(owner, kind="stable")
+    so = owner[order]
+    rank = np.empty(len(owner), np.int64)
+    rank[order] = np.arange(len(owner)) - np.searchsorted(so, so, side="left")
+    span = ctx.scene.width * ctx.scene.height * n
+    vkeys = keys[owner] + (rank + 1) * span
+    npix = len(c)
+    lobe = pm.glossy | pm.mirror | pm.sharp
+    rgb, cut, e, rays = _cut_in_jobs(ctx, V, pm, top / n, gpix[owner], vkeys, ~lobe, npix,
+                                     tint=weight / top[:, None], base=c @ LUMA)
+    slack = np.where(e < 1e30, e * (rgb @ LUMA), 0)  # relative to the vertices' own estimate: made the pixel's
+    rel = np.where(e < 1e30, slack / np.maximum((c + rgb) @ LUMA, 1e-30), e)
+    return rgb, cut, rel, rays
+
+
+def _cut_in_jobs(ctx, pts, pm, w, gpix, keys, clusterable, npix, tint=None, base=None):
     """`cut_pixels` over PIXELS_PER_JOB pixels at a time, each job with its own gather trees, so
     a job's wavefront stays within max cut pairs per pixel of a few hundred pixels. A pixel's
     result does not depend on its job (its tree and cut are its own)."""
@@ -485,8 +550,9 @@ def _cut_in_jobs(ctx, pts, pm, w, gpix, keys, clusterable, npix):
         if len(idx) == 0:
             continue
         sub, sub_pm = pts.take(idx), pm.take(idx)
-        gt = build_gather(sub, sub_pm, w[idx], gpix[idx] - a, keys[idx], clusterable[idx])
-        c, cs, e, r = cut_pixels(ctx, sub, sub_pm, gt, b - a)
+        gt = build_gather(sub, sub_pm, w[idx], gpix[idx] - a, keys[idx], clusterable[idx],
+                          None if tint is None else tint[idx])
+        c, cs, e, r = cut_pixels(ctx, sub, sub_pm, gt, b - a, None if base is None else base[a:b])
         rgb[a:b], cut[a:b], err[a:b] = c, cs, e
         rays += r
     return rgb, cut, err, rays

@@ -215,7 +215,15 @@ def shade(pts, ctx, purpose=None):
     (rgb (K, 3), cut size, error, rays). `purpose` keys the compensation rays' random numbers
     (None: the camera's vertex)."""
     c, cs, e, r = METHODS[ctx.settings.method](pts, ctx)
+    x, r2 = shade_extras(pts, ctx, purpose)
+    return c + x, cs, e, r + r2
+
+
+def shade_extras(pts, ctx, purpose=None):
+    """What `shade` adds to the method's light: the sharp lobes' light from lights no ray sees
+    (`glossy.unseen_specular`) and bias compensation. rgb (K, 3), rays."""
     s = ctx.settings
+    c, r = np.zeros((len(pts), 3)), 0
     if ctx.materials.may_be_sharp() and glossy.any_unseen(ctx.lights):
         pm = ctx.materials.shade(pts)
         u, r3 = glossy.unseen_specular(pts, pm, ctx)
@@ -224,7 +232,7 @@ def shade(pts, ctx, purpose=None):
         comp, r2 = compensate(pts, ctx.tile_pixels, ctx, purpose)
         c = c + comp
         r += r2
-    return c, cs, e, r
+    return c, r
 
 
 def _eye_samples(scene, settings, pixel_ids):

@@ -117,6 +117,72 @@ def test_a_gather_nodes_representatives_are_its_points_drawn_evenly():
     assert np.array_equal(in_left, gt.pos[r] < gt.end[gt.left[nodes]])
 
 
+def test_unequal_weights_are_drawn_in_proportion():
+    """Where a pixel's gather points weigh differently (glossy path vertices, weighted by their
+    throughput), a node's representative is drawn ∝ weight: 64 points of weights ∝ 1 … 64,
+    130 000 draws over the root land within 4σ of 130 000 · w on each point; a pixel whose
+    points weigh the same keeps the even draw (no summed weights are kept)."""
+    from manylights.camera import ShadingPoints
+    from manylights.materials import PointMaterial
+    rng = np.random.default_rng(5)
+    K, f = 64, np.float32
+    P = rng.normal(size=(K, 3)).astype(f)
+    N = _unit(rng.normal(size=(K, 3))).astype(f)
+    pts = ShadingPoints(P=P, Ng=N, N=N, wo=N, material=np.zeros(K, np.int32), pixel=np.arange(K),
+                        weight=np.ones(K, f))
+    z3 = np.zeros((K, 3), f)
+    pm = PointMaterial(rng.uniform(0, 1, (K, 3)).astype(f), np.zeros(K, f), np.zeros(K, bool), N,
+                       np.ones(K, f), z3, z3, z3, z3, z3, np.ones(K, f), np.zeros(K, f))
+    w = rng.permutation(np.arange(1, K + 1)) / (K * (K + 1) / 2)
+    gt = mdlc.build_gather(pts, pm, w, np.zeros(K, np.int64), np.arange(K) * 7 + 3, np.ones(K, bool))
+    root = int(np.argmax(gt.end - gt.start))
+    assert gt.cw is not None and gt.weight[root] == pytest.approx(1)
+    draws = 130_000
+    counts = np.bincount(mdlc.representatives(gt, np.full(draws, root), np.arange(draws)), minlength=K)
+    expect = draws * w
+    assert np.all(np.abs(counts - expect) < 4 * np.sqrt(expect) + 1), np.c_[counts, expect]
+    inner = np.nonzero(gt.left >= 0)[0]
+    nodes = np.repeat(inner, 50)
+    r = mdlc.representatives(gt, nodes, np.tile(np.arange(50), len(inner)))
+    assert np.all((gt.pos[r] >= gt.start[nodes]) & (gt.pos[r] < gt.end[nodes]))  # within the node's run
+    even, _ = _gather_tree([1, 5, 64, 33])  # 1/n each within a pixel, n differing between pixels
+    assert even.cw is None
+
+
+def test_glossy_path_vertices_are_gather_points_against_the_exact_sum():
+    """The glossy paths' first vertices join their pixel's cut, weighted by the paths' throughput
+    (a metal floor of roughness 0.3 seeing a wall and a cube; 8 samples, 1 500 lights, no
+    clamp): against the exact sum over the same gather points, vertices and lights (the same
+    render with ε = 1e-7 and no cut limit, where every pair is refined to single lights) the
+    targets of lightcuts hold per pixel — ≥ 95% within ε (measured 99.9%), ≥ 99% within 2ε
+    (100%), the certificate ≥ 99.9% (100%) — and the vertices went to the pixels' cut."""
+    import hard_scenes
+    seen = []
+    real = mdlc._vertex_cut
+
+    def spy(ctx, pts, verts, *a):
+        seen.append(sum(len(v) for v, *_ in verts))
+        return real(ctx, pts, verts, *a)
+    sc = hard_scenes.gloss(32, 24)
+    sc.materials.roughness[0] = 0.3
+    kw = dict(lights=1500, bounces=1, glossy_bounces=1, samples=8, threads=1, processes=False, clamp=0,
+              compensation=0, seed=2)
+    mp = pytest.MonkeyPatch()
+    mp.setattr(mdlc, "_vertex_cut", spy)
+    try:
+        exact = ml.render(sc, ml.Settings(method="mdlc", threshold=1e-7, max_cut=200_000, **kw))
+        seen.clear()
+        m = ml.render(sc, ml.Settings(method="mdlc", **kw))
+    finally:
+        mp.undo()
+    floor = np.sum(m.rgb @ LUMA > 0)
+    assert sum(seen) > floor, seen  # the floor's pixels' paths: every sample of them, at least one each
+    f = _figures(exact, m)
+    print("glossy vertices against the exact sum", f)
+    assert f["eps"] >= 0.95 and f["2eps"] >= 0.99 and f["cert"] >= 0.999, f
+    assert abs(f["mean"] - 1) < 0.005
+
+
 def _scene(dof=0.0, size=40):
     s = cornell_scene(size, size)
     s.camera.aperture_radius, s.camera.focus_distance = dof, 3.0
