@@ -112,7 +112,7 @@ def main(argv=None):
     p.add_argument("--scenes", default="textured,glossy,reflections")
     p.add_argument("--repeat", type=int, default=1)
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--method", default=None, help="a method for every render (default: the scene's automatic)")
+    p.add_argument("--method", default=None, help="one method for every render (default: automatic)")
     p.add_argument("--out", default="side_by_side", help="results file name in bench/results (no suffix)")
     a = p.parse_args(argv)
     import manylights_addon

@@ -57,6 +57,8 @@ of brute force), so a glossy pixel costs about 1 + samples pixels — less with 
 vertex cuts are judged by ε of the pixel's light over the path's throughput (`reflect`): a
 dielectric's paths carry a few % of what they meet, so their cuts can be coarse (glossy scene at
 the defaults: 137 s → 80 s, relative RMSE 6.14% both; reflections 59 s → 42 s, 33.8% both).
+Multidimensional lightcuts takes every vertex as a gather point instead (`collect`): a pixel's
+vertices share one cut (mdlc.py).
 Path sampling noise is not in
 the Error AOV: each vertex's own error (the lightcuts certificate of its cut, MRCS's estimate)
 is added, weighted by its throughput, to the pixel's.
@@ -389,6 +391,14 @@ def _sight_batch(pts, pm, idx, ctx, out, depth, E, path, moments=None, more=Fals
     return rays
 
 
+def _deeper(collect, owner, weight):
+    """`reflect`'s `collect` for the next depth's vertices (None for None): their owners and
+    weights carried back to the points this depth's paths left, `owner` and `weight` per path."""
+    if collect is None:
+        return None
+    return lambda q, pm_q, o, w, purpose: collect(q, pm_q, owner[o], w * weight[o], purpose)
+
+
 def reflect(pts, pm, ctx, integrate, depth: int = 1, path=None, quiet=None, light=None, primary=None,
             more=None, moments=None, collect=None):
     """Glossy indirect light at points `pts` (with `pm` their materials, shaded at this depth):
@@ -515,14 +525,9 @@ def reflect(pts, pm, ctx, integrate, depth: int = 1, path=None, quiet=None, ligh
             o_at = owner[at]
             child_more = SimpleNamespace(paths=np.where(pc, more.paths[o_at], 0),
                                          sight=np.where(pc, more.sight[o_at], 0), first=more.first)
-        child_collect = None
-        if collect is not None:  # deeper vertices too, weighted by the whole path to them
-            o_at, w_at = owner[at], thr[at] * share[at, None]
-
-            def child_collect(q, pm_q, o, w, purpose):
-                return collect(q, pm_q, o_at[o], w * w_at[o], purpose)
+        deeper = _deeper(collect, owner[at], thr[at] * share[at, None])
         c2, cs2, e2, r2 = reflect(ys, pm_y, ctx, integrate, depth + 1, path_no[at], quiet_child[at], ys.scale,
-                                  pc, child_more, child_m, child_collect)
+                                  pc, child_more, child_m, deeper)
         L[at] = c + c2
         np.add.at(cut, owner[at], (cs + cs2) * share[at])
         w_y = (thr[at] @ LUMA) * share[at]

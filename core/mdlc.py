@@ -23,13 +23,14 @@ Gather points with a glossy, sharp or mirror lobe are not clustered (each is its
 glossy bound takes one mirror direction. The vertices of the glossy eye paths (glossy.reflect;
 one path per gather point where the samples outnumber Glossy Samples) are gather points too, in
 a second cut per pixel whose ε is taken of the pixel's whole light (`_vertex_cut`): each weighs
-its path's throughput × its share of the pixel, the largest channel as the cluster weight W
-(so the bounds' albedo stands) and the colour as a tint of its terms; their representatives
-are drawn ∝ weight. What is not a (gather, light) pair is added per gather point as the other
+its path's throughput × its share of the pixel, the largest channel as the cluster weight W (so
+the bounds' albedo stands) and the colour as a tint of its terms; their representatives are
+drawn ∝ weight. What is not a (gather, light) pair is added per gather point as the other
 methods add it: emission and the world seen directly, what the glossy paths see directly, and
 bias compensation for clamped VPLs (one ray from each of the first `compensation` samples of a
-pixel; at every path vertex). Time: every gather point carries its motion instant, and its shadow rays trace the
-world at that instant (`brute._occluded`); lights are where the frame has them (motion.py).
+pixel; at every path vertex). Time: every gather point carries its motion instant, and its
+shadow rays trace the world at that instant (`brute._occluded`); lights are where the frame has
+them (motion.py).
 """
 from __future__ import annotations
 
@@ -532,7 +533,7 @@ def _vertex_cut(ctx, pts, verts, gpix, keys, c, n):
     lobe = pm.glossy | pm.mirror | pm.sharp
     rgb, cut, e, rays = _cut_in_jobs(ctx, V, pm, top / n, gpix[owner], vkeys, ~lobe, npix,
                                      tint=weight / top[:, None], base=c @ LUMA)
-    slack = np.where(e < 1e30, e * (rgb @ LUMA), 0)  # relative to the vertices' own estimate: made the pixel's
+    slack = np.where(e < 1e30, e * (rgb @ LUMA), 0)  # of the vertices' own estimate: made the pixel's
     rel = np.where(e < 1e30, slack / np.maximum((c + rgb) @ LUMA, 1e-30), e)
     return rgb, cut, rel, rays
 
