@@ -404,7 +404,8 @@ def gather(ctx, xs, ys, ids):
 
 def _per_instant(ctx, pts, fn):
     """[(idx, fn(points idx, idx))] over the points of each motion instant, with the context at
-    that instant."""
+    that instant. `pts.pixel` is each point's index into the tile's random keys (ctx.tile_pixels:
+    one per gather point), as `gather` numbers them, for a subset of them too."""
     if pts.instant is None:
         idx = np.arange(len(pts))
         return [(idx, fn(pts, idx))]
@@ -416,7 +417,7 @@ def _per_instant(ctx, pts, fn):
             sub = pts.take(idx)
             sub.instant, sub.pixel = None, np.arange(len(idx))
             ctx.scene, ctx.tracer = motion.scene_at(scene, int(j)), tracer.at(int(j))
-            ctx.tile_pixels = keys[idx]
+            ctx.tile_pixels = keys[pts.pixel[idx]]
             out.append((idx, fn(sub, idx)))
     finally:
         ctx.scene, ctx.tracer, ctx.tile_pixels = scene, tracer, keys
@@ -469,8 +470,15 @@ def render_tile(ctx, tile):
             finally:
                 ctx.settings = s
         if s.glossy_bounces and np.any(lobe):
-            per_point = max(1, int(round((s.glossy_samples or 1) / n)))
-            ctx.settings = replace(s, glossy_samples=per_point)
+            S = s.glossy_samples or 1
+            if n > S:  # a pixel's Glossy Samples paths: one from each of its first S gather points
+                take, per_point = np.nonzero(gsample < S)[0], 1
+            else:
+                take, per_point = np.arange(len(pts)), max(1, int(round(S / n)))
+            share = n / S if n > S else 1.0  # each of those stands for n / S
+            # the pixel's sight rays (glossy.sight) shared among the points its paths leave, too
+            sight = max(1, int(round(s.sight_samples / min(n, S)))) if s.sight_samples else s.sight_samples
+            ctx.settings = replace(s, glossy_samples=per_point, sight_samples=sight)
             light = (c @ LUMA)[gpix] * n  # the pixel's light judges the paths' cuts (glossy.reflect)
             verts = []
             try:
@@ -479,13 +487,14 @@ def render_tile(ctx, tile):
                         q = ctx.materials.shade(sub)
 
                     def collect(v, pm_v, owner, weight, purpose):  # the paths' vertices, every depth
-                        verts.append((v, pm_v, idx[owner], weight))
+                        verts.append((v, pm_v, take[idx[owner]], weight * share))
                         return shade_extras(v, ctx, purpose)
-                    return glossy.reflect(sub, q, ctx, shade, light=light[idx], collect=collect)
-                for idx, (g, gcut, gerr, r) in _per_instant(ctx, pts, paths):
-                    extra[idx] += g
-                    np.add.at(cut, gpix[idx], gcut)
-                    np.add.at(err, gpix[idx], gerr / np.maximum((rgb[gpix[idx]] / n) @ LUMA, 1e-30))
+                    return glossy.reflect(sub, q, ctx, shade, light=light[take[idx]], collect=collect)
+                for idx, (g, gcut, gerr, r) in _per_instant(ctx, pts.take(take), paths):
+                    extra[take[idx]] += g * share
+                    np.add.at(cut, gpix[take[idx]], gcut * share)
+                    np.add.at(err, gpix[take[idx]], gerr * share / np.maximum((rgb[gpix[take[idx]]] / n) @ LUMA,
+                                                                              1e-30))
                     rays += r
             finally:
                 ctx.settings = s

@@ -236,6 +236,31 @@ def _lens_and_block(size):
     return s
 
 
+def test_compensation_rays_under_motion_are_keyed_by_their_own_samples():
+    """Bias compensation takes one ray from each of a pixel's first Compensation gather samples;
+    under motion those go instant by instant, and each must draw its random numbers from its own
+    key (pixel + sample × pixels), not from another gather point's."""
+    import importlib
+    rmod = importlib.import_module("manylights.render")  # the module (ml.render is the function)
+    sc = _lens_and_block(16)
+    npx = sc.width * sc.height
+    keys, real = [], rmod.compensate
+
+    def spy(points, pixel_ids, ctx, purpose=None):
+        keys.append(np.asarray(pixel_ids)[points.pixel])
+        return real(points, pixel_ids, ctx, purpose)
+    mp = pytest.MonkeyPatch()
+    mp.setattr(rmod, "compensate", spy)
+    try:
+        ml.render(sc, ml.Settings(method="mdlc", lights=500, bounces=1, samples=8, compensation=2, clamp=2.0,
+                                  threads=1, processes=False))
+    finally:
+        mp.undo()
+    k = np.concatenate(keys)
+    assert len(k) and np.all(k // npx < 2), np.bincount(k // npx)
+    assert len(np.unique(k)) == len(k)
+
+
 def _meets_the_issue(f):
     print("mdlc against brute force", f)
     assert f["eps"] >= 0.95 and f["2eps"] >= 0.99 and f["cert"] >= 0.999, f
