@@ -471,11 +471,13 @@ def render_tile(ctx, tile):
                 ctx.settings = s
         if s.glossy_bounces and np.any(lobe):
             S = s.glossy_samples or 1
-            if n > S:  # a pixel's Glossy Samples paths: one from each of its first S gather points
-                take, per_point = np.nonzero(gsample < S)[0], 1
-            else:
-                take, per_point = np.arange(len(pts)), max(1, int(round(S / n)))
-            share = n / S if n > S else 1.0  # each of those stands for n / S
+            # a pixel's Glossy Samples paths: where it has more gather points, one path from each
+            # of its first S, standing for n / S; a mirror's one path leaves every gather point
+            # (what it shows is sampled as the camera's points are)
+            first = (gsample < S) | pm.mirror if n > S else np.ones(len(pts), bool)
+            take = np.nonzero(lobe & first)[0]
+            per_point = 1 if n > S else max(1, int(round(S / n)))
+            share = np.where(pm.mirror[take] | (n <= S), 1.0, n / S)
             # the pixel's sight rays (glossy.sight) shared among the points its paths leave, too
             sight = max(1, int(round(s.sight_samples / min(n, S)))) if s.sight_samples else s.sight_samples
             ctx.settings = replace(s, glossy_samples=per_point, sight_samples=sight)
@@ -487,14 +489,14 @@ def render_tile(ctx, tile):
                         q = ctx.materials.shade(sub)
 
                     def collect(v, pm_v, owner, weight, purpose):  # the paths' vertices, every depth
-                        verts.append((v, pm_v, take[idx[owner]], weight * share))
+                        verts.append((v, pm_v, take[idx[owner]], weight * share[idx[owner], None]))
                         return shade_extras(v, ctx, purpose)
                     return glossy.reflect(sub, q, ctx, shade, light=light[take[idx]], collect=collect)
                 for idx, (g, gcut, gerr, r) in _per_instant(ctx, pts.take(take), paths):
-                    extra[take[idx]] += g * share
-                    np.add.at(cut, gpix[take[idx]], gcut * share)
-                    np.add.at(err, gpix[take[idx]], gerr * share / np.maximum((rgb[gpix[take[idx]]] / n) @ LUMA,
-                                                                              1e-30))
+                    at, f = take[idx], share[idx]
+                    extra[at] += g * f[:, None]
+                    np.add.at(cut, gpix[at], gcut * f)
+                    np.add.at(err, gpix[at], gerr * f / np.maximum((rgb[gpix[at]] / n) @ LUMA, 1e-30))
                     rays += r
             finally:
                 ctx.settings = s

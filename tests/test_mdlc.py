@@ -320,9 +320,12 @@ def test_automatic_gather_samples_and_method():
     assert k.stats["method"] == "mdlc" and "lens" in k.stats["automatic"]["method_reason"]
 
 
-def test_emitters_the_world_and_glossy_paths_are_added():
+@pytest.mark.parametrize("samples,paths", [(4, None), (16, 2)])
+def test_emitters_the_world_and_glossy_paths_are_added(samples, paths):
     """What is not a (gather, light) pair: an emitting quad and the world seen directly, and a
-    mirror's reflection — the mdlc image agrees with brute force's over the same samples."""
+    mirror's reflection — the mdlc image agrees with brute force's over the same samples; also
+    where the gather samples outnumber Glossy Samples (16 against 2: the mirror's paths leave
+    only 2 of a pixel's gather points, each standing for 8)."""
     v = quad((-3, -3, 0), (3, -3, 0), (3, 3, 0), (-3, 3, 0)) + quad((-0.5, -0.5, 0.5), (0.5, -0.5, 0.5),
                                                                       (0.5, 0.5, 0.5), (-0.5, 0.5, 0.5))
     v += quad((1, -0.5, 0.2), (2, -0.5, 0.2), (2, 0.5, 0.2), (1, 0.5, 0.2))
@@ -333,7 +336,8 @@ def test_emitters_the_world_and_glossy_paths_are_added():
     cam[:3, 3] = (0.3, 0, 4.0)
     scene = ml.Scene(np.array(v, float), None, np.array([0, 0, 1, 1, 2, 2]), mats,
                      ml.Camera(matrix=cam, lens=20), 24, 24, world=ml.World(color=np.array([0.2, 0.3, 0.4])))
-    kw = dict(lights=2000, bounces=0, glossy_bounces=1, samples=4, threads=1, processes=False, seed=4)
+    kw = dict(lights=2000, bounces=0, glossy_bounces=1, samples=samples, glossy_samples=paths, threads=1,
+              processes=False, seed=4)
     b = ml.render(scene, ml.Settings(method="brute", **kw))
     m = ml.render(scene, ml.Settings(method="mdlc", **kw))
     yb, ym = b.rgb @ LUMA, m.rgb @ LUMA
