@@ -280,10 +280,11 @@ def _refine_gather(gt, forest, rows, gnode, lnode):
     return g_inner & (~l_inner | (g_ang > l_ang))
 
 
-def cut_pixels(ctx, pts, pm, gt, npix, base=None):
+def cut_pixels(ctx, pts, pm, gt, npix, base=None, cap=None):
     """The product cut for every pixel of a batch: rgb (npix, 3), pairs in the cut (npix,),
     summed bounds / estimate (npix,), shadow rays. `base` (npix,): luminance the pixel already
-    has from elsewhere, which ε is taken of too (its camera points' cut, for its path vertices)."""
+    has from elsewhere, which ε is taken of too (its camera points' cut, for its path vertices);
+    `cap` (npix,): each pixel's most pairs (default `max_pairs`)."""
     s = ctx.settings
     forest = lightcuts.forest(ctx)
     rows = ctx.cache("mdlc_rows", lambda: full_rows(forest))
@@ -316,7 +317,7 @@ def cut_pixels(ctx, pts, pm, gt, npix, base=None):
             lightcuts.add_up(out_rgb, out_slack, pix[d], est[d], bound[d])
         return ~mask
 
-    cap = max_pairs(s)
+    cap = max_pairs(s) if cap is None else cap
     depth = forest.depth + int(np.ceil(np.log2(max(2, s.samples)))) + 2  # of the product tree
     for _ in range(4 * depth + 8):  # rounds, not nodes
         if ctx.cancelled():
@@ -332,7 +333,7 @@ def cut_pixels(ctx, pts, pm, gt, npix, base=None):
         want &= active
         cand = np.nonzero(want)[0]
         cp = pix[cand]
-        room = cap - size[cp]
+        room = (cap if np.isscalar(cap) else cap[cp]) - size[cp]
         if np.any(np.bincount(cp, minlength=npix)[cp] > room):  # largest bounds first, within the budget
             order = np.lexsort((-bound[cand], cp))
             cand, cp, room = cand[order], cp[order], room[order]
@@ -470,17 +471,13 @@ def render_tile(ctx, tile):
             finally:
                 ctx.settings = s
         if s.glossy_bounces and np.any(lobe):
-            S = s.glossy_samples or 1
-            # a pixel's Glossy Samples paths: where it has more gather points, one path from each
-            # of its first S, standing for n / S; a mirror's one path leaves every gather point
-            # (what it shows is sampled as the camera's points are)
-            first = (gsample < S) | pm.mirror if n > S else np.ones(len(pts), bool)
-            take = np.nonzero(lobe & first)[0]
-            per_point = 1 if n > S else max(1, int(round(S / n)))
-            share = np.where(pm.mirror[take] | (n <= S), 1.0, n / S)
-            # the pixel's sight rays (glossy.sight) shared among the points its paths leave, too
-            sight = max(1, int(round(s.sight_samples / min(n, S)))) if s.sight_samples else s.sight_samples
-            ctx.settings = replace(s, glossy_samples=per_point, sight_samples=sight)
+            # every gather point with a lobe takes its paths (Glossy Samples per pixel, at least one
+            # each) and its own sight rays: with fewer (a pixel's S paths from its first S points,
+            # or its sight rays shared among its points), reflections went from 5.9% relative
+            # RMSE to 12% (mdlc has no second round to find the noisy pixels, as the others have)
+            take = np.nonzero(lobe)[0]
+            per_point = max(1, int(round((s.glossy_samples or 1) / n)))
+            ctx.settings = replace(s, glossy_samples=per_point)
             light = (c @ LUMA)[gpix] * n  # the pixel's light judges the paths' cuts (glossy.reflect)
             verts = []
             try:
@@ -489,14 +486,14 @@ def render_tile(ctx, tile):
                         q = ctx.materials.shade(sub)
 
                     def collect(v, pm_v, owner, weight, purpose):  # the paths' vertices, every depth
-                        verts.append((v, pm_v, take[idx[owner]], weight * share[idx[owner], None]))
+                        verts.append((v, pm_v, take[idx[owner]], weight))
                         return shade_extras(v, ctx, purpose)
                     return glossy.reflect(sub, q, ctx, shade, light=light[take[idx]], collect=collect)
                 for idx, (g, gcut, gerr, r) in _per_instant(ctx, pts.take(take), paths):
-                    at, f = take[idx], share[idx]
-                    extra[at] += g * f[:, None]
-                    np.add.at(cut, gpix[at], gcut * f)
-                    np.add.at(err, gpix[at], gerr * f / np.maximum((rgb[gpix[at]] / n) @ LUMA, 1e-30))
+                    at = take[idx]
+                    extra[at] += g
+                    np.add.at(cut, gpix[at], gcut)
+                    np.add.at(err, gpix[at], gerr / np.maximum((rgb[gpix[at]] / n) @ LUMA, 1e-30))
                     rays += r
             finally:
                 ctx.settings = s
@@ -542,29 +539,41 @@ def _vertex_cut(ctx, pts, verts, gpix, keys, c, n):
     vkeys = keys[owner] + (rank + 1) * span
     npix = len(c)
     lobe = pm.glossy | pm.mirror | pm.sharp
+    # as many pairs as lightcuts would give the pixel's vertices (Max Cut each): near a light
+    # whose samples each need a pair, the camera points' cap left a reflection's pixels 11× too
+    # bright (reflections: relative RMSE 5.06% → 5.86%)
+    per_pixel = np.bincount(gpix[owner], minlength=npix)
+    cap = np.maximum(max_pairs(ctx.settings), ctx.settings.max_cut * per_pixel)
     rgb, cut, e, rays = _cut_in_jobs(ctx, V, pm, top / n, gpix[owner], vkeys, ~lobe, npix,
-                                     tint=weight / top[:, None], base=c @ LUMA)
+                                     tint=weight / top[:, None], base=c @ LUMA, cap=cap)
     slack = np.where(e < 1e30, e * (rgb @ LUMA), 0)  # of the vertices' own estimate: made the pixel's
     rel = np.where(e < 1e30, slack / np.maximum((c + rgb) @ LUMA, 1e-30), e)
     return rgb, cut, rel, rays
 
 
-def _cut_in_jobs(ctx, pts, pm, w, gpix, keys, clusterable, npix, tint=None, base=None):
+def _cut_in_jobs(ctx, pts, pm, w, gpix, keys, clusterable, npix, tint=None, base=None, cap=None):
     """`cut_pixels` over PIXELS_PER_JOB pixels at a time, each job with its own gather trees, so
-    a job's wavefront stays within max cut pairs per pixel of a few hundred pixels. A pixel's
-    result does not depend on its job (its tree and cut are its own)."""
+    a job's wavefront stays within max cut pairs per pixel of a few hundred pixels (with a cap
+    per pixel, `cap` (npix,): as many pixels as hold PIXELS_PER_JOB × `max_pairs` pairs). A
+    pixel's result does not depend on its job (its tree and cut are its own)."""
     rgb, cut, err, rays = np.zeros((npix, 3)), np.zeros(npix, np.float32), np.zeros(npix, np.float32), 0
     order = np.argsort(gpix, kind="stable")  # keeps each pixel's gather points in their order
-    edges = np.searchsorted(gpix[order], np.arange(0, npix + PIXELS_PER_JOB, PIXELS_PER_JOB))
-    for k, a in enumerate(range(0, npix, PIXELS_PER_JOB)):
-        b = min(a + PIXELS_PER_JOB, npix)
+    if cap is None:
+        bounds = np.r_[np.arange(0, npix, PIXELS_PER_JOB), npix]
+    else:
+        budget = PIXELS_PER_JOB * max_pairs(ctx.settings)
+        job = np.cumsum(cap) // budget  # a pixel's job: how many budgets the pixels before it fill
+        bounds = np.r_[0, np.nonzero(np.diff(job))[0] + 1, npix]
+    edges = np.searchsorted(gpix[order], bounds)
+    for k, (a, b) in enumerate(zip(bounds[:-1], bounds[1:])):
         idx = order[edges[k]:edges[k + 1]]
         if len(idx) == 0:
             continue
         sub, sub_pm = pts.take(idx), pm.take(idx)
         gt = build_gather(sub, sub_pm, w[idx], gpix[idx] - a, keys[idx], clusterable[idx],
                           None if tint is None else tint[idx])
-        c, cs, e, r = cut_pixels(ctx, sub, sub_pm, gt, b - a, None if base is None else base[a:b])
+        c, cs, e, r = cut_pixels(ctx, sub, sub_pm, gt, b - a, None if base is None else base[a:b],
+                                 None if cap is None else cap[a:b])
         rgb[a:b], cut[a:b], err[a:b] = c, cs, e
         rays += r
     return rgb, cut, err, rays

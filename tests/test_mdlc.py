@@ -324,8 +324,8 @@ def test_automatic_gather_samples_and_method():
 def test_emitters_the_world_and_glossy_paths_are_added(samples, paths):
     """What is not a (gather, light) pair: an emitting quad and the world seen directly, and a
     mirror's reflection — the mdlc image agrees with brute force's over the same samples; also
-    where the gather samples outnumber Glossy Samples (16 against 2: the mirror's paths leave
-    only 2 of a pixel's gather points, each standing for 8)."""
+    where the gather samples outnumber Glossy Samples (16 against 2: every gather point still
+    takes one path)."""
     v = quad((-3, -3, 0), (3, -3, 0), (3, 3, 0), (-3, 3, 0)) + quad((-0.5, -0.5, 0.5), (0.5, -0.5, 0.5),
                                                                       (0.5, 0.5, 0.5), (-0.5, 0.5, 0.5))
     v += quad((1, -0.5, 0.2), (2, -0.5, 0.2), (2, 0.5, 0.2), (1, 0.5, 0.2))
