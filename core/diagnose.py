@@ -26,15 +26,16 @@ MRCS_ERROR = 0.15
 ERROR_CAP = 0.5
 
 
-def figures(method: str, frame, settings) -> dict:
-    """The figures the verdict rests on, for the stats."""
+def figures(method: str, frame, settings, cut_full=None) -> dict:
+    """The figures the verdict rests on, for the stats. `cut_full` (h, w): where the method says
+    its cut was full (mdlc, whose CutSize adds its glossy vertices' cut to its gather points')."""
     if method in ("lightcuts", "mdlc"):
         shaded = frame.cut_size > 0
         cap = settings.max_cut
         if method == "mdlc":
             from .mdlc import max_pairs
             cap = max_pairs(settings)
-        full = (frame.cut_size >= cap) & shaded
+        full = ((frame.cut_size >= cap) if cut_full is None else (cut_full > 0)) & shaded
         return {"cut_full_share": float(full.sum() / max(int(shaded.sum()), 1))}
     if method == "mrcs":
         y = np.maximum(frame.rgb.astype(np.float64) @ LUMA, 0)
@@ -51,7 +52,8 @@ def warnings(method: str, found: dict, settings) -> list[str]:
     if share >= CUT_FULL_SHARE and method == "mdlc":
         from .mdlc import max_pairs
         out.append(f"the multidimensional cut reached its maximum ({max_pairs(settings)} pairs: Max Cut × "
-                   f"√{settings.samples} gather samples) at {100 * share:.0f}% of pixels: raise Max Cut "
+                   f"√{settings.samples} gather samples, more with glossy gather points) at "
+                   f"{100 * share:.0f}% of pixels: raise Max Cut "
                    "for the error threshold to hold there")
     elif share >= CUT_FULL_SHARE:
         out.append(f"lightcuts' cut reached its maximum ({settings.max_cut}) at {100 * share:.0f}% of "

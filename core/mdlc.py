@@ -73,6 +73,17 @@ def max_pairs(settings) -> int:
     return int(round(settings.max_cut * np.sqrt(max(1, settings.samples or 1))))
 
 
+def gather_cap(settings, gpix, clusterable, npix) -> np.ndarray:
+    """Each pixel's most pairs (npix,): Max Cut × (√ its clustered gather points + its unclustered
+    ones), at least `max_pairs`: a point with a glossy lobe is its own root, a lightcut of its
+    own, and gets what lightcuts gives one. (With `max_pairs` for every pixel, the `glossy`
+    scene's cut was at its maximum at 59% of its pixels.)"""
+    clustered = np.bincount(gpix[clusterable], minlength=npix)
+    alone = np.bincount(gpix[~clusterable], minlength=npix)
+    cap = np.rint(settings.max_cut * (np.sqrt(clustered) + alone)).astype(np.int64)
+    return np.maximum(cap, max_pairs(settings))
+
+
 def full_rows(forest) -> np.ndarray:
     """(NODE_ROWS, nodes) bound rows of every node, leaves included: with a gather cluster a
     single light is no longer exact, so it gets a bound too."""
@@ -442,13 +453,16 @@ def render_tile(ctx, tile):
     rgb = seen.copy()
     cut = np.zeros(len(xs))
     err = np.zeros(len(xs))
+    full = np.zeros(len(xs), bool)  # the gather points' cut at its most pairs (diagnose.py)
     rays = 0
     if len(pts) and len(ctx.lights):
         with glossy.sharpening(ctx, 1):
             pm = ctx.materials.shade(pts)
             lobe = pm.glossy | pm.mirror | pm.sharp
             w = np.full(len(pts), 1.0 / n)
-            c, cut, e, rays = _cut_in_jobs(ctx, pts, pm, w, gpix, keys, ~lobe, len(xs))
+            cap = gather_cap(s, gpix, ~lobe, len(xs))
+            c, cut, e, rays = _cut_in_jobs(ctx, pts, pm, w, gpix, keys, ~lobe, len(xs), cap=cap)
+            full = cut >= cap
         rgb += c * n  # sums of weights 1/n: the mean is taken below with the rest
         err = e * n
         extra = np.zeros((len(pts), 3))
@@ -512,7 +526,8 @@ def render_tile(ctx, tile):
     h, w_ = ty1 - ty0, tx1 - tx0
     f = np.float32
     return (rgb.reshape(h, w_, 3).astype(f), (cover / n).reshape(h, w_).astype(f),
-            cut.reshape(h, w_).astype(f), err.reshape(h, w_).astype(f), int(rays), int(bad.sum()))
+            cut.reshape(h, w_).astype(f), err.reshape(h, w_).astype(f), int(rays), int(bad.sum()),
+            {"cut_full": full.reshape(h, w_).astype(f)})
 
 
 def _vertex_cut(ctx, pts, verts, gpix, keys, c, n):
@@ -562,7 +577,7 @@ def _cut_in_jobs(ctx, pts, pm, w, gpix, keys, clusterable, npix, tint=None, base
         bounds = np.r_[np.arange(0, npix, PIXELS_PER_JOB), npix]
     else:
         budget = PIXELS_PER_JOB * max_pairs(ctx.settings)
-        job = np.cumsum(cap) // budget  # a pixel's job: how many budgets the pixels before it fill
+        job = (np.cumsum(cap) - cap) // budget  # a pixel's job: how many budgets the pixels before it fill
         bounds = np.r_[0, np.nonzero(np.diff(job))[0] + 1, npix]
     edges = np.searchsorted(gpix[order], bounds)
     for k, (a, b) in enumerate(zip(bounds[:-1], bounds[1:])):

@@ -300,7 +300,7 @@ def render_tile(ctx, tile):
     if len(tile) > 4:
         return _more_paths(ctx, tile[:4], tile[4], tile[5])
     if ctx.settings.method == "mdlc":
-        return mdlc.render_tile(ctx, tile) + (None,)
+        return mdlc.render_tile(ctx, tile)
     settings = ctx.settings
     tx0, ty0, tx1, ty1 = tile
     xs, ys = _tile_pixels(tile)
@@ -611,6 +611,8 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
         wide.cut_size[sy, sx], wide.error[sy, sx] = cut, err
         if paths is not None:
             for k, v in paths.items():
+                if first.get(k) is None:  # a method's own per-pixel figure (mdlc's cut_full)
+                    first[k] = np.zeros((wy1 - wy0, wx1 - wx0) + v.shape[2:], v.dtype)
                 first[k][sy, sx] = v
         rays += r
         nonfinite_pixels += nonfinite
@@ -687,7 +689,9 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
     if nonfinite_pixels:
         warnings.append(f"{nonfinite_pixels} pixels came out NaN or infinite and were set to black: "
                         "please report the scene")
-    found = diagnose.figures(settings.method, frame, settings)
+    full = first.get("cut_full")
+    found = diagnose.figures(settings.method, frame, settings,
+                             None if full is None else full[y0 - wy0:y1 - wy0, x0 - wx0:x1 - wx0])
     warnings += diagnose.warnings(settings.method, found, settings)
     seconds = time.perf_counter() - t_start
     npx = frame.width * frame.height

@@ -345,6 +345,17 @@ def test_emitters_the_world_and_glossy_paths_are_added(samples, paths):
     assert np.sqrt(np.mean((ym - yb) ** 2)) / yb.mean() < 0.03
 
 
+def test_a_glossy_gather_point_gets_a_lightcuts_budget():
+    """A pixel's cap on pairs is Max Cut × (√ clustered points + unclustered ones), at least Max
+    Cut × √samples: a gather point with a glossy lobe is a root of its own, a lightcut, and gets
+    Max Cut as lightcuts would give it."""
+    settings = ml.Settings(method="mdlc", max_cut=10, samples=4)
+    gpix = np.array([0, 0, 0, 0, 1, 1, 1, 2, 2, 2, 2])
+    clusterable = np.array([1, 1, 1, 1, 0, 0, 0, 1, 1, 0, 0], bool)
+    cap = mdlc.gather_cap(settings, gpix, clusterable, 4)
+    assert cap.tolist() == [20, 30, round(10 * (np.sqrt(2) + 2)), 20]  # pixel 3 has none: √4 × 10
+
+
 def test_a_full_cut_is_said():
     """Where most pixels' cut of pairs hits the maximum, the render says to raise Max Cut."""
     s = cornell_scene(16, 16)
