@@ -438,7 +438,7 @@ def _per_instant(ctx, pts, fn):
 
 def render_tile(ctx, tile):
     """`render.render_tile` for multidimensional lightcuts."""
-    from .render import compensate, shade, shade_extras
+    from .render import compensate, shade_extras
     scene, s = ctx.scene, ctx.settings
     tx0, ty0, tx1, ty1 = tile
     ys, xs = np.mgrid[ty0:ty1, tx0:tx1]
@@ -492,7 +492,6 @@ def render_tile(ctx, tile):
             take = np.nonzero(lobe)[0]
             per_point = max(1, int(round((s.glossy_samples or 1) / n)))
             ctx.settings = replace(s, glossy_samples=per_point)
-            light = (c @ LUMA)[gpix] * n  # the pixel's light judges the paths' cuts (glossy.reflect)
             verts = []
             try:
                 def paths(sub, idx):
@@ -502,12 +501,10 @@ def render_tile(ctx, tile):
                     def collect(v, pm_v, owner, weight, purpose):  # the paths' vertices, every depth
                         verts.append((v, pm_v, take[idx[owner]], weight))
                         return shade_extras(v, ctx, purpose)
-                    return glossy.reflect(sub, q, ctx, shade, light=light[take[idx]], collect=collect)
-                for idx, (g, gcut, gerr, r) in _per_instant(ctx, pts.take(take), paths):
-                    at = take[idx]
-                    extra[at] += g
-                    np.add.at(cut, gpix[at], gcut)
-                    np.add.at(err, gpix[at], gerr / np.maximum((rgb[gpix[at]] / n) @ LUMA, 1e-30))
+                    # every vertex goes to `collect`: no vertex is integrated, none has a cut of its own
+                    return glossy.reflect(sub, q, ctx, None, collect=collect)
+                for idx, (g, _, _, r) in _per_instant(ctx, pts.take(take), paths):
+                    extra[take[idx]] += g
                     rays += r
             finally:
                 ctx.settings = s
