@@ -40,8 +40,9 @@ summary line and the Render Properties panel.
   it follows the light where it is: a room lit through a window has dense VPLs on the sunlit
   floor and sparse ones in its corners, and a scene-wide mean would clamp neither well. MRCS
   renders the image from its columns' lights, each scaled to stand for its cluster, so its
-  VPLs are clamped as a set of `columns` would be (the density × columns / VPLs). The settings
-  report the median of the VPLs' clamps.
+  VPLs are clamped as a set of `columns` would be (the density × columns / VPLs), and each
+  representative no looser than its own cluster's flux density (`mrcs.cluster_clamps`). The
+  settings report the median of the VPLs' clamps.
 - **glossy samples**: GLOSSY_SAMPLES eye paths per glossy shading point (glossy.py; a mirror
   takes one), and SIGHT_PER_PATH sight rays per path (rays only, no cut: on the reflections
   scene's polished floor beside the copper sphere 0, 64 and 256 sight rays left 109%, 29% and

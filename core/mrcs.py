@@ -29,7 +29,21 @@ clusters (window room at the defaults, seeds 0 / 1 / 2: 3 175 of 77 810 dark lig
 relative RMSE 13.5 / 9.0 / 10.7% → 7.1 / 7.4 / 8.2%, pixels off by more than half the mean
 0.48 / 0.29 / 0.37% → 0.06 / 0.19 / 0.25%, 11.8 → 14.0 s; with UNSEEN_SHARE 0.5 7.6 / 7.5 /
 8.4%, 0.14 / 0.18 / 0.26%; with PROBE_SHARE 0.25 7.3 / 22.4 / 8.3%, a cluster of the unseen
-lit a wall; kitchen 4.9 / 4.6% → 4.8 / 4.6%, 16.7 → 18.0 s).
+lit a wall; kitchen 4.9 / 4.6% → 4.8 / 4.6%, 16.7 → 18.0 s). What the probe did not see either
+still lights slivers (the bundled window room: 1 562 of 73 700 unseen lights lit one of 1 937
+rows computed with every light, 0.5% of the image's light, up to 30% of a pixel's), and a
+representative there stood for thousands: a sky direction lit the ceiling's edge as 8 000 (80%
+relative RMSE at seed 2). So an unseen representative stands for at most UNSEEN_SCALE times its
+own light: drawn ∝ intensity, a lamp among dim VPLs keeps its weight, a crowd of equal members
+counts little — biased by at most what the unseen give (window room seeds 0 / 1 / 2: 8.6 / 7.7 /
+80.2% → 8.6 / 7.4 / 9.0%).
+
+Clamp: with the automatic one (auto.py) a VPL may give at most CLAMP_RATIO × the flux density
+of the VPLs around it; a representative stands for its cluster, so it may give at most that of
+its cluster, whose flux spreads over the area its VPLs cover (`cluster_clamps`; never looser
+than the set-wide clamp auto.py gives MRCS's VPLs). A representative drawn with a scale above
+its cluster's flux, or standing for a sparse cluster, lit its near field as a spot (Cornell box,
+seeds 0 / 1 / 2: 9.7 / 9.5 / 13.7% → 9.4 / 8.4 / 8.4%).
 
 Error AOV: the estimator's standard error relative to the estimate, per pixel. The variance of
 cluster C's term at a pixel is modelled as v_C x_C², x_C the pixel's value of C's column and v_C
@@ -53,6 +67,7 @@ import time
 import numpy as np
 
 from . import brute, sampling
+from .auto import local_clamp
 from .brute import visible_pairs
 from .camera import eye_rays, shade_hits
 from .lights import LightSet, incident_pairs, kind_offsets
@@ -65,6 +80,7 @@ PROBE_ROWS = 4  # the dark lights' probe: pixels, as a multiple of the rows, …
 PROBE_SHARE = 0.5  # … and shadow rays, as a share of the rows' (module docstring, dark columns)
 PROBE_PAIRS = 1 << 21  # (point, light) pairs probed at a time
 UNSEEN_SHARE = 0.1  # of the dark clusters, for the lights the probe did not see either
+UNSEEN_SCALE = 16  # at most this many times its own light an unseen representative stands for
 
 
 def _intensity_luma(ls):
@@ -343,12 +359,18 @@ def prepare(ctx):
         y = _intensity_luma(ls)
         dreps, dtot = _pick(dl, y, int(dl.max()) + 1, gen)
         reps = np.concatenate([reps, dreps])
-        scale = np.concatenate([scale, dtot / np.maximum(y[dreps], 1e-300)])
+        dscale = dtot / np.maximum(y[dreps], 1e-300)
+        if UNSEEN_SCALE:
+            unseen = ~seen[np.searchsorted(dark, dreps)]
+            dscale[unseen] = np.minimum(dscale[unseen], UNSEEN_SCALE)
+        scale = np.concatenate([scale, dscale])
         labels = np.where(dl >= 0, dl + k, labels)
         prob[dark] = y[dark]
         totals = np.concatenate([totals, dtot])
         fallback = np.concatenate([fallback, np.zeros(len(dtot))])
     reduced = subset(ls, reps, scale)
+    if ctx.auto_clamp:
+        reduced.ori_clamp = cluster_clamps(ls, labels, reps, scale)
     t_cluster = time.perf_counter() - t0 - t_rows
     # The clusters were built to be coherent on the rows, so the rows understate their variance
     # at other pixels: it is measured on VALIDATION of rows more, drawn independently.
@@ -369,6 +391,34 @@ def prepare(ctx):
                      mrcs_rows=len(pts), mrcs_validation_rows=len(vpts),
                      mrcs_rows_seconds=round(t_rows, 4), mrcs_cluster_seconds=round(t_cluster, 4))
     return {"lights": reduced, "columns": len(reps), "variance": v, "row_rays": rays + vrays}
+
+
+def cluster_clamps(ls, labels, reps, scale):
+    """The oriented representatives' clamps (cos φ / d², in `subset`'s order) when the VPLs'
+    clamps are automatic. auto.py bounds one VPL's irradiance by CLAMP_RATIO × the flux density
+    of the VPLs around it; a representative stands for its cluster, whose flux Σ_C Φ spreads over
+    the area its VPLs cover, A_C = Σ_C 1/n_j, so its scaled light is bounded by CLAMP_RATIO ×
+    Σ_C Φ / A_C, and never looser than the set-wide clamp they have: a large or sparse cluster's
+    representative, or one drawn with a scale above its cluster's flux, gets a tighter one."""
+    a, b = kind_offsets(ls)["oriented"]
+    sel = (reps >= a) & (reps < b)
+    ri, rs = reps[sel] - a, scale[sel]
+    out = ls.ori_clamp[ri].astype(np.float64)
+    vpl = np.nonzero(ls.ori_indirect > 0)[0]
+    is_vpl = ls.ori_indirect[ri] > 0
+    if len(vpl) == 0 or not is_vpl.any():
+        return out.astype(np.float32)
+    inv = 1.0 / local_clamp(ls.ori_pos[vpl]).astype(np.float64)  # CLAMP_RATIO·π·n_j, inverted
+    lab = labels[vpl + a]
+    ok = lab >= 0
+    n = int(labels.max()) + 1
+    y = ls.ori_I.astype(np.float64) @ LUMA
+    flux = np.bincount(lab[ok], y[vpl][ok], n)
+    area = np.bincount(lab[ok], inv[ok], n)
+    c = labels[reps[sel]]
+    new = flux[c] / np.maximum(y[ri] * rs * area[c], 1e-300)
+    out[is_vpl] = np.minimum(out, new)[is_vpl]
+    return out.astype(np.float32)
 
 
 def subset(ls: LightSet, idx: np.ndarray, scale: np.ndarray) -> LightSet:

@@ -112,6 +112,7 @@ class Context:
     stats: dict = field(default_factory=dict)
     _cache: dict = field(default_factory=dict)
     n_vpl: int = 0  # how many of the lights are VPLs (compensation applies to them)
+    auto_clamp: bool = False  # the VPLs' clamps are automatic, from their local density (auto.py)
     tile_pixels: np.ndarray | None = None  # full-frame pixel index of each pixel of the current tile
     sample: int = 0  # which of the pixel's gather samples is being rendered
 
@@ -554,7 +555,7 @@ def render(scene: Scene, settings: Settings | None = None, progress=None, cancel
     def light_context(settings):
         lights, n_vpl, settings = make_lights(scene, settings, tracer, table, chosen)
         return Context(scene, settings, tracer, lights, table, far=4 * scene.size, cancelled=cancelled,
-                       pool=pool, threads=threads, n_vpl=n_vpl)
+                       pool=pool, threads=threads, n_vpl=n_vpl, auto_clamp="clamp" in chosen)
     try:
         t_lights = time.perf_counter()
         table = MaterialTable(scene.materials, scene.tex_coords, scene.colors)

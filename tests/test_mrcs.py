@@ -131,6 +131,60 @@ def test_dark_clusters_never_mix_a_direction_with_a_position():
         assert sizes.max() - sizes.min() <= 1
 
 
+def test_an_unseen_crowd_does_not_light_a_sliver_as_a_whole():
+    """A room lit through a window (hard_scenes.window_room): most lights are dark on the rows
+    and the probe sees none of the sky directions behind the walls or the VPLs outside; a cluster
+    of thousands of them drew one that lit a sliver through the window and counted it thousands
+    of times — measured here before the unseen representatives' scale was bounded
+    (mrcs.UNSEEN_SCALE) 4.07 / 4.94 / 4.90% relative RMSE at seeds 0 / 2 / 7, after 0.87 / 1.14 /
+    1.03%, the mean within 0.2% (what the unseen give: 0.5% of the light on the bundled window
+    room). Asserted at 2%: twice the noise the other clusters leave."""
+    import hard_scenes
+    s = hard_scenes.window_room(96, 72)
+    for seed in (0, 2, 7):
+        kw = dict(lights=10000, seed=seed)
+        ref = lum(ml.render(s, ml.Settings(method="brute", **kw)))
+        x = lum(ml.render(s, ml.Settings(method="mrcs", **kw)))
+        assert rel_rmse(x, ref) <= 0.02, (seed, rel_rmse(x, ref))
+        assert abs(x.mean() / ref.mean() - 1) <= 0.01
+
+
+def test_a_representative_is_clamped_to_its_clusters_flux_density():
+    """With the automatic clamp each VPL may give at most CLAMP_RATIO × the flux density around
+    it (auto.local_clamp). A representative's scaled light stands for its cluster, whose flux
+    spreads over the area its VPLs cover: its clamp keeps I_j·s_j·clamp ≤ CLAMP_RATIO·π·Σ_C Y /
+    Σ_C 1/n_j, and is never looser than the set-wide one. Random VPL sets, clusters and scales."""
+    from manylights import auto
+    from manylights.lights import LightSet
+    for seed in range(20):
+        gen = np.random.default_rng(seed)
+        n, n_area = int(gen.integers(50, 400)), int(gen.integers(0, 30))
+        m = n + n_area
+        pos = gen.uniform(-2, 2, (m, 3)) * gen.uniform(0.01, 1, 3)
+        indirect = np.r_[np.zeros(n_area), np.ones(n)].astype(np.float32)
+        own = auto.local_clamp(pos[n_area:])
+        share = gen.uniform(0.01, 1)
+        ls = LightSet(ori_pos=pos.astype(np.float32),
+                      ori_normal=np.tile([0, 0, 1], (m, 1)).astype(np.float32),
+                      ori_I=gen.uniform(0.1, 2, (m, 3)).astype(np.float32),
+                      ori_clamp=np.r_[np.full(n_area, np.inf), own * share].astype(np.float32),
+                      ori_indirect=indirect, ori_unseen=np.zeros(m, np.float32))
+        k = int(gen.integers(1, 40))
+        labels = gen.integers(-1, k, m)
+        labels[:k] = np.arange(k)  # every cluster has a member
+        reps = np.array([gen.choice(np.nonzero(labels == c)[0]) for c in range(k)])
+        scale = gen.uniform(0.5, 200, k)
+        out = mrcs.cluster_clamps(ls, labels, reps, scale)
+        assert out.shape == (k,) and np.all(out > 0)
+        assert np.all(out <= ls.ori_clamp[reps] * (1 + 1e-6))
+        y = ls.ori_I.astype(np.float64) @ LUMA
+        for c in np.nonzero(indirect[reps] > 0)[0]:
+            vpl = np.nonzero((labels == c) & (indirect > 0))[0]
+            area = np.sum(auto.CLAMP_RATIO * np.pi / own[vpl - n_area])  # Σ 1/n_j
+            bound = auto.CLAMP_RATIO * np.pi * y[vpl].sum() / area
+            assert y[reps[c]] * scale[c] * out[c] <= bound * (1 + 1e-5)
+
+
 def test_the_probe_finds_the_dark_lights_that_light_a_pixel(monkeypatch):
     """Lights no row sees are probed at more pixels, a few each (`mrcs.probe`): those it sees
     light a pixel, and get most of the dark clusters. Here 1 000 lights over a floor, which every
