@@ -32,10 +32,13 @@ summary line and the Render Properties panel.
   without radius, suns without angle) they need fewer than their share, and VPLs take the rest.
 - **clamp**: a bound on one VPL's contribution relative to the light the VPLs around it carry —
   the irradiance one VPL j may give is at most CLAMP_RATIO times the flux density of the VPLs
-  near it, E_j ≤ CLAMP_RATIO · Φ_j n_j, with n_j the VPLs per m² there (`local_clamp`: groups
-  of GROUP VPLs consecutive in Morton order, their box's two largest extents as the area). As a
-  bound on cos φ / d² that is CLAMP_RATIO · π · n_j: it rises with the VPL count, so the clamped
-  region (d below 1 / √(CLAMP_RATIO π n_j), a fixed share of the VPLs' spacing) and the bias
+  near it, E_j ≤ CLAMP_RATIO · Φ̄ n_j, with n_j the VPLs per m² there and Φ̄ their mean flux
+  (`local_density`: groups of GROUP VPLs consecutive in Morton order, their box's two largest
+  extents as the area). Bounded by its own flux instead, a VPL brighter than its neighbours
+  4 mm from the kitchen's wall lit the wall under it 29× too bright (relative RMSE at seed 2
+  5.35%, 3.41% with the group's; 14× there). As a
+  bound on cos φ / d² that is CLAMP_RATIO · π · n_j · Φ̄ / Φ_j: it rises with the VPL count, so
+  the clamped region (d below 1 / √(CLAMP_RATIO π n_j), a fixed share of the spacing) and the bias
   shrink as the budget grows — a fixed cos/d² clamp keeps its bias whatever the budget — and
   it follows the light where it is: a room lit through a window has dense VPLs on the sunlit
   floor and sparse ones in its corners, and a scene-wide mean would clamp neither well. MRCS
@@ -107,13 +110,11 @@ PATH_SHARP_ALPHA = 1.0
 ROUGH_ALPHA = 0.25  # GGX α (roughness 0.5) from which VPLs light a glossy lobe and it takes no paths
 
 
-def local_clamp(pos: np.ndarray, ratio: float = None) -> np.ndarray:
-    """Per-VPL clamps (cos φ / d², 1/m²) from the local VPL density (see the module's note)."""
+def local_density(pos: np.ndarray):
+    """VPLs per m² around each VPL: groups of GROUP consecutive in Morton order, their box's two
+    largest extents as the area. Returns (density (n,), the group order, group starts)."""
     from .lighttree import morton_code
-    ratio = CLAMP_RATIO if ratio is None else ratio
     n = len(pos)
-    if n == 0:
-        return np.zeros(0, np.float32)
     p = np.asarray(pos, np.float64)
     order = np.argsort(morton_code(p), kind="stable")
     starts = np.arange(0, n, GROUP)
@@ -121,10 +122,28 @@ def local_clamp(pos: np.ndarray, ratio: float = None) -> np.ndarray:
     ext = np.sort(np.maximum.reduceat(q, starts) - np.minimum.reduceat(q, starts), axis=1)
     count = np.diff(np.append(starts, n))
     floor = (1e-4 * max(float(np.ptp(p, axis=0).max()), 1e-6)) ** 2
-    density = count / np.maximum(ext[:, 2] * ext[:, 1], floor)
-    out = np.empty(n, np.float32)
-    out[order] = np.repeat(ratio * np.pi * density, count)
-    return out
+    density = np.empty(n)
+    density[order] = np.repeat(count / np.maximum(ext[:, 2] * ext[:, 1], floor), count)
+    return density, order, starts
+
+
+def local_clamp(pos: np.ndarray, ratio: float = None, luma: np.ndarray | None = None) -> np.ndarray:
+    """Per-VPL clamps (cos φ / d², 1/m²) from the local VPL density (see the module's note); with
+    the VPLs' luminances, each bounded by its group's mean flux rather than its own."""
+    ratio = CLAMP_RATIO if ratio is None else ratio
+    n = len(pos)
+    if n == 0:
+        return np.zeros(0, np.float32)
+    density, order, starts = local_density(pos)
+    out = ratio * np.pi * density
+    if luma is not None:
+        y = np.asarray(luma, np.float64)[order]
+        count = np.diff(np.append(starts, n))
+        mean = np.repeat(np.add.reduceat(y, starts) / count, count)
+        factor = np.empty(n)
+        factor[order] = np.where(y > 0, mean / np.maximum(y, 1e-300), 1.0)
+        out = out * factor
+    return out.astype(np.float32)
 
 
 def clamp_radius(clamp: float) -> float:
@@ -179,7 +198,7 @@ def resolve(scene, settings):
     return s, chosen
 
 
-def resolve_clamp(scene, settings, vpl_pos, chosen: dict):
+def resolve_clamp(scene, settings, vpl_pos, chosen: dict, luma=None):
     """Clamp and compensation, once the VPLs are known (render.make_lights): (settings, per-VPL
     clamps or None for the settings' one). Brute force is the exact sum over the lights: never
     clamped unless the user asks."""
@@ -191,7 +210,7 @@ def resolve_clamp(scene, settings, vpl_pos, chosen: dict):
             # MRCS renders the image from `columns` lights, each standing for its cluster: its
             # spikes are those of a set that sparse, so it is clamped as one
             share = min(1.0, s.columns / len(vpl_pos)) if s.method == "mrcs" else 1.0
-            per_vpl = local_clamp(vpl_pos, CLAMP_RATIO * share)
+            per_vpl = local_clamp(vpl_pos, CLAMP_RATIO * share, luma)
             clamp = round(float(np.median(per_vpl)), 3)
         s = dataclasses.replace(s, clamp=clamp)
         chosen["clamp"] = s.clamp

@@ -67,7 +67,7 @@ import time
 import numpy as np
 
 from . import brute, sampling
-from .auto import local_clamp
+from .auto import CLAMP_RATIO, local_density
 from .brute import visible_pairs
 from .camera import eye_rays, shade_hits
 from .lights import LightSet, incident_pairs, kind_offsets
@@ -408,7 +408,8 @@ def cluster_clamps(ls, labels, reps, scale):
     is_vpl = ls.ori_indirect[ri] > 0
     if len(vpl) == 0 or not is_vpl.any():
         return out.astype(np.float32)
-    inv = 1.0 / local_clamp(ls.ori_pos[vpl]).astype(np.float64)  # CLAMP_RATIO·π·n_j, inverted
+    density = local_density(ls.ori_pos[vpl])[0]
+    inv = CLAMP_RATIO * np.pi / density  # each VPL's area, × CLAMP_RATIO·π
     lab = labels[vpl + a]
     ok = lab >= 0
     n = int(labels.max()) + 1

@@ -159,7 +159,8 @@ def make_lights(scene, settings, tracer, table, chosen=None):
     vpls = LightSet()
     if n_ind:
         vpls = vpl.build(scene, tracer, table, n_ind, settings.bounces, settings.seed)
-    settings, per_vpl = auto.resolve_clamp(scene, settings, vpls.ori_pos, chosen)
+    settings, per_vpl = auto.resolve_clamp(scene, settings, vpls.ori_pos, chosen,
+                                           vpls.ori_I.astype(np.float64) @ glossy.LUMA)
     if len(vpls) == 0:
         return direct, 0, settings
     if per_vpl is not None:

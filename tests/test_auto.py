@@ -71,6 +71,31 @@ def test_relative_clamp_follows_the_vpl_density_so_its_region_shrinks():
     assert np.all(np.isfinite(auto.local_clamp(np.zeros((50, 3)))))  # coincident VPLs
 
 
+def test_a_vpl_brighter_than_its_neighbours_is_bounded_by_their_mean_flux():
+    """The irradiance one VPL may give is bounded by the flux density of the VPLs near it — their
+    mean flux times their density. Bounded by its own flux instead, a VPL 3.7× brighter than its
+    neighbours, 4 mm from the kitchen's wall, lit the wall under it 29× too bright (seed 2: one
+    pixel 9.3 against 0.32, relative RMSE 5.35%; with the group's mean 4.6 and 3.41%). Here: VPLs
+    on a plane, one in a hundred 4× as bright; I_j × clamp_j, the most each may give, is the
+    group's mean flux times the density for every VPL (the bright ones' 0.30× what their own
+    gave: (15 + 4) / 16 / 4), and the clamps without luminances are the density's as before."""
+    rng = np.random.default_rng(3)
+    n = 20_000
+    pos = np.column_stack([rng.random(n) * 2, rng.random(n) * 2, np.zeros(n)])
+    luma = np.ones(n)
+    bright = rng.choice(n, n // 100, replace=False)
+    luma[bright] = 4.0
+    own = auto.local_clamp(pos)
+    density, order, starts = auto.local_density(pos)
+    assert np.allclose(own, auto.CLAMP_RATIO * np.pi * density, rtol=1e-6)
+    mean = auto.local_clamp(pos, luma=luma)
+    group = np.empty(n, np.int64)
+    group[order] = np.repeat(np.arange(len(starts)), np.diff(np.append(starts, n)))
+    group_mean = np.bincount(group, luma) / np.bincount(group)
+    assert np.allclose(luma * mean, own * group_mean[group], rtol=1e-5)
+    assert np.median(mean[bright] / own[bright]) == pytest.approx(19 / 64, rel=0.02)
+
+
 def test_compensation_only_where_the_clamped_region_is_wide():
     scene = cornell_scene(8, 8)
     s = ml.Settings(method="lightcuts", lights=1000, bounces=1, clamp=None, compensation=None)
