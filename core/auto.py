@@ -210,7 +210,11 @@ def resolve_clamp(scene, settings, vpl_pos, chosen: dict, luma=None):
             # MRCS renders the image from `columns` lights, each standing for its cluster: its
             # spikes are those of a set that sparse, so it is clamped as one
             share = min(1.0, s.columns / len(vpl_pos)) if s.method == "mrcs" else 1.0
-            per_vpl = local_clamp(vpl_pos, CLAMP_RATIO * share, luma)
+            # MRCS draws its representatives ∝ their light: by their group's mean flux the
+            # bright ones it favours are clamped below what they stand for, so a representative
+            # is bounded by its cluster's flux density instead (`mrcs.cluster_clamps`; with the
+            # mean here too, uplit_room 26.8% → 29.1%, the window room 8.6% → 8.9%)
+            per_vpl = local_clamp(vpl_pos, CLAMP_RATIO * share, None if s.method == "mrcs" else luma)
             clamp = round(float(np.median(per_vpl)), 3)
         s = dataclasses.replace(s, clamp=clamp)
         chosen["clamp"] = s.clamp

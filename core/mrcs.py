@@ -408,8 +408,7 @@ def cluster_clamps(ls, labels, reps, scale):
     is_vpl = ls.ori_indirect[ri] > 0
     if len(vpl) == 0 or not is_vpl.any():
         return out.astype(np.float32)
-    density = local_density(ls.ori_pos[vpl])[0]
-    inv = CLAMP_RATIO * np.pi / density  # each VPL's area, × CLAMP_RATIO·π
+    inv = 1.0 / (CLAMP_RATIO * np.pi * local_density(ls.ori_pos[vpl])[0])  # its area / (CLAMP_RATIO·π)
     lab = labels[vpl + a]
     ok = lab >= 0
     n = int(labels.max()) + 1

@@ -94,6 +94,10 @@ def test_a_vpl_brighter_than_its_neighbours_is_bounded_by_their_mean_flux():
     group_mean = np.bincount(group, luma) / np.bincount(group)
     assert np.allclose(luma * mean, own * group_mean[group], rtol=1e-5)
     assert np.median(mean[bright] / own[bright]) == pytest.approx(19 / 64, rel=0.02)
+    # MRCS draws its representatives ∝ their light and bounds each by its cluster instead
+    s = ml.Settings(method="mrcs", lights=1000, bounces=1, clamp=None, compensation=None)
+    _, with_luma = auto.resolve_clamp(cornell_scene(8, 8), s, pos, {}, luma)
+    assert np.array_equal(with_luma, auto.resolve_clamp(cornell_scene(8, 8), s, pos, {})[1])
 
 
 def test_compensation_only_where_the_clamped_region_is_wide():

@@ -182,7 +182,10 @@ def test_a_representative_is_clamped_to_its_clusters_flux_density():
             vpl = np.nonzero((labels == c) & (indirect > 0))[0]
             area = np.sum(auto.CLAMP_RATIO * np.pi / own[vpl - n_area])  # Σ 1/n_j
             bound = auto.CLAMP_RATIO * np.pi * y[vpl].sum() / area
-            assert y[reps[c]] * scale[c] * out[c] <= bound * (1 + 1e-5)
+            given = y[reps[c]] * scale[c] * out[c]
+            assert given <= bound * (1 + 1e-5)
+            if out[c] < ls.ori_clamp[reps[c]] * (1 - 1e-5):  # tighter than the set-wide: the bound
+                assert given == pytest.approx(bound, rel=1e-4)
 
 
 def test_the_probe_finds_the_dark_lights_that_light_a_pixel(monkeypatch):
