@@ -127,6 +127,28 @@ def local_density(pos: np.ndarray):
     return density, order, starts
 
 
+def clamp_field(pos: np.ndarray, ratio: float = None):
+    """The automatic clamp anywhere (cos φ / d², 1/m²): that of the VPL nearest along the Morton
+    order of the VPLs `pos` — what compensation needs at the surfaces its rays hit, where a VPL
+    there would have been clamped (one scene-wide value over-compensates where VPLs crowd and
+    the clamp is looser, under-compensates where they are sparse). Returns points → clamps."""
+    from .lighttree import morton_code
+    ratio = CLAMP_RATIO if ratio is None else ratio
+    p = np.asarray(pos, np.float64)
+    clamp = ratio * np.pi * local_density(p)[0]
+    lo, hi = p.min(0), p.max(0)
+    code = morton_code(np.vstack([p, lo, hi]))[:len(p)]
+    order = np.argsort(code, kind="stable")
+    code, clamp = code[order], clamp[order]
+
+    def at(points):
+        q = np.clip(np.asarray(points, np.float64), lo, hi)
+        c = morton_code(np.vstack([q, lo, hi]))[:len(q)]
+        i = np.clip(np.searchsorted(code, c), 0, len(code) - 1)
+        return clamp[i]
+    return at
+
+
 def local_clamp(pos: np.ndarray, ratio: float = None, luma: np.ndarray | None = None) -> np.ndarray:
     """Per-VPL clamps (cos φ / d², 1/m²) from the local VPL density (see the module's note); with
     the VPLs' luminances, each bounded by its group's mean flux rather than its own."""

@@ -173,7 +173,7 @@ def make_lights(scene, settings, tracer, table, chosen=None):
 def compensate(points, pixel_ids, ctx, purpose=None):
     """Bias compensation for clamped VPLs (Kollig & Keller 2004), one level: from each shading
     point, cosine-distributed rays find the surfaces y that light it; where the clamp cut the
-    coupling cos_y/d² down to b, the share max(0, 1 − b d²/cos_y) of y's outgoing radiance (its
+    coupling cos_y/d² down to b (with the automatic clamp, that of the VPLs at y), the share max(0, 1 − b d²/cos_y) of y's outgoing radiance (its
     light from every point light, by brute force or, for the scalable methods, by lightcuts) is
     added back, times kd."""
     s = ctx.settings
@@ -195,7 +195,13 @@ def compensate(points, pixel_ids, ctx, purpose=None):
     if len(ys) == 0:
         return np.zeros((K, 3)), 0
     cos_y = np.abs(np.sum(ys.Ng * d[ys.pixel], axis=1))
-    share = np.maximum(0.0, 1 - s.clamp * dist[ys.pixel].astype(np.float64) ** 2 / np.maximum(cos_y, 1e-9))
+    b = s.clamp
+    if ctx.auto_clamp and ctx.n_vpl:  # the clamp a VPL at y would have had (auto.clamp_field)
+        vpl = ctx.lights.ori_indirect > 0
+        share_m = min(1.0, s.columns / ctx.n_vpl) if s.method == "mrcs" else 1.0
+        b = ctx.cache("clamp_field", lambda: auto.clamp_field(ctx.lights.ori_pos[vpl],
+                                                             auto.CLAMP_RATIO * share_m))(ys.P)
+    share = np.maximum(0.0, 1 - b * dist[ys.pixel].astype(np.float64) ** 2 / np.maximum(cos_y, 1e-9))
     keep = share > 0
     out = np.zeros((K, 3))
     rays = 0
