@@ -135,11 +135,9 @@ def clamp_field(pos: np.ndarray, ratio: float = None):
     from .lighttree import morton_code
     ratio = CLAMP_RATIO if ratio is None else ratio
     p = np.asarray(pos, np.float64)
-    clamp = ratio * np.pi * local_density(p)[0]
+    density, order, _ = local_density(p)  # in the order of the VPLs' Morton codes
     lo, hi = p.min(0), p.max(0)
-    code = morton_code(np.vstack([p, lo, hi]))[:len(p)]
-    order = np.argsort(code, kind="stable")
-    code, clamp = code[order], clamp[order]
+    code, clamp = morton_code(p)[order], ratio * np.pi * density[order]
 
     def at(points):
         q = np.clip(np.asarray(points, np.float64), lo, hi)

@@ -427,8 +427,8 @@ def reflect(pts, pm, ctx, integrate, depth: int = 1, path=None, quiet=None, ligh
     `moments` holds the result.
 
     `collect(points, materials, owner, weight, purpose)`, when given, takes this depth's vertices
-    instead of `integrate` (which may then be None): multidimensional lightcuts clusters them with their pixel's gather
-    points (mdlc.py), `weight` (n, 3) their throughput × path share and `owner` the point each
+    instead of `integrate` (which may then be None): multidimensional lightcuts clusters them
+    with their pixel's gather points (mdlc.py), `weight` (n, 3) their throughput × path share and `owner` the point each
     leaves; it returns what the cut will not count (rgb, rays). Deeper vertices go to it too,
     their weight the whole path's and `owner` the point at this depth their path left."""
     s = ctx.settings

@@ -360,9 +360,8 @@ def prepare(ctx):
         dreps, dtot = _pick(dl, y, int(dl.max()) + 1, gen)
         reps = np.concatenate([reps, dreps])
         dscale = dtot / np.maximum(y[dreps], 1e-300)
-        if UNSEEN_SCALE:
-            unseen = ~seen[np.searchsorted(dark, dreps)]
-            dscale[unseen] = np.minimum(dscale[unseen], UNSEEN_SCALE)
+        unseen = ~seen[np.searchsorted(dark, dreps)]
+        dscale[unseen] = np.minimum(dscale[unseen], UNSEEN_SCALE)
         scale = np.concatenate([scale, dscale])
         labels = np.where(dl >= 0, dl + k, labels)
         prob[dark] = y[dark]

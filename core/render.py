@@ -173,9 +173,9 @@ def make_lights(scene, settings, tracer, table, chosen=None):
 def compensate(points, pixel_ids, ctx, purpose=None):
     """Bias compensation for clamped VPLs (Kollig & Keller 2004), one level: from each shading
     point, cosine-distributed rays find the surfaces y that light it; where the clamp cut the
-    coupling cos_y/d² down to b (with the automatic clamp, that of the VPLs at y), the share max(0, 1 − b d²/cos_y) of y's outgoing radiance (its
-    light from every point light, by brute force or, for the scalable methods, by lightcuts) is
-    added back, times kd."""
+    coupling cos_y/d² down to b (with the automatic clamp, that of the VPLs at y), the share
+    max(0, 1 − b d²/cos_y) of y's outgoing radiance (its light from every point light, by brute
+    force or, for the scalable methods, by lightcuts) is added back, times kd."""
     s = ctx.settings
     S = s.compensation
     K = len(points)
