@@ -4,6 +4,10 @@ A cut is a set of tree nodes covering every light once. A node (cluster) C is es
 M(c) G(c) V_j ⊙ I_C: the visibility V_j of its representative j (so a refinement still costs one
 shadow ray), with the material and geometric terms evaluated at the cluster's centroid c — its
 luminance-weighted mean position and mean (not unit) normal, or mean direction (`_estimate_at`).
+j is one of the tree's REP_STREAMS draws, picked per shading point by a hash of its position
+(`rep_streams`): with one draw for all, every pixel that keeps C in its cut errs the same way —
+a patch of light or shade (the HDRI's soft shadows on tableau, ±5-10% over tens of pixels);
+picked per point, the error is noise of the same size, which a viewer and HDR-FLIP see less.
 The paper's estimate (eq. 2) takes M and G from j too; j is a random light of the cluster, so
 its M·G errs to first order in j's offset from the centroid, the centroid's only to second
 order. Measured (`bench/lightcuts_error.py`, ε = 2%): on 3 000 unoccluded point lights the
@@ -49,6 +53,7 @@ from .lights import incident_at, incident_pairs, positions
 from .lighttree import LUMA, build_all
 from .materials import glossy_term, reflect
 from .normal_map import shadowing
+from .sampling import content_random
 
 KIND_CODE = {"omni": 0, "oriented": 1, "directional": 2}
 POINTS_PER_JOB = 1024
@@ -65,7 +70,7 @@ class Forest:
         self.centroid = centroid
         offset = 0
         self.roots, self.offsets = [], {}
-        fields = ("left", "right", "intensity", "rep")  # what the cut walks; the bounds get rows
+        fields = ("left", "right", "intensity", "rep", "reps")  # what the cut walks; the bounds get rows
         parts = {f: [] for f in fields + ("centre", "row")}
         kinds, rows, n_rows, normals = [], [], 0, []
         self.one_normal = None  # the oriented lights' normal when they share one
@@ -106,6 +111,8 @@ class Forest:
             self.normal = tables[0] if len(tables) == 1 else np.concatenate(tables)
         self.bound_table = (rows[0] if len(rows) == 1 else np.concatenate(rows, axis=1) if rows
                             else np.zeros((NODE_ROWS, 0), np.float32))
+        self.streams = self.reps.shape[1] if offset else 1
+        self.reps_flat = self.reps.reshape(-1)  # node-major: node · streams + stream
         # what a cluster's estimate scales (once, not per job)
         self.intensity32 = self.intensity.astype(np.float32)
         self.kind = np.concatenate(kinds) if kinds else np.zeros(0, np.int8)
@@ -141,7 +148,7 @@ def _estimate_at(lights, forest, kind, light, nd, whole):
     return pos, nrm
 
 
-def _evaluate(ctx, pts, pm, forest, pt, node, vis, whole):
+def _evaluate(ctx, pts, pm, forest, pt, node, vis, whole, stream=None):
     """M·G (n, 3) of nodes at points pt, evaluated where `forest.centre` says (their centroids),
     times the visibility of their representatives. vis (n,) int8 is updated in place: 1 visible,
     0 occluded, -1 not yet traced (a shadow ray is cast where the node's M·G is not 0).
@@ -155,7 +162,7 @@ def _evaluate(ctx, pts, pm, forest, pt, node, vis, whole):
         if len(sel) == 0:
             continue
         p, nd = pt[sel], node[sel]
-        light = forest.rep[nd]
+        light = forest.rep[nd] if stream is None else forest.reps_flat[nd * forest.streams + stream[p]]
         P, N = np.take(pts.P, p, axis=0), np.take(pts.N, p, axis=0)
         pos, nrm = _estimate_at(ctx.lights, forest, kind, light, nd, whole[sel])
         wi, dist, G = incident_at(ctx.lights, kind, light, pos, nrm, P, ctx.far)
@@ -222,7 +229,8 @@ def cut_points(ctx, pts, forest, strict=False, tally=None):
     node = np.tile(roots, K)
     vis = np.full(len(pt), -1, np.int8)
     bound, whole = _bounds(point_table, pm.any_glossy, forest, pt, node)
-    mgv, rays = _evaluate(ctx, pts, pm, forest, pt, node, vis, whole)
+    stream = rep_streams(pts, forest, s.seed)
+    mgv, rays = _evaluate(ctx, pts, pm, forest, pt, node, vis, whole, stream)
     intensity = forest.intensity32
     est = mgv * intensity[node]
     lum = est.astype(np.float64) @ LUMA
@@ -283,7 +291,8 @@ def cut_points(ctx, pts, forest, strict=False, tally=None):
         keep[cand] = False
         parent = node[cand]
         a, b = forest.left[parent], forest.right[parent]
-        shares_a = forest.rep[a] == forest.rep[parent]
+        cs = stream[pt[cand]]
+        shares_a = forest.reps_flat[a * forest.streams + cs] == forest.reps_flat[parent * forest.streams + cs]
         same = np.where(shares_a, a, b)
         other = np.where(shares_a, b, a)
         cpt = pt[cand]
@@ -292,7 +301,7 @@ def cut_points(ctx, pts, forest, strict=False, tally=None):
         kpt, knode = np.concatenate([cpt, cpt]), np.concatenate([same, other])
         kvis = np.concatenate([vis[cand], np.full(len(cand), -1, np.int8)])
         nb, kwhole = _bounds(point_table, pm.any_glossy, forest, kpt, knode)
-        new_mgv, r = _evaluate(ctx, pts, pm, forest, kpt, knode, kvis, kwhole)
+        new_mgv, r = _evaluate(ctx, pts, pm, forest, kpt, knode, kvis, kwhole, stream)
         rays += r
         kest = new_mgv * intensity[knode]
         klum = kest.astype(np.float64) @ LUMA
@@ -304,6 +313,16 @@ def cut_points(ctx, pts, forest, strict=False, tally=None):
             (pt, kpt), (node, knode), (vis, kvis), (est, kest), (lum, klum), (bound, nb)))
     retire(np.ones(len(pt), bool))
     return out_rgb, size.astype(np.float32), relative_error(out_rgb, out_slack), rays
+
+
+def rep_streams(pts, forest, seed):
+    """Which draw of representatives (lighttree's `reps` columns) each shading point uses: a
+    hash of its position, so neighbouring pixels see different representatives."""
+    k = forest.streams
+    if k == 1:
+        return np.zeros(len(pts), np.intp)
+    u = content_random(seed * 7919 + 17, pts.P)
+    return np.minimum((u * k).astype(np.intp), k - 1)
 
 
 def kept_and(x, kept, y):

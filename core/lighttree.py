@@ -21,7 +21,9 @@ representative is its light of largest u^(1/luminance) — chosen ∝ luminance,
 on the next frame unless a light of its cluster changed (a light moving elsewhere in the scene
 changed every representative when the draws were made per node: flicker) — and its
 luminance-weighted centroid (mean position or direction; mean normal), where lightcuts
-evaluates the cluster's material and geometric terms.
+evaluates the cluster's material and geometric terms. Every node has REP_STREAMS such draws
+(`reps`; one hash per light, mixed once per draw; the first is `rep`), each consistent down the
+tree as above: lightcuts picks one per shading point (`lightcuts.rep_streams`).
 """
 from __future__ import annotations
 
@@ -32,6 +34,7 @@ import numpy as np
 from .sampling import content_random
 
 LUMA = np.array([0.2126, 0.7152, 0.0722])
+REP_STREAMS = 8  # independent draws of every node's representative (`reps`); lightcuts.rep_streams
 
 
 @dataclass
@@ -49,6 +52,7 @@ class LightTree:
     intensity: np.ndarray  # (m, 3) total RGB intensity
     luminance: np.ndarray  # (m,) its luminance (Rec. 709 weights)
     rep: np.ndarray  # (m,) representative light index (into the LightSet's arrays)
+    reps: np.ndarray  # (m, REP_STREAMS) representatives of independent draws; reps[:, 0] = rep
     centre: np.ndarray  # (m, 3) luminance-weighted mean position (mean direction, not unit, for directional)
     mean_normal: np.ndarray | None  # (m, 3) oriented lights: luminance-weighted mean normal (not unit)
     soft2: np.ndarray  # (m,) least softening term of the omni lights (0 = a hard point)
@@ -264,10 +268,15 @@ def build(kind: str, points: np.ndarray, intensity: np.ndarray, normals: np.ndar
         allind[li] = np.asarray(indirect)[lights_at] > 0
     lum = np.zeros(m)
     lum[li] = I @ LUMA
-    u = content_random(int(gen.integers(1 << 62)), pts, intensity, *([] if nrm_in is None else [nrm_in]))
-    score = np.zeros(m)  # log(u) / luminance: a node's representative has its largest
+    salt = int(gen.integers(1 << 62))
+    extra = [] if nrm_in is None else [nrm_in]
+    u = content_random(salt, pts, intensity, *extra, streams=REP_STREAMS)
+    score = np.zeros((m, REP_STREAMS))  # log(u) / luminance: a node's representative has its largest
     with np.errstate(divide="ignore"):
-        score[li] = np.where(lum[li] > 0, np.log(u[lights_at]) / np.maximum(lum[li], 1e-300), -np.inf)
+        score[li] = np.where(lum[li, None] > 0, np.log(u[lights_at]) / np.maximum(lum[li, None], 1e-300),
+                             -np.inf)
+    reps = np.zeros((m, REP_STREAMS), np.int32)
+    reps[li] = lights_at[:, None]
     for lev in range(len(level_nodes) - 1, -1, -1):  # a loop over tree levels, vectorised inside
         nodes = inner_at[lev]
         if len(nodes) == 0:
@@ -281,7 +290,7 @@ def build(kind: str, points: np.ndarray, intensity: np.ndarray, normals: np.ndar
         lum[nodes] = wa + wb
         pick_a = score[a] >= score[b]
         score[nodes] = np.where(pick_a, score[a], score[b])
-        rep[nodes] = np.where(pick_a, rep[a], rep[b])
+        reps[nodes] = np.where(pick_a, reps[a], reps[b])
         ta = np.where(wa + wb > 0, wa / np.maximum(wa + wb, 1e-300), 0.5)[:, None]
         cen[nodes] = cen[a] * ta + cen[b] * (1 - ta)
         if soft2 is not None:
@@ -304,8 +313,10 @@ def build(kind: str, points: np.ndarray, intensity: np.ndarray, normals: np.ndar
             axis[nodes] = ax
             half[nodes] = np.minimum(np.maximum(ang_a, ang_b), np.pi)
     cos_cone = np.cos(half) if cone else np.broadcast_to(1.0, (m,))
+    rep = np.ascontiguousarray(reps[:, 0])
     return LightTree(kind=kind, lights=order, start=all_s, end=all_e, left=left, right=right, lo=lo, hi=hi,
-                     axis=axis, cos_cone=cos_cone, intensity=inten, luminance=lum, rep=rep, centre=cen,
+                     axis=axis, cos_cone=cos_cone, intensity=inten, luminance=lum, rep=rep, reps=reps,
+                     centre=cen,
                      mean_normal=nmean, soft2=soft, clamp=clampn, all_indirect=allind, reach=reach,
                      depth=len(level_nodes))
 

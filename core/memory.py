@@ -3,7 +3,9 @@ resolution that cannot fit is refused with the figure instead of ending in an ou
 
 Per light (tracemalloc's peaks on the uplit room with 300K lights, rounded up): the light
 arrays and the VPL paths 149 B; lightcuts' forest 672 B at its build's peak, its bound table
-included (2n nodes of boxes, cones, centroids, intensities, and the sort permutations). MRCS keeps its reduced
+included (2n nodes of boxes, cones, centroids, intensities, and the sort permutations), and
+256 B more since every node keeps 8 draws of its representative (lighttree.REP_STREAMS; 64 B
+kept, the rest the draws' scores while the tree is built). MRCS keeps its reduced
 matrix of rows × (1 + held-out share) float32 luminances per light, and renders its columns as
 a light set of their own. Per pixel: the frame (rgb, alpha, cut, error) and the tile buffers,
 ~0.1 KB, and with a second round of glossy paths (adaptive.py) its first round's frame and
@@ -16,7 +18,7 @@ from __future__ import annotations
 import os
 
 PER_LIGHT = 200
-PER_LIGHT_TREE = 800  # the forest with its bound table
+PER_LIGHT_TREE = 1000  # the forest with its bound table
 TREE_PICKLE = 520  # the forest as handed to workers (handoff.py; the Cornell box, 300K lights: 149 MB)
 PER_PIXEL = 100
 SHARE = 0.8  # of the memory free now, the most a render may plan to use

@@ -19,10 +19,11 @@ def rng(seed: int, key: int, purpose: str) -> np.random.Generator:
     return np.random.Generator(np.random.PCG64([int(seed) & 0xFFFFFFFF, int(key) & 0xFFFFFFFF, crc]))
 
 
-def content_random(salt: int, *arrays: np.ndarray) -> np.ndarray:
+def content_random(salt: int, *arrays: np.ndarray, streams: int = 0) -> np.ndarray:
     """One uniform number in (0, 1) per row of the arrays (each (n,) or (n, k)), a hash of the
     rows' bits and `salt`: an item that is the same on two frames draws the same number, however
-    the other items changed (lighttree.py's representatives)."""
+    the other items changed (lighttree.py's representatives). With `streams` s > 0: (n, s)
+    numbers, independent draws of the same kind (one hash of the rows, mixed once per stream)."""
     n = len(arrays[0])
     h = np.full(n, np.uint64(salt & 0xFFFFFFFFFFFFFFFF), np.uint64)
     with np.errstate(over="ignore"):
@@ -30,6 +31,8 @@ def content_random(salt: int, *arrays: np.ndarray) -> np.ndarray:
             bits = np.ascontiguousarray(a, np.float32).reshape(n, -1).view(np.uint32).astype(np.uint64)
             for col in bits.T:  # a loop over a row's words (3-7), vectorised over rows
                 h = _mix(h ^ col)
+        if streams:
+            h = _mix(h[:, None] ^ (np.arange(streams, dtype=np.uint64) * np.uint64(0xD1B54A32D192ED03)))
     return ((h >> np.uint64(11)).astype(np.float64) + 0.5) / float(1 << 53)
 
 

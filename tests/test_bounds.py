@@ -179,10 +179,11 @@ def test_tree_nodes_contain_their_lights_and_cones():
         lights = t.lights[t.start[i]:t.end[i]]
         assert np.all(p[lights] >= t.lo[i] - 1e-12) and np.all(p[lights] <= t.hi[i] + 1e-12)
         assert np.all(nr[lights] @ t.axis[i] >= t.cos_cone[i] - 1e-9)
-        assert t.rep[i] in set(lights.tolist())
+        assert t.rep[i] == t.reps[i, 0] and set(t.reps[i].tolist()) <= set(lights.tolist())
         if not t.is_leaf[i]:
             assert np.allclose(t.intensity[i], t.intensity[t.left[i]] + t.intensity[t.right[i]])
-            assert t.rep[i] in (t.rep[t.left[i]], t.rep[t.right[i]])
+            # every draw: one child shares its parent's representative (one new ray per refinement)
+            assert np.all((t.reps[i] == t.reps[t.left[i]]) | (t.reps[i] == t.reps[t.right[i]]))
 
 
 def test_tree_splits_at_the_median_of_the_longest_axis():
@@ -219,9 +220,28 @@ def test_representatives_of_many_lights_follow_intensity():
     assert np.all(np.abs(freq - q) <= 4 * np.sqrt(q * (1 - q) / trials))
 
 
+def test_every_draw_of_representatives_follows_intensity():
+    """Each of a node's REP_STREAMS draws (what lightcuts picks per shading point) is light j
+    with probability j / 36 over 8 lights of luminance 1..8 (300 trees × 16 draws; 4 binomial
+    standard errors), and the draws are independent: two agree as often as Σ q_j² (0.157)."""
+    from manylights.lighttree import REP_STREAMS
+    n, trials = 8, 300
+    I = np.repeat(np.arange(1.0, n + 1)[:, None], 3, axis=1)
+    p = np.column_stack([np.arange(n, dtype=float), np.zeros(n), np.zeros(n)])
+    reps = np.array([build("omni", p, I, gen=np.random.default_rng(s)).reps[0] for s in range(trials)])
+    assert reps.shape == (trials, REP_STREAMS) and REP_STREAMS > 1
+    q = np.arange(1, n + 1) / 36
+    draws = reps.size
+    freq = np.bincount(reps.ravel(), minlength=n) / draws
+    assert np.all(np.abs(freq - q) <= 4 * np.sqrt(q * (1 - q) / draws))
+    agree = np.mean(reps[:, 1:] == reps[:, :1])
+    pairs = trials * (REP_STREAMS - 1)
+    assert abs(agree - np.sum(q**2)) <= 4 * np.sqrt(0.157 * 0.843 / pairs)
+
+
 def test_representatives_stay_when_another_light_moves():
-    """A cluster whose lights did not change keeps its representative when a light elsewhere
-    moves (the per-node draws this replaced changed them all: flicker)."""
+    """A cluster whose lights did not change keeps its representatives (every draw) when a light
+    elsewhere moves (the per-node draws this replaced changed them all: flicker)."""
     rng = np.random.default_rng(4)
     p = rng.uniform(0, 1, (512, 3))
     I = rng.uniform(0.1, 1, (512, 3))
@@ -230,7 +250,7 @@ def test_representatives_stay_when_another_light_moves():
     p2[7] = [5.0, 5.0, 5.0]  # far outside: it ends up in other clusters
     b = build("omni", p2, I, gen=np.random.default_rng(0))
     def reps(t):
-        return {tuple(sorted(t.lights[t.start[i]:t.end[i]])): int(t.rep[i]) for i in range(t.size)}
+        return {tuple(sorted(t.lights[t.start[i]:t.end[i]])): tuple(t.reps[i]) for i in range(t.size)}
     ra, rb = reps(a), reps(b)
     same = [c for c in ra if c in rb and 7 not in c]
     assert len(same) > 500

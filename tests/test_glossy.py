@@ -126,7 +126,9 @@ def test_glossy_bounces_0_renders_the_image_as_before_bit_for_bit():
     """tests/data/glossy_bounces_0.npz was rendered by the code before glossy eye paths existed
     (commit ebffc52): a near-mirror metal floor and a mirror cube, one diffuse bounce. Its MRCS
     image was rendered again when MRCS's dark clusters changed (per kind, probed: mean −0.18%),
-    with glossy bounces 0 as here; brute force's and lightcuts' are still ebffc52's. Bit for bit on
+    with glossy bounces 0 as here, its lightcuts image when representatives were drawn per shading
+    point (lightcuts.rep_streams: mean −0.002%, rms 0.087% from brute force where it was 0.084%);
+    brute force's is still ebffc52's. Bit for bit on
     the CPU that rendered it; on another CPU Embree's and NumPy's vector paths round differently
     (measured on an AMD EPYC with AVX-512: 120 of 1 200 pixels one or two float32 ulps off, at most
     2.1e-6 relative, MRCS 5.8e-6), so within 2e-5 relative: any change in what is rendered moves

@@ -82,20 +82,27 @@ def test_thousands_of_point_lights_certificate():
 
 CORNELL_GAP = ("≥ 95% of pixels within ε is not met on the Cornell box with GI over seeds: the cut stops "
                "when each node's bound is below ε of the estimate, so bounds of many nodes add up past ε. "
-               "Measured (48², 12K lights, 2 bounces), within ε per seed 0-3: 91.8/94.3/93.0/93.5% (the "
-               "representatives drawn per node instead, as until 2026-12-17: 96.7/91.8/93.4/96.9% — the "
-               "96.7% once quoted was seed 0's)")
+               "Measured (48², 12K lights, 2 bounces), within ε per seed 0-7: "
+               "96.0/93.9/95.1/94.9/94.4/95.9/90.4/94.5%, pooled 94.4% (one draw of representatives "
+               "for every point instead of 8: 97.2/98.4/92.4/97.0/97.1/93.5/94.2/96.2%, pooled 95.7% — "
+               "its pixels err together, so a seed's share swings more; before that draw's hash "
+               "changed, seeds 0-3 gave 91.8/94.3/93.0/93.5%)")
 
 
-@functools.lru_cache(maxsize=1)
+@functools.lru_cache(maxsize=8)
+def cornell_12k_seed(seed):
+    r = compare(cornell_scene(48, 48), lights=12000, bounces=2, seed=seed)
+    return r[0], r[1]
+
+
 def cornell_12k(seeds):
     """Relative errors and certificates pooled over seeds (a tuple)."""
-    runs = [compare(cornell_scene(48, 48), lights=12000, bounces=2, seed=s) for s in seeds]
+    runs = [cornell_12k_seed(s) for s in seeds]
     return np.concatenate([r[0] for r in runs]), np.concatenate([r[1] for r in runs])
 
 
 def test_cornell_box_direct_and_indirect_12k_lights():
-    """Pooled over seeds 0-2 (measured: 99.1% within 2ε, certificate 100%); the seed varies the
+    """Pooled over seeds 0-2 (measured: 99.7% within 2ε, certificate 100%); the seed varies the
     VPLs and the representatives, and one seed's share within ε swings by ±3%."""
     rel, cert = cornell_12k((0, 1, 2))
     certificate(rel, cert)
@@ -104,8 +111,30 @@ def test_cornell_box_direct_and_indirect_12k_lights():
 
 @pytest.mark.xfail(strict=True, reason=CORNELL_GAP)
 def test_cornell_box_direct_and_indirect_within_eps():
-    rel, cert = cornell_12k((0, 1, 2))
+    rel, cert = cornell_12k(tuple(range(8)))
     assert np.mean(rel <= 0.02) >= 0.95
+
+
+def test_neighbouring_pixels_draw_different_representatives(monkeypatch):
+    """A cluster's visibility is its representative's, and with one draw of representatives for
+    every point, neighbouring pixels share that error — a patch of light or shade, which a viewer
+    (and HDR-FLIP) sees; drawn per point from lighttree.REP_STREAMS draws (lightcuts.rep_streams)
+    it is noise. The 3 000 point lights among pillars against brute force, seed 0: correlation of
+    horizontally adjacent pixels' relative errors 0.60 with one draw, 0.10 with 8 (seeds 0-4:
+    0.56-0.69 and 0.09-0.20), the RMS error 0.71% and 0.79% (seeds 0-4: 0.71-0.86%, 0.79-0.88%)."""
+    import manylights.lighttree as lt
+
+    def neighbour_correlation():
+        _, _, lc, brute = compare(many_points_scene(), lights=3000)
+        yb, yl = brute.rgb.astype(np.float64) @ LUMA, lc.rgb.astype(np.float64) @ LUMA
+        e = np.where(yb > 1e-8, yl / np.maximum(yb, 1e-30) - 1, 0)
+        return np.corrcoef(e[:, :-1].ravel(), e[:, 1:].ravel())[0, 1], np.sqrt(np.mean(e**2))
+    corr, rms = neighbour_correlation()
+    monkeypatch.setattr(lt, "REP_STREAMS", 1)
+    corr_1, rms_1 = neighbour_correlation()
+    assert corr < 0.3 < 0.45 < corr_1, (corr, corr_1)
+    # noise of the same size: 1.11× measured, 0.94-1.11× over seeds 0-4
+    assert rms < 1.25 * rms_1, (rms, rms_1)
 
 
 def test_thousands_of_unoccluded_point_lights():
