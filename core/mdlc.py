@@ -250,6 +250,20 @@ def representatives(gt, node, light):
     return gt.order[np.minimum(p, e - 1)]
 
 
+def _rep_streams(gt, n_points, npix, streams):
+    """Which of the light trees' draws of representatives each pixel uses, (npix,), and each
+    gather point (its pixel's), as lightcuts.rep_streams does per shading point: one per pixel,
+    since a pair's light representative picks its gather point. From a hash of the pixel's gather
+    points' names (tile-free); (None, None) with one draw."""
+    if streams == 1:
+        return None, None
+    low = np.full(npix, np.iinfo(np.uint32).max, np.uint32)
+    np.minimum.at(low, gt.pixel[:n_points], gt.ident[:n_points])  # leaf i is gather point i
+    with np.errstate(over="ignore"):
+        pick = (sampling._mix32(low ^ np.uint32(0x85EBCA6B)) % np.uint32(streams)).astype(np.intp)
+    return pick, pick[gt.pixel[:n_points]]
+
+
 def _pair_bounds(gt, rows, forest, gnode, lnode, glossy_any, rep):
     """Per (gather node, light node) pair: W_G × the bound (n,), 0 where both are leaves; and
     where the light node may be evaluated at its centroid from the pair's representative gather
@@ -309,12 +323,19 @@ def cut_pixels(ctx, pts, pm, gt, npix, base=None, cap=None):
     vis = np.full(len(gnode), -1, np.int8)
     intensity = forest.intensity32
 
+    stream_pix, stream_pts = _rep_streams(gt, len(pts), npix, forest.streams)
+
+    def light_rep(lnode, pix):
+        """The pairs' light representatives: of their pixel's draw (`_rep_streams`)."""
+        return forest.rep[lnode] if stream_pix is None else forest.reps_flat[
+            lnode.astype(np.intp) * forest.streams + stream_pix[pix]]
+
     def evaluate(gnode, lnode, vis, pt, whole):
-        mgv, r = lightcuts._evaluate(ctx, pts, pm, forest, pt, lnode, vis, whole)
+        mgv, r = lightcuts._evaluate(ctx, pts, pm, forest, pt, lnode, vis, whole, stream_pts)
         out = mgv * intensity[lnode] * gt.weight[gnode].astype(np.float32)[:, None]
         return (out if gt.tint is None else out * gt.tint[pt]), r
 
-    grep = representatives(gt, gnode, forest.rep[lnode]).astype(np.int32)  # each pair's gather point
+    grep = representatives(gt, gnode, light_rep(lnode, pix)).astype(np.int32)  # each pair's gather point
     bound, whole = _pair_bounds(gt, rows, forest, gnode, lnode, pm.any_glossy, grep)
     est, rays = evaluate(gnode, lnode, vis, grep, whole)
     lum = est.astype(np.float64) @ LUMA
@@ -363,14 +384,14 @@ def cut_pixels(ctx, pts, pm, gt, npix, base=None, cap=None):
         la, lb = np.where(on_g, l_, forest.left[l_]), np.where(on_g, l_, forest.right[l_])
         # the child keeping the representative pair keeps its visibility
         keeps_a = np.where(on_g, gt.pos[grep[cand]] < gt.end[np.maximum(ga, 0)],
-                           forest.rep[np.maximum(la, 0)] == forest.rep[l_])
+                           light_rep(np.maximum(la, 0), cp) == light_rep(l_, cp))
         kg = np.concatenate([np.where(keeps_a, ga, gb), np.where(keeps_a, gb, ga)])
         kl = np.concatenate([np.where(keeps_a, la, lb), np.where(keeps_a, lb, la)])
         kvis = np.concatenate([vis[cand], np.full(len(cand), -1, np.int8)])
         kpix = np.concatenate([cp, cp])
         # the keeping child's representative is its parent's; the other's is drawn afresh
         m = len(cand)
-        krep = np.concatenate([grep[cand], representatives(gt, kg[m:], forest.rep[kl[m:]])])
+        krep = np.concatenate([grep[cand], representatives(gt, kg[m:], light_rep(kl[m:], cp))])
         nb, kwhole = _pair_bounds(gt, rows, forest, kg, kl, pm.any_glossy, krep)
         kest, r = evaluate(kg, kl, kvis, krep, kwhole)
         rays += r

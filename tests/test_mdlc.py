@@ -117,6 +117,27 @@ def test_a_gather_nodes_representatives_are_its_points_drawn_evenly():
     assert np.array_equal(in_left, gt.pos[r] < gt.end[gt.left[nodes]])
 
 
+def test_a_pixels_pairs_share_one_draw_of_light_representatives():
+    """mdlc picks one of the light trees' draws of representatives per pixel (a pair's light
+    representative chooses its gather point, so a pixel's points must agree): every point of a
+    pixel gets its pixel's draw, the pixels spread over the draws, and one draw means none."""
+    from types import SimpleNamespace
+    from manylights.lighttree import REP_STREAMS
+    rng = np.random.default_rng(5)
+    npix, per = 400, 6
+    pixel = np.repeat(np.arange(npix), per)
+    gt = SimpleNamespace(pixel=np.r_[pixel, rng.integers(0, npix, 50)],  # leaves, then inner nodes
+                         ident=rng.integers(0, 2**32, len(pixel) + 50, dtype=np.uint64).astype(np.uint32))
+    by_pixel, by_point = mdlc._rep_streams(gt, len(pixel), npix, REP_STREAMS)
+    assert np.array_equal(by_point, by_pixel[pixel])
+    counts = np.bincount(by_pixel, minlength=REP_STREAMS)
+    assert len(counts) == REP_STREAMS and counts.min() > 0.5 * npix / REP_STREAMS
+    again = mdlc._rep_streams(SimpleNamespace(pixel=gt.pixel, ident=gt.ident.copy()), len(pixel), npix,
+                              REP_STREAMS)
+    assert np.array_equal(again[0], by_pixel)  # a hash of the pixel's points, nothing else
+    assert mdlc._rep_streams(gt, len(pixel), npix, 1) == (None, None)
+
+
 def test_unequal_weights_are_drawn_in_proportion():
     """Where a pixel's gather points weigh differently (glossy path vertices, weighted by their
     throughput), a node's representative is drawn ∝ weight: 64 points of weights ∝ 1 … 64,
