@@ -242,8 +242,6 @@ def build(kind: str, points: np.ndarray, intensity: np.ndarray, normals: np.ndar
     hi[li] = np.where(p32 < P, np.nextafter(p32, np.float32(np.inf)), p32)
     inten = np.zeros((m, 3))
     inten[li] = I
-    rep = np.zeros(m, np.int32)
-    rep[li] = lights_at
     cen = np.zeros((m, 3))
     cen[li] = P
     half = np.zeros(m) if cone else None  # cone half-angle
@@ -275,6 +273,7 @@ def build(kind: str, points: np.ndarray, intensity: np.ndarray, normals: np.ndar
     with np.errstate(divide="ignore"):
         score[li] = np.where(lum[li, None] > 0, np.log(u[lights_at]) / np.maximum(lum[li, None], 1e-300),
                              -np.inf)
+    del u  # (n, REP_STREAMS) float64: not kept through the levels below
     reps = np.zeros((m, REP_STREAMS), np.int32)
     reps[li] = lights_at[:, None]
     for lev in range(len(level_nodes) - 1, -1, -1):  # a loop over tree levels, vectorised inside
