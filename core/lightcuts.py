@@ -70,7 +70,7 @@ class Forest:
         self.centroid = centroid
         offset = 0
         self.roots, self.offsets = [], {}
-        fields = ("left", "right", "intensity", "rep", "reps")  # what the cut walks; the bounds get rows
+        fields = ("left", "right", "intensity", "reps")  # what the cut walks; the bounds get rows
         parts = {f: [] for f in fields + ("centre", "row")}
         kinds, rows, n_rows, normals = [], [], 0, []
         self.one_normal = None  # the oriented lights' normal when they share one
@@ -162,7 +162,7 @@ def _evaluate(ctx, pts, pm, forest, pt, node, vis, whole, stream=None):
         if len(sel) == 0:
             continue
         p, nd = pt[sel], node[sel]
-        light = forest.rep[nd] if stream is None else forest.reps_flat[nd * forest.streams + stream[p]]
+        light = forest.reps_flat[nd * forest.streams + (0 if stream is None else stream[p])]
         P, N = np.take(pts.P, p, axis=0), np.take(pts.N, p, axis=0)
         pos, nrm = _estimate_at(ctx.lights, forest, kind, light, nd, whole[sel])
         wi, dist, G = incident_at(ctx.lights, kind, light, pos, nrm, P, ctx.far)

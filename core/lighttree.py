@@ -22,7 +22,7 @@ on the next frame unless a light of its cluster changed (a light moving elsewher
 changed every representative when the draws were made per node: flicker) — and its
 luminance-weighted centroid (mean position or direction; mean normal), where lightcuts
 evaluates the cluster's material and geometric terms. Every node has REP_STREAMS such draws
-(`reps`; one hash per light, mixed once per draw; the first is `rep`), each consistent down the
+(`reps`; one hash per light, mixed once per draw), each consistent down the
 tree as above: lightcuts picks one per shading point (`lightcuts.rep_streams`).
 """
 from __future__ import annotations
@@ -51,8 +51,7 @@ class LightTree:
     cos_cone: np.ndarray  # (m,) cos of the cone's half-angle (1 for a single light)
     intensity: np.ndarray  # (m, 3) total RGB intensity
     luminance: np.ndarray  # (m,) its luminance (Rec. 709 weights)
-    rep: np.ndarray  # (m,) representative light index (into the LightSet's arrays)
-    reps: np.ndarray  # (m, REP_STREAMS) representatives of independent draws; reps[:, 0] = rep
+    reps: np.ndarray  # (m, REP_STREAMS) representative light indices (into the LightSet's arrays), per draw
     centre: np.ndarray  # (m, 3) luminance-weighted mean position (mean direction, not unit, for directional)
     mean_normal: np.ndarray | None  # (m, 3) oriented lights: luminance-weighted mean normal (not unit)
     soft2: np.ndarray  # (m,) least softening term of the omni lights (0 = a hard point)
@@ -64,6 +63,11 @@ class LightTree:
     @property
     def size(self) -> int:
         return len(self.start)
+
+    @property
+    def rep(self) -> np.ndarray:
+        """(m,) the first draw's representatives."""
+        return self.reps[:, 0]
 
     @property
     def is_leaf(self) -> np.ndarray:
@@ -312,10 +316,8 @@ def build(kind: str, points: np.ndarray, intensity: np.ndarray, normals: np.ndar
             axis[nodes] = ax
             half[nodes] = np.minimum(np.maximum(ang_a, ang_b), np.pi)
     cos_cone = np.cos(half) if cone else np.broadcast_to(1.0, (m,))
-    rep = np.ascontiguousarray(reps[:, 0])
     return LightTree(kind=kind, lights=order, start=all_s, end=all_e, left=left, right=right, lo=lo, hi=hi,
-                     axis=axis, cos_cone=cos_cone, intensity=inten, luminance=lum, rep=rep, reps=reps,
-                     centre=cen,
+                     axis=axis, cos_cone=cos_cone, intensity=inten, luminance=lum, reps=reps, centre=cen,
                      mean_normal=nmean, soft2=soft, clamp=clampn, all_indirect=allind, reach=reach,
                      depth=len(level_nodes))
 

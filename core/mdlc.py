@@ -327,8 +327,8 @@ def cut_pixels(ctx, pts, pm, gt, npix, base=None, cap=None):
 
     def light_rep(lnode, pix):
         """The pairs' light representatives: of their pixel's draw (`_rep_streams`)."""
-        return forest.rep[lnode] if stream_pix is None else forest.reps_flat[
-            lnode.astype(np.intp) * forest.streams + stream_pix[pix]]
+        return forest.reps_flat[lnode.astype(np.intp) * forest.streams
+                                + (0 if stream_pix is None else stream_pix[pix])]
 
     def evaluate(gnode, lnode, vis, pt, whole):
         mgv, r = lightcuts._evaluate(ctx, pts, pm, forest, pt, lnode, vis, whole, stream_pts)
