@@ -54,8 +54,8 @@ HALF_PI = np.float32(np.pi / 2)
 MARGIN = np.float32(1 + 1e-4)
 # rows of a receiver: position, shading normal, mirror direction, diffuse albedo / π (RGB),
 # GGX alpha, glossy factor (the lobes' weights / (4 Nr·wo), 0 where not glossy), the specular
-# lobes' normal Nr (materials.valid_specular_normal), 1 where the glossy lobe is rough (VPL light
-# reaches it too: glossy.py); the dielectric lobe's weight / (4 Nr·wo) (SPEC_K then holds the
+# lobes' normal Nr (materials.valid_specular_normal), 1 where VPL light reaches the glossy lobe
+# too (a rough lobe, glossy.py; no glossy bounce left, materials.indirect_share: its share ≤ 1); the dielectric lobe's weight / (4 Nr·wo) (SPEC_K then holds the
 # metal's), the largest channel of its Fresnel's start f0t, the real F0 and η, and the angle between wo
 # and the mirror direction (materials.PointMaterial.lobe_bound_terms)
 P, N, R, KD, ALPHA, SPEC_K, NR = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12), 12, 13, slice(14, 17)
@@ -92,7 +92,7 @@ def receiver_rows(x, n, r, pm) -> np.ndarray:
     """`point_rows` of shading points x (normals n, mirror directions r) with materials pm
     (materials.PointMaterial)."""
     metal, dielectric = pm.lobe_bound_terms()
-    return point_rows(x, n, r, pm.kd * np.float32(1 / np.pi), pm.alpha, metal, pm.n_spec, pm.rough,
+    return point_rows(x, n, r, pm.kd * np.float32(1 / np.pi), pm.alpha, metal, pm.n_spec, pm.vpl_lobe(),
                       dielectric)
 
 

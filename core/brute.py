@@ -11,7 +11,7 @@ import numpy as np
 from . import terminator
 from .lighttree import LUMA
 from .lights import incident, intensities, kind_offsets, light_slices
-from .materials import cosine, glossy_term
+from .materials import cosine, glossy_term, indirect_share
 from .normal_map import shadowing
 
 # Pairs per block: (points × lights) evaluated in one vectorised step (~60 bytes per pair).
@@ -118,10 +118,16 @@ def block_terms(ctx, pts, pm, kind, sl):
             spec *= valid[glossy][..., None]
         if has_vpls:  # VPL light reaches glossy receivers through the diffuse lobe only (vpl.py)
             direct = (1 - ctx.lights.ori_indirect[sl])[None, :, None]
-            rough = pm.rough[glossy]
-            if np.any(rough):  # … and rough lobes whole (glossy.py)
-                direct = np.where(rough[:, None, None], np.float32(1), direct)
+            rough = pm.vpl_lobe()[glossy]
+            if np.any(rough):  # … and rough lobes whole (glossy.py), or as Cycles with no glossy
+                direct = np.where(rough[:, None, None], np.float32(1), direct)  # bounce left
             spec *= direct
+            if pm.any_mis:  # (materials.indirect_share)
+                g = np.nonzero(glossy)[0]
+                share = indirect_share(pm.take(g), pts.N[g], pts.wo[g], wi[g])
+                share = np.where(ctx.lights.ori_indirect[sl][None, :] > 0, share, np.float32(1))
+                spec *= share[..., None]
+                W[g] *= share
         live[glossy] |= np.any(spec > 0, axis=2)
     visible, rays = shadow_rays(ctx, pts, wi, dist, live,
                                 ctx.lights.ori_normal[sl] if kind == "oriented" else None)

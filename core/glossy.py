@@ -12,7 +12,9 @@ Light reaches a glossy lobe two ways, and each is counted once:
   the pdf) is added, over the samples. y's own emission is direct light and is not added. At a y
   with a glossy lobe the path goes on (one direction), up to the scene's glossy bounces. VPL
   light reaches a glossy lobe through its diffuse part only (vpl.py), so VPLs never count
-  glossy indirect light a second time — except at a **rough** lobe (below).
+  glossy indirect light a second time — except at a **rough** lobe (below), and where no glossy
+  bounce is left (the camera's vertex at Glossy 0, a path's last): there Cycles' diffuse draws
+  alone bring indirect light, weighed by both lobes (`materials.indirect_share`).
 - a **rough** lobe (a dielectric one, no metal in it, with GGX α ≥ `rough_alpha`, automatic
   0.25 = roughness 0.5; only with glossy bounces) takes no eye paths: the VPLs light its glossy
   part as they light its diffuse part, in every method and in the bounds (`bounds.ROUGH`), so
@@ -216,16 +218,18 @@ def sharpening(ctx, depth: int):
     `path_sharp_alpha` (deeper) takes the lights that rays can see from its paths instead (see the
     module's note); at the last depth every lobe takes them all."""
     table = ctx.materials
-    before = table.sharp_alpha, table.rough_alpha
+    before = table.sharp_alpha, table.rough_alpha, table.exhausted
     s = ctx.settings
     line = s.sharp_alpha if depth <= 1 or s.path_sharp_alpha is None else s.path_sharp_alpha
     table.sharp_alpha = (line or 0.0) if depth <= s.glossy_bounces else 0.0
     # without glossy bounces no lobe takes indirect light (Cycles' Glossy 0): none is rough
     table.rough_alpha = s.rough_alpha if s.glossy_bounces and s.rough_alpha else np.inf
+    # past the last glossy bounce indirect light arrives along the diffuse lobe's draws only
+    table.exhausted = depth > s.glossy_bounces  # (materials.indirect_share)
     try:
         yield
     finally:
-        table.sharp_alpha, table.rough_alpha = before
+        table.sharp_alpha, table.rough_alpha, table.exhausted = before
 
 
 UNSEEN_MAX = 1024  # more lights that no ray sees (a world hidden from glossy rays): no sharp lobes

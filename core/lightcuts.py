@@ -51,7 +51,7 @@ from .bounds import NODE_ROWS, bound_rows, node_rows, receiver_columns, receiver
 from .brute import Cancelled, visible_pairs
 from .lights import incident_at, incident_pairs, positions
 from .lighttree import LUMA, build_all
-from .materials import glossy_term, reflect
+from .materials import glossy_term, indirect_share, reflect
 from .normal_map import shadowing
 from .sampling import content_random
 
@@ -177,13 +177,18 @@ def _evaluate(ctx, pts, pm, forest, pt, node, vis, whole, stream=None):
             gl = pm.glossy[p]
             if kind == "oriented":
                 # VPL light: through the diffuse lobe only (vpl.py), but at rough lobes (glossy.py)
-                gl = gl & ((ctx.lights.ori_indirect[light] == 0) | pm.rough[p])
+                # and, with no glossy bounce left, as Cycles (materials.indirect_share)
+                gl = gl & ((ctx.lights.ori_indirect[light] == 0) | pm.vpl_lobe()[p])
             g = np.nonzero(gl)[0]
             if len(g):
                 lobe = glossy_term(pm.take(p[g]), pts.wo[p[g]], wi[g][:, None, :])[:, 0]
                 if valid is not None:
                     lobe = lobe * valid[g, None]
                 m[g] += lobe * G[g, None]
+            if kind == "oriented" and pm.any_mis:
+                v = np.nonzero((pm.mis[p] >= 0) & (ctx.lights.ori_indirect[light] > 0))[0]
+                if len(v):
+                    m[v] *= indirect_share(pm.take(p[v]), N[v], pts.wo[p[v]], wi[v])[:, None]
         live = np.nonzero(np.any(m > 0, axis=1))[0]
         trace = live[vis[sel[live]] < 0]
         if len(trace):  # a shadow ray to the representative itself

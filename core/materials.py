@@ -272,6 +272,7 @@ class MaterialTable:
         self._E_avg = None
         self.sharp_alpha = 0.0  # lobes narrower than this are sharp at the points being shaded (glossy.py)
         self.rough_alpha = np.inf  # dielectric lobes this wide or wider: VPLs light them (glossy.py)
+        self.exhausted = False  # no glossy bounce left at the points being shaded (`indirect_share`)
         # Diffuse albedo of a light path's bounce (VPLs), for Cycles with reflective caustics off
         # (the references' setting): after a diffuse bounce Cycles builds no specular closure,
         # so nothing attenuates the diffuse layer — base colour × (1 − metallic).
@@ -353,11 +354,12 @@ class MaterialTable:
         w_m = np.zeros((K, 3), f)
         w_d = np.zeros((K, 3), f)
         below = (1 - m).astype(np.float64)  # what the dielectric layer passes to the diffuse one
+        p_spec = np.zeros(K)  # the specular layers' albedo at wo: Cycles' sampling weight for them
         if np.any(layered):  # a mirror's layer attenuates the diffuse too
             mu = np.clip(cos_o, 0, 1)
             E = _lut(tables()[0], rough, mu)
             multi = self.multi[i][:, None]
-            sm, _ = self._scale(fss_m, E, E_avg)
+            sm, dark_m = self._scale(fss_m, E, E_avg)
             w_m = np.where(multi, sm, 1) * m[:, None]
             sd, dark = self._scale(self.fss_d[i], E, E_avg)
             s = _lut(tables()[2], rough, mu, self.z[i])
@@ -365,12 +367,19 @@ class MaterialTable:
             diel = self.has_f0[i] & (m < 1)
             below = np.where(diel, below * np.clip(1 - albedo.max(1), 0, 1), below)
             w_d = np.where(multi, sd, 1) * np.where(diel, 1 - m, 0)[:, None]
+            metal_albedo = np.where(multi, dark_m, 1) * fss_m
+            p_spec = np.where(diel, 1 - m, 0) * albedo.mean(1) + m * metal_albedo.mean(1)
         kd = (base * below[:, None]).astype(f)
+        # Cycles with no glossy bounce left: indirect light only along the diffuse lobe's samples
+        mis = np.full(K, -1, f)
+        if self.exhausted:  # (no diffuse layer: no diffuse draws, no indirect light either way)
+            p_diff = kd.mean(1)
+            mis = np.where(glossy & (p_diff > 0), p_spec / np.maximum(p_diff, 1e-30), -1).astype(f)
         # rough: a wide dielectric lobe (no metal in it), lit by the VPLs instead of eye paths (glossy.py)
         wide = glossy & (alpha >= self.rough_alpha) & ~np.any(w_m > 0, axis=1)
         return PointMaterial(kd, alpha, glossy, Nr, cos_o, w_m.astype(f), w_d.astype(f),
                              metal_f0, metal_b, self.f0t[i], self.eta[i], self.f0_real[i],
-                             mirror & (cos_o > 0), sharp, wide)
+                             mirror & (cos_o > 0), sharp, wide, mis)
 
     def may_be_sharp(self) -> bool:
         """Whether any material has a lobe that is sharp at the current `sharp_alpha`."""
@@ -381,10 +390,10 @@ class PointMaterial:
     """The model's coefficients at K shading points (see `MaterialTable.shading`)."""
 
     FIELDS = ("kd", "alpha", "glossy", "n_spec", "cos_o", "w_metal", "w_dielectric", "metal_f0", "metal_b",
-              "f0t", "eta", "f0_real", "mirror", "sharp", "rough")
+              "f0t", "eta", "f0_real", "mirror", "sharp", "rough", "mis")
 
     def __init__(self, kd, alpha, glossy, n_spec, cos_o, w_metal, w_dielectric, metal_f0, metal_b, f0t, eta,
-                 f0_real, mirror=None, sharp=None, rough=None):
+                 f0_real, mirror=None, sharp=None, rough=None, mis=None):
         self.kd, self.alpha, self.glossy, self.n_spec, self.cos_o = kd, alpha, glossy, n_spec, cos_o
         self.w_metal, self.w_dielectric = w_metal, w_dielectric
         self.metal_f0, self.metal_b = metal_f0, metal_b
@@ -394,7 +403,16 @@ class PointMaterial:
         self.sharp = np.zeros(len(kd), bool) if sharp is None else sharp
         # a glossy lobe wide enough for VPL light (glossy.py): no eye paths
         self.rough = np.zeros(len(kd), bool) if rough is None else rough
+        # where ≥ 0, no glossy bounce is left and indirect light takes the Cycles' rule of
+        # `indirect_share`: the specular layers' sampling weight over the diffuse one's; −1 elsewhere
+        self.mis = np.full(len(kd), -1, np.float32) if mis is None else mis
         self.any_glossy = bool(np.any(glossy))
+        self.any_mis = bool(np.any(self.mis >= 0))
+
+    def vpl_lobe(self):
+        """(K,) bool: indirect (VPL) light reaches the specular lobes — a rough lobe, or any lobe
+        with no glossy bounce left (`indirect_share`)."""
+        return self.rough | (self.mis >= 0)
 
     def take(self, idx):
         return PointMaterial(*(getattr(self, f)[idx] for f in self.FIELDS))
@@ -442,6 +460,37 @@ def glossy_term(pm: PointMaterial, wo: np.ndarray, wi: np.ndarray) -> np.ndarray
     spec = ggx_d(np.maximum(cos_h, 0), a2) * g2 / (4 * np.maximum(cos_o, 1e-4))
     spec = np.where((cos_i > 0) & (cos_o > 0) & pm.glossy[:, None], spec, 0.0)
     return (spec[..., None] * lobe_fresnel(pm, cd)).astype(np.float32)
+
+
+def indirect_share(pm: PointMaterial, N: np.ndarray, wo: np.ndarray, wi: np.ndarray) -> np.ndarray:
+    """The share (K, L) of the full material term by which indirect light arriving along wi reaches
+    points with no glossy bounce left (pm.mis ≥ 0; 1 elsewhere). Cycles samples one closure there,
+    ∝ its sampling weight (the diffuse layer's mean albedo P_d, the specular layers' P_s), then
+    weighs the direction by every closure's term over their combined pdf; a path that drew a
+    specular lobe ends (no glossy bounce left), so indirect light arrives by the diffuse draws
+    only, in expectation (f_d + f_s) · m(wi) with m = P_d p_d / (P_d p_d + P_s p_s), p_d = cos/π
+    and p_s GGX's visible-normal pdf D(h) / (4 cos_o (1 + Λ(wo))). Reaching its diffuse lobe
+    whole and its specular lobe not at all instead, the tableau's blue plastic sphere (F0 0.04,
+    roughness 0.35) came out 22% low in red (its smallest albedo) and 4% high in blue in the light
+    the table gives its lower half, against Cycles at Glossy 0."""
+    two_d = wi.ndim == 2
+    if two_d:
+        wi = wi[:, None, :]
+    Nr = pm.n_spec
+    cos_n = np.maximum(np.einsum("kd,kld->kl", N, wi), 0)
+    cos_r = np.einsum("kd,kld->kl", Nr, wi)
+    cos_o = np.maximum(pm.cos_o, 1e-4)[:, None]
+    h = wi + wo[:, None, :]
+    hl = np.maximum(np.sqrt(np.einsum("kld,kld->kl", h, h)), 1e-12)
+    cos_h = np.maximum(np.einsum("kd,kld->kl", Nr, h) / hl, 0)
+    a2 = (pm.alpha * pm.alpha)[:, None]
+    pdf = ggx_d(cos_h, a2) / (4 * cos_o * (1 + smith_lambda(cos_o, a2)))
+    q = np.maximum(pm.mis, 0)[:, None] * np.float32(np.pi)
+    lobe = (cos_r > 0) & pm.glossy[:, None] & (pm.mis >= 0)[:, None] & (a2 > 0)
+    ps = np.where(lobe, q * np.nan_to_num(pdf, nan=0.0, posinf=0.0), 0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out = np.where(ps > 0, cos_n / (cos_n + ps), 1).astype(np.float32)
+    return out[:, 0] if two_d else out
 
 
 def lobe_fresnel(pm: PointMaterial, cd: np.ndarray) -> np.ndarray:

@@ -9,9 +9,11 @@ scene with k-bounce indirect light, so paths stop after the scene's diffuse boun
 
 Glossy transport of indirect light is not modelled, on either end, which is what Cycles renders
 with Glossy bounces at 0: a VPL is left by the diffuse part of a surface only, and at a glossy
-*receiver* VPL light is reflected by the diffuse lobe only (direct light still gets the full
-BRDF), but by rough dielectric lobes, which take no eye paths (glossy.py). This also keeps VPLs
-free of the glossy spikes a point light makes on a shiny surface.
+*receiver* with glossy bounces left VPL light is reflected by the diffuse lobe only (direct light
+still gets the full BRDF; the eye paths of glossy.py bring the rest), but by rough dielectric
+lobes, which take no eye paths; with none left, as Cycles lets it in there: along its diffuse
+draws, weighed by both lobes (`materials.indirect_share`). This also keeps VPLs free of the
+glossy spikes a point light makes on a shiny surface.
 
 Emission per source (power into the scene, as `lights.source_powers`):
 - point / spot: from its centre, uniform over the sphere (a spot within its cone, times the mask);

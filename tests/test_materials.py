@@ -124,3 +124,69 @@ def test_metal_has_no_diffuse():
 
 def test_alpha_is_roughness_squared():
     assert np.allclose(ggx_alpha(np.array([0.5, 1.0])), [0.25, 1.0])
+
+
+def _vndf_reflect(wo, alpha, u):
+    """Directions (n, 3) reflected about GGX visible normals drawn for the view wo (3,) (Heitz
+    2018, the sampling Cycles uses), in the frame whose z is the normal."""
+    vh = np.array([alpha * wo[0], alpha * wo[1], wo[2]])
+    vh /= np.linalg.norm(vh)
+    t1 = np.array([-vh[1], vh[0], 0.0]) / max(np.hypot(vh[0], vh[1]), 1e-12)
+    t2 = np.cross(vh, t1)
+    r, phi = np.sqrt(u[:, 0]), 2 * np.pi * u[:, 1]
+    a, b = r * np.cos(phi), r * np.sin(phi)
+    s = 0.5 * (1 + vh[2])
+    b = (1 - s) * np.sqrt(1 - a * a) + s * b
+    nh = a[:, None] * t1 + b[:, None] * t2 + np.sqrt(np.maximum(0, 1 - a * a - b * b))[:, None] * vh
+    ne = np.stack([alpha * nh[:, 0], alpha * nh[:, 1], np.maximum(nh[:, 2], 0)], 1)
+    ne /= np.linalg.norm(ne, axis=1, keepdims=True)
+    return 2 * (ne @ wo)[:, None] * ne - wo
+
+
+@pytest.mark.parametrize("row,mu", [({"base_color": (0.1, 0.25, 0.6), "specular": 0.04, "roughness": 0.35}, 0.3),
+                                    ({"base_color": (0.1, 0.25, 0.6), "specular": 0.04, "roughness": 0.35}, 0.9),
+                                    ({"base_color": (0.8, 0.5, 0.2), "specular": 0.08, "roughness": 0.6}, 0.5),
+                                    ({"base_color": (0.9, 0.7, 0.4), "metallic": 0.5, "roughness": 0.3}, 0.6)])
+def test_indirect_light_with_no_glossy_bounce_left_takes_the_diffuse_draws_share(row, mu):
+    """With no glossy bounce left, Cycles draws one closure ∝ its sampling weight and a direction
+    from its pdf, weighs it by every closure's term over their combined pdf, and ends the path if
+    the draw was specular: indirect light along wi arrives with the diffuse draws' share of the
+    combined pdf, P_d cos/π / (P_d cos/π + P_s p_s(wi)). Checked: the GGX pdf p_s written here
+    against Cycles' sampler (visible normals, Heitz 2018, simulated): E[h / p_s] over its draws is
+    ∫ h dω by uniform directions (h: radiance peaked about the mirror direction × cos; the two
+    Monte Carlo estimates agree to ~0.5% at these counts, 3% allowed); then `indirect_share`
+    equals that share at every direction (float32), lies in [0, 1], and is 1 where the rule is
+    off. The weights P_d, P_s themselves are checked against Cycles (test_principled_cycles)."""
+    from manylights.materials import ggx_d, indirect_share, smith_lambda
+    table = MaterialTable(ml.Materials.make([row]))
+    table.exhausted = True
+    N = np.array([[0, 0, 1.0]], np.float32)
+    wo = np.array([np.sqrt(1 - mu * mu), 0, mu])
+    wo32 = wo[None].astype(np.float32)
+    pm = table.shading(np.zeros(1, np.int32), N, wo32)
+    alpha, ratio = float(pm.alpha[0]), float(pm.mis[0])
+    assert ratio > 0
+
+    def pdf_s(w):  # GGX reflection about visible normals: D(h) G1(wo) / (4 cos_o)
+        h = w + wo
+        h /= np.linalg.norm(h, axis=1, keepdims=True)
+        a2 = alpha * alpha
+        return ggx_d(h[:, 2], a2) / (4 * mu * (1 + smith_lambda(np.float64(mu), a2)))
+
+    mirror = np.array([-wo[0], 0, wo[2]])
+    weight = lambda w: np.exp(8 * (w @ mirror - 1)) * np.maximum(w[:, 2], 0)  # noqa: E731
+    rng = np.random.default_rng(0)
+    n = 400_000
+    ws = _vndf_reflect(wo, alpha, rng.random((n, 2)))
+    up = ws[:, 2] > 0
+    drawn = np.sum(weight(ws[up]) / pdf_s(ws[up])) / n
+    z, phi = rng.random(n), 2 * np.pi * rng.random(n)
+    wu = np.stack([np.sqrt(1 - z * z) * np.cos(phi), np.sqrt(1 - z * z) * np.sin(phi), z], 1)
+    assert drawn == pytest.approx(weight(wu).mean() * 2 * np.pi, rel=0.03)
+    share = indirect_share(pm, N, wo32, wu[None].astype(np.float32))[0]
+    want = (wu[:, 2] / np.pi) / (wu[:, 2] / np.pi + ratio * pdf_s(wu))
+    assert np.allclose(share, want, rtol=1e-4, atol=1e-6)
+    assert np.all((share >= 0) & (share <= 1)) and share.min() < 0.5
+    table.exhausted = False
+    off = table.shading(np.zeros(1, np.int32), N, wo32)
+    assert np.all(indirect_share(off, N, wo32, wu[None].astype(np.float32)) == 1)

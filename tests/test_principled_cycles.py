@@ -186,3 +186,51 @@ def test_principled_white_furnace_against_cycles(bpy):
     print("furnace: worst |row ratio − 1|", worst, "Cycles' albedo range",
           round(float(((a3 + b3) / 2)[covered].min()), 3), round(float(((a3 + b3) / 2)[covered].max()), 3))
     assert not fails, fails[:20]
+
+
+def test_glossy_spheres_take_the_floors_light_as_cycles_does_with_glossy_zero(bpy):
+    """Blue plastic spheres (roughness 0.2 / 0.35 / 0.6, IOR 1.5) over a white floor in the sun,
+    one diffuse bounce, Glossy bounces 0: the light the floor gives the spheres' lower halves,
+    per channel, against Cycles (its 1-bounce render minus its direct one). With no glossy bounce
+    left Cycles lets indirect light in along its diffuse draws only, but weighs them by the
+    specular lobe too (materials.indirect_share). Through the diffuse lobe alone the spheres' red
+    (their smallest albedo) came out 0.91 / 0.83 / 0.80 of Cycles' and their blue 1.00 / 1.02 /
+    1.06; now 0.98 / 0.97 / 1.00 in every channel alike (bpy 5.0.1, Cycles 512 samples, 16 384
+    lights; with the floor 20 m across its VPLs were too sparse near the spheres: 0.93–0.95).
+    Asserted: every channel within 5% + 3σ of the reference's noise."""
+    scene = bpy_scene(120, 48)
+    floor = bs.shader_material("Floor", "ShaderNodeBsdfDiffuse", **{"Color": (0.8, 0.8, 0.8, 1)})
+    bs.mesh("Floor", [(-2.5, -2.5, 0), (2.5, -2.5, 0), (2.5, 2.5, 0), (-2.5, 2.5, 0)], [(0, 1, 2, 3)], floor)
+    rough = (0.2, 0.35, 0.6)
+    for i, r in enumerate(rough):
+        mat = bs.shader_material(f"B{r}", "ShaderNodeBsdfPrincipled",
+                                 **{"Base Color": (0.1, 0.25, 0.6, 1), "Roughness": r})
+        bs.kit.sphere(f"S{i}", ((i - 1) * 1.3, 0, 0.5), 0.45, mat, segments=64, rings=32)
+    bs.camera((0, -6, 0.5), (90, 0, 0), type="ORTHO", ortho_scale=4.0)
+    bs.light("SUN", rotation_deg=(30, 0, 20), energy=3.0, angle=0.0)
+    scene.render.film_transparent = True
+    spp = 512
+    c0, _ = bs.cycles_reference.render_cycles(scene, 16, 0, 0)
+    a, _ = bs.cycles_reference.render_cycles(scene, spp, 0, 1)
+    b, _ = bs.cycles_reference.render_cycles(scene, spp, 1, 1)
+    o0 = bs.render_manylights(scene, lights=16384, bounces=0, glossy=0)["Combined"]
+    o1 = bs.render_manylights(scene, lights=16384, bounces=1, glossy=0)["Combined"]
+    assert np.all(np.isfinite(o1))
+    covered = (a[..., 3] == 1) & (b[..., 3] == 1) & (o1[..., 3] == 1)
+    rows = np.arange(a.shape[0])[:, None] >= a.shape[0] // 2  # row 0 is the top: the lower half
+    x = np.arange(a.shape[1])[None, :]
+    fails, seen = [], {}
+    for i, r in enumerate(rough):
+        centre = (i - 1) * 1.3 / 4.0 * a.shape[1] + a.shape[1] / 2
+        mask = covered & rows & (np.abs(x + 0.5 - centre) < 0.3 / 4.0 * a.shape[1] * 2)
+        ind_a = (a[mask, :3] - c0[mask, :3]).astype(np.float64).mean(0)
+        ind_b = (b[mask, :3] - c0[mask, :3]).astype(np.float64).mean(0)
+        ref = (ind_a + ind_b) / 2
+        ours = (o1[mask, :3] - o0[mask, :3]).astype(np.float64).mean(0)
+        ratio = ours / ref
+        tol = 0.05 + 3 * np.abs(ind_a - ind_b) / 2 / ref
+        seen[r] = (ratio.round(3), int(mask.sum()))
+        if np.any(np.abs(ratio - 1) > tol):
+            fails.append((r, ratio.round(3), tol.round(3)))
+    print("indirect on the spheres' lower halves, ours / Cycles per channel:", seen)
+    assert not fails, fails
