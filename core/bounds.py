@@ -55,9 +55,10 @@ MARGIN = np.float32(1 + 1e-4)
 # rows of a receiver: position, shading normal, mirror direction, diffuse albedo / π (RGB),
 # GGX alpha, glossy factor (the lobes' weights / (4 Nr·wo), 0 where not glossy), the specular
 # lobes' normal Nr (materials.valid_specular_normal), 1 where VPL light reaches the glossy lobe
-# too (a rough lobe, glossy.py; no glossy bounce left, materials.indirect_share: its share ≤ 1); the dielectric lobe's weight / (4 Nr·wo) (SPEC_K then holds the
-# metal's), the largest channel of its Fresnel's start f0t, the real F0 and η, and the angle between wo
-# and the mirror direction (materials.PointMaterial.lobe_bound_terms)
+# too (a rough lobe, glossy.py; no glossy bounce left, materials.indirect_share: its share ≤ 1);
+# the dielectric lobe's weight / (4 Nr·wo) (SPEC_K then holds the metal's), the largest channel of
+# its Fresnel's start f0t, the real F0 and η, and the angle between wo and the mirror direction
+# (materials.PointMaterial.lobe_bound_terms)
 P, N, R, KD, ALPHA, SPEC_K, NR = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12), 12, 13, slice(14, 17)
 ROUGH = 17
 SPEC_D, F0T, F0R, ETA, VIEW = 18, 19, 20, 21, 22

@@ -143,10 +143,14 @@ def _vndf_reflect(wo, alpha, u):
     return 2 * (ne @ wo)[:, None] * ne - wo
 
 
-@pytest.mark.parametrize("row,mu", [({"base_color": (0.1, 0.25, 0.6), "specular": 0.04, "roughness": 0.35}, 0.3),
-                                    ({"base_color": (0.1, 0.25, 0.6), "specular": 0.04, "roughness": 0.35}, 0.9),
-                                    ({"base_color": (0.8, 0.5, 0.2), "specular": 0.08, "roughness": 0.6}, 0.5),
-                                    ({"base_color": (0.9, 0.7, 0.4), "metallic": 0.5, "roughness": 0.3}, 0.6)])
+PLASTIC = {"base_color": (0.1, 0.25, 0.6), "specular": 0.04, "roughness": 0.35}
+
+
+ORANGE = {"base_color": (0.8, 0.5, 0.2), "specular": 0.08, "roughness": 0.6}
+HALF_METAL = {"base_color": (0.9, 0.7, 0.4), "metallic": 0.5, "roughness": 0.3}
+
+
+@pytest.mark.parametrize("row,mu", [(PLASTIC, 0.3), (PLASTIC, 0.9), (ORANGE, 0.5), (HALF_METAL, 0.6)])
 def test_indirect_light_with_no_glossy_bounce_left_takes_the_diffuse_draws_share(row, mu):
     """With no glossy bounce left, Cycles draws one closure ∝ its sampling weight and a direction
     from its pdf, weighs it by every closure's term over their combined pdf, and ends the path if
