@@ -234,3 +234,41 @@ def test_glossy_spheres_take_the_floors_light_as_cycles_does_with_glossy_zero(bp
             fails.append((r, ratio.round(3), tol.round(3)))
     print("indirect on the spheres' lower halves, ours / Cycles per channel:", seen)
     assert not fails, fails
+
+
+def test_a_half_metal_lights_its_surroundings_as_cycles_does_with_caustics_off(bpy):
+    """An orange block, metallic 0.5, in the sun before a white wall, one diffuse bounce, Glossy 0,
+    reflective caustics off (the references' setting): after a diffuse bounce Cycles builds no
+    metal or specular closure but keeps the metal's share off the diffuse layer, so the block
+    scatters base × (1 − metallic) diffusely (materials.MaterialTable.kd) — a full metal lights
+    nothing. The light on the wall beside and above the block, against Cycles' 1-bounce render
+    minus its direct one, per channel: 1.04 / 1.04 / 1.04 (a diffuse block: 1.04 too; with the
+    base colour whole it would be twice that) (bpy 5.0.1, Cycles 256 samples, 16 384 lights).
+    Asserted: within 8% + 3σ of the reference's noise."""
+    scene = bpy_scene(64, 48)
+    wall = bs.shader_material("Wall", "ShaderNodeBsdfDiffuse", **{"Color": (0.8, 0.8, 0.8, 1)})
+    bs.mesh("Wall", [(-3, 1, -1), (3, 1, -1), (3, 1, 3), (-3, 1, 3)], [(0, 1, 2, 3)], wall)
+    metal = bs.shader_material("Metal", "ShaderNodeBsdfPrincipled",
+                               **{"Base Color": (0.9, 0.5, 0.1, 1), "Metallic": 0.5, "Roughness": 0.4})
+    bs.mesh("Block", [(-0.5, 0.2, 0), (0.5, 0.2, 0), (0.5, 0.6, 0), (-0.5, 0.6, 0),
+                      (-0.5, 0.2, 1), (0.5, 0.2, 1), (0.5, 0.6, 1), (-0.5, 0.6, 1)],
+            [(0, 3, 2, 1), (4, 5, 6, 7), (0, 1, 5, 4), (1, 2, 6, 5), (2, 3, 7, 6), (3, 0, 4, 7)], metal)
+    bs.camera((0, -5, 0.5), (90, 0, 0), type="ORTHO", ortho_scale=4.0)
+    bs.light("SUN", rotation_deg=(50, 0, 0), energy=3.0, angle=0.0)  # from behind the camera, high
+    c0, _ = bs.cycles_reference.render_cycles(scene, 16, 0, 0)
+    a, _ = bs.cycles_reference.render_cycles(scene, 256, 0, 1)
+    b, _ = bs.cycles_reference.render_cycles(scene, 256, 1, 1)
+    o0 = bs.render_manylights(scene, lights=16384, bounces=0, glossy=0)["Combined"]
+    o1 = bs.render_manylights(scene, lights=16384, bounces=1, glossy=0)["Combined"]
+    assert np.all(np.isfinite(o1))
+    H, W = a.shape[:2]  # the wall above the block's top (z > 1) and beside it (|x| > 0.5)
+    z = 0.5 + (H / 2 - (np.arange(H) + 0.5)) * 4.0 / W
+    x = (np.arange(W) + 0.5 - W / 2) * 4.0 / W
+    mask = (z[:, None] > 1.05) | (np.abs(x[None, :]) > 0.55)
+    ra, rb, ro = ((v[..., :3] - w[..., :3]).astype(np.float64)[mask].mean(0)
+                  for v, w in ((a, c0), (b, c0), (o1, o0)))
+    ref = (ra + rb) / 2
+    ratio = ro / ref
+    tol = 0.08 + 3 * np.abs(ra - rb) / 2 / ref
+    print("the light the block gives the wall, ours / Cycles per channel:", ratio.round(3), tol.round(3))
+    assert np.all(np.abs(ratio - 1) < tol), (ratio, tol)
