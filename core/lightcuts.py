@@ -51,7 +51,7 @@ from .bounds import NODE_ROWS, bound_rows, node_rows, receiver_columns, receiver
 from .brute import Cancelled, visible_pairs
 from .lights import incident_at, incident_pairs, positions
 from .lighttree import LUMA, build_all
-from .materials import glossy_term, indirect_share, reflect
+from .materials import glossy_rows, reflect
 from .normal_map import shadowing
 from .sampling import content_random
 
@@ -179,16 +179,23 @@ def _evaluate(ctx, pts, pm, forest, pt, node, vis, whole, stream=None):
                 # VPL light: through the diffuse lobe only (vpl.py), but at rough lobes (glossy.py)
                 # and, with no glossy bounce left, as Cycles (materials.indirect_share)
                 gl = gl & ((ctx.lights.ori_indirect[light] == 0) | pm.vpl_lobe()[p])
-            g = np.nonzero(gl)[0]
-            if len(g):
-                lobe = glossy_term(pm.take(p[g]), pts.wo[p[g]], wi[g][:, None, :])[:, 0]
+            every = bool(gl.all())  # (a glossy tile: no gathers)
+            g = slice(None) if every else np.nonzero(gl)[0]
+            if every or len(g):
+                wo = np.take(pts.wo, p[g], axis=0)
+                if kind == "oriented" and pm.any_mis:  # (materials.indirect_share)
+                    vpl = ctx.lights.ori_indirect[light[g]] > 0
+                    lobe, share = glossy_rows(pm, p[g], wo, wi[g], N[g], vpl)
+                else:
+                    lobe, share = glossy_rows(pm, p[g], wo, wi[g]), None
                 if valid is not None:
                     lobe = lobe * valid[g, None]
-                m[g] += lobe * G[g, None]
-            if kind == "oriented" and pm.any_mis:
-                v = np.nonzero((pm.mis[p] >= 0) & (ctx.lights.ori_indirect[light] > 0))[0]
-                if len(v):
-                    m[v] *= indirect_share(pm.take(p[v]), N[v], pts.wo[p[v]], wi[v])[:, None]
+                mg = m if every else m[g]
+                mg += lobe * G[g, None]
+                if share is not None:
+                    mg *= share[:, None]
+                if not every:
+                    m[g] = mg
         live = np.nonzero(np.any(m > 0, axis=1))[0]
         trace = live[vis[sel[live]] < 0]
         if len(trace):  # a shadow ray to the representative itself

@@ -408,6 +408,24 @@ class PointMaterial:
         self.mis = np.full(len(kd), -1, np.float32) if mis is None else mis
         self.any_glossy = bool(np.any(glossy))
         self.any_mis = bool(np.any(self.mis >= 0))
+        self.any_metal = bool(np.any(w_metal > 0))
+
+    def packed(self) -> np.ndarray:
+        """(K, 27) float32 of what `glossy_rows` reads per point, built once: n_spec, glossy
+        facing the view, α², 1 / (4 Nr·wo), Λ(wo), the visible-normal pdf's factor 1 / (4 Nr·wo
+        (1 + Λ(wo))), η² − 1, the real F0, 1 / (1 − F0), f0t, the dielectric and metal weights'
+        Fresnel constants, the pdf ratio `mis` (π P_s / P_d, or −1)."""
+        if getattr(self, "_packed", None) is None:
+            f = np.float32
+            a2 = (self.alpha * self.alpha).astype(f)
+            lam_o = smith_lambda(self.cos_o, a2).astype(f)
+            k_spec = (1 / (4 * np.maximum(self.cos_o, f(1e-4)))).astype(f)
+            mis = np.where(self.mis >= 0, self.mis * f(np.pi), -1)
+            cols = [self.n_spec, self.glossy & (self.cos_o > 0), a2, k_spec, lam_o, k_spec / (1 + lam_o),
+                    self.eta * self.eta - 1, self.f0_real, 1 / np.maximum(1 - self.f0_real, 1e-6),
+                    self.f0t, self.w_dielectric, self.metal_f0, self.metal_b, self.w_metal, mis]
+            self._packed = np.column_stack([np.asarray(c, f).reshape(len(self.kd), -1) for c in cols])
+        return self._packed
 
     def vpl_lobe(self):
         """(K,) bool: indirect (VPL) light reaches the specular lobes — a rough lobe, or any lobe
@@ -460,6 +478,54 @@ def glossy_term(pm: PointMaterial, wo: np.ndarray, wi: np.ndarray) -> np.ndarray
     spec = ggx_d(np.maximum(cos_h, 0), a2) * g2 / (4 * np.maximum(cos_o, 1e-4))
     spec = np.where((cos_i > 0) & (cos_o > 0) & pm.glossy[:, None], spec, 0.0)
     return (spec[..., None] * lobe_fresnel(pm, cd)).astype(np.float32)
+
+
+def glossy_rows(pm: PointMaterial, idx: np.ndarray, wo: np.ndarray, wi: np.ndarray, N=None, share=None):
+    """`glossy_term` for n (point, direction) rows at once — points idx (n,) of pm, their views wo
+    and directions wi (n, 3) — from one gather of per-point constants (`PointMaterial.packed`),
+    for the cut's inner loop: RGB (n, 3). With N (n, 3) the points' shading normals and `share`
+    (n,) bool, also `indirect_share` where share, from the same half vectors and D (1
+    elsewhere): returns (RGB, share (n,))."""
+    f = np.float32
+    X = np.take(pm.packed(), idx, axis=0)
+    a2, k_spec, lam_o, k_pdf = X[:, 4], X[:, 5], X[:, 6], X[:, 7]
+    cos_i = X[:, 0] * wi[:, 0] + X[:, 1] * wi[:, 1] + X[:, 2] * wi[:, 2]
+    h = wi + wo
+    hl = np.sqrt(h[:, 0] * h[:, 0] + h[:, 1] * h[:, 1] + h[:, 2] * h[:, 2])
+    np.maximum(hl, f(1e-12), out=hl)
+    cos_h = (X[:, 0] * h[:, 0] + X[:, 1] * h[:, 1] + X[:, 2] * h[:, 2]) / hl
+    np.maximum(cos_h, 0, out=cos_h)
+    cd = (wo[:, 0] * h[:, 0] + wo[:, 1] * h[:, 1] + wo[:, 2] * h[:, 2]) / hl
+    np.clip(cd, 0, 1, out=cd)
+    d = ggx_d(cos_h, a2)
+    lit = (cos_i > 0) & (X[:, 3] > 0)  # X[:, 3]: glossy with cos_o > 0
+    spec = np.where(lit, d * k_spec / (1 + smith_lambda(cos_i, a2) + lam_o), f(0))
+    # the dielectric lobe's Fresnel, remapped from f0t (X[:, 8] η² − 1, 9 the real F0, 10 1/(1 − F0))
+    c2 = cd * cd
+    g = np.sqrt(np.maximum(X[:, 8] + c2, 0))
+    a = (g - cd) / np.maximum(g + cd, f(1e-12))
+    b = (cd * (g + cd) - 1) / np.maximum(cd * (g - cd) + 1, f(1e-12))
+    fr = np.where(X[:, 8] + c2 > 0, f(0.5) * a * a * (1 + b * b), f(1))
+    sd = np.clip((fr - X[:, 9]) * X[:, 10], 0, 1)
+    f0t = X[:, 11:14]
+    fres = X[:, 14:17] * (f0t + (1 - f0t) * sd[:, None])
+    if pm.any_metal:
+        one_c = 1 - cd
+        s5 = (one_c * one_c) ** 2 * one_c
+        f0m = X[:, 17:20]
+        f82 = np.clip(f0m + (1 - f0m) * s5[:, None] - X[:, 20:23] * (cd * s5 * one_c)[:, None], 0, 1)
+        fres += X[:, 23:26] * f82
+    rgb = (spec[:, None] * fres).astype(f, copy=False)
+    if N is None:
+        return rgb
+    out = np.ones(len(idx), f)
+    v = np.nonzero(share & (X[:, 26] >= 0) & (cos_i > 0) & (a2 > 0))[0]
+    if len(v):
+        ps = X[v, 26] * k_pdf[v] * np.nan_to_num(d[v], nan=0.0, posinf=0.0)
+        cos_n = np.maximum(np.einsum("nd,nd->n", N[v], wi[v]), 0)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out[v] = np.where(ps > 0, cos_n / (cos_n + ps), 1)
+    return rgb, out
 
 
 def indirect_share(pm: PointMaterial, N: np.ndarray, wo: np.ndarray, wi: np.ndarray) -> np.ndarray:

@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 
 import manylights as ml
-from manylights.materials import (MaterialTable, fresnel_dielectric, eta_from_f0, ggx_alpha, material_term,
-                                  single_scatter_albedo, tables, valid_specular_normal)
+from manylights.materials import (MaterialTable, fresnel_dielectric, eta_from_f0, ggx_alpha, glossy_term,
+                                  material_term, single_scatter_albedo, tables, valid_specular_normal)
 
 
 def hemisphere_integral(mat_row, mu_o, n_dirs=600_000, seed=0):
@@ -194,3 +194,33 @@ def test_indirect_light_with_no_glossy_bounce_left_takes_the_diffuse_draws_share
     table.exhausted = False
     off = table.shading(np.zeros(1, np.int32), N, wo32)
     assert np.all(indirect_share(off, N, wo32, wu[None].astype(np.float32)) == 1)
+
+
+BRASS = {"base_color": (0.9, 0.7, 0.4), "metallic": 1.0, "roughness": 0.4}
+
+
+@pytest.mark.parametrize("row", [PLASTIC, ORANGE, HALF_METAL, BRASS])
+def test_the_cuts_row_form_of_the_lobe_is_the_lobe(row):
+    """`glossy_rows` (the cut's inner loop: one gather of per-point constants, no lights axis)
+    gives what `glossy_term` and `indirect_share` give, to float32 rounding, for random views,
+    normals and directions (both hemispheres)."""
+    from manylights.materials import glossy_rows, indirect_share
+    rng = np.random.default_rng(1)
+    table = MaterialTable(ml.Materials.make([row]))
+    table.exhausted = True
+    K, n = 64, 4000
+
+    def unit(x):
+        return (x / np.linalg.norm(x, axis=-1, keepdims=True)).astype(np.float32)
+    N = unit(rng.normal(size=(K, 3)) * [0.3, 0.3, 1] + [0, 0, 1])
+    wo = unit(rng.normal(size=(K, 3)) + 1.5 * N)
+    pm = table.shading(np.zeros(K, np.int32), N, wo)
+    idx = rng.integers(0, K, n)
+    wi = unit(rng.normal(size=(n, 3)))
+    share = rng.random(n) < 0.7
+    rgb, got = glossy_rows(pm, idx, wo[idx], wi, N[idx], share)
+    want = glossy_term(pm.take(idx), wo[idx], wi[:, None, :])[:, 0]
+    want_share = np.where(share, indirect_share(pm.take(idx), N[idx], wo[idx], wi), 1)
+    assert np.allclose(rgb, want, rtol=1e-4, atol=1e-6 * float(np.abs(want).max()))
+    assert np.allclose(got, want_share, rtol=1e-4, atol=1e-6)
+    assert np.array_equal(glossy_rows(pm, idx, wo[idx], wi), rgb)
