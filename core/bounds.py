@@ -281,13 +281,14 @@ def whole_rows(kind: str, X: np.ndarray, Cn: np.ndarray) -> np.ndarray:
 
 
 def cluster_bound(kind: str, x, N, wo, R, kd, spec, lo, hi, axis, cos_cone, intensity, soft2, clamp,
-                  all_indirect, n_spec=None, reach=None):
+                  all_indirect, n_spec=None, reach=None, rough=None):
     """`bound_rows` for (n, 3) inputs: x, N, wo, R receiver position, shading normal, view and
     mirror directions; kd (n, 3) diffuse albedo / π; spec None, or (alpha (n,), spec_k (n,)[,
     dielectric]) (`point_rows`);
     the rest are the nodes' fields (box lo/hi, cone, RGB intensity (n, 3), …); n_spec the
-    specular lobes' normal (default N); reach the omni nodes' widest spot half-angle."""
+    specular lobes' normal (default N); reach the omni nodes' widest spot half-angle; rough (n,)
+    where VPL light reaches the specular lobes too (materials.PointMaterial.vpl_lobe)."""
     alpha, k, dielectric = (tuple(spec) + (None,))[:3] if spec is not None else (None, None, None)
-    X = point_rows(x, N, R, kd, alpha, k, n_spec, dielectric=dielectric)
+    X = point_rows(x, N, R, kd, alpha, k, n_spec, rough=rough, dielectric=dielectric)
     Cn = node_rows(lo, hi, axis, cos_cone, intensity, soft2, clamp, all_indirect, reach=reach)
     return bound_rows(kind, X, Cn, spec is not None, spots=reach is not None)

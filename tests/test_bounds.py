@@ -9,7 +9,7 @@ import manylights as ml
 from manylights.bounds import cluster_bound
 from manylights.lights import LightSet, incident_at, incident_pairs
 from manylights.lighttree import LUMA, build
-from manylights.materials import MaterialTable, material_term, reflect
+from manylights.materials import MaterialTable, indirect_share, material_term, reflect
 
 PAIRS = 4000
 PER_CLUSTER = 16
@@ -83,11 +83,14 @@ def spot_fields(rng, n, L):
 
 @pytest.mark.parametrize("kind", ["omni", "omni_spot", "oriented", "directional"])
 @pytest.mark.parametrize("mat", list(MATERIALS))
-@pytest.mark.parametrize("indirect", [False, True])
+@pytest.mark.parametrize("indirect", [False, True, "exhausted"])
 @pytest.mark.parametrize("seed", range(3))
 def test_bound_covers_every_light_in_the_cluster(kind, mat, indirect, seed):
+    """… "exhausted": VPLs at points with no glossy bounce left, whose light reaches the specular
+    lobe too, by the diffuse draws' share (materials.indirect_share)."""
     if indirect and kind != "oriented":
         pytest.skip("only oriented lights are VPLs")
+    exhausted = indirect == "exhausted"
     rng = np.random.default_rng(zlib.crc32(f"{kind}/{mat}/{indirect}/{seed}".encode()))
     spots = kind == "omni_spot"
     kind = "omni" if spots else kind
@@ -100,6 +103,7 @@ def test_bound_covers_every_light_in_the_cluster(kind, mat, indirect, seed):
     if spots:
         axes, cos_half, smooth, ax, cosc, reach = spot_fields(rng, n, L)
     table = MaterialTable(ml.Materials.make([MATERIALS[mat]]))
+    table.exhausted = exhausted
     pm = table.shading(np.zeros(n, np.int32), N.astype(np.float32), wo.astype(np.float32),
                        Ng.astype(np.float32))
     R = reflect(wo, pm.n_spec.astype(np.float64))
@@ -118,8 +122,8 @@ def test_bound_covers_every_light_in_the_cluster(kind, mat, indirect, seed):
         e[:, c] = 1 / LUMA[c]
         wc.append(cluster_bound(kind, f32(x), f32(N), f32(wo), f32(R), f32(pm.kd / np.pi), spec, f32(lo),
                                 f32(hi),
-                                f32(ax), cosc, e, f32(s2), f32(cl), np.full(n, indirect), f32(pm.n_spec),
-                                reach=reach))
+                                f32(ax), cosc, e, f32(s2), f32(cl), np.full(n, bool(indirect)),
+                                f32(pm.n_spec), reach=reach, rough=pm.vpl_lobe()))
     wc = np.stack(wc, axis=1)  # (n, 3)
     # exact contribution of each light, unshadowed: Y(M ⊙ G I) against Σ_c w_c LUMA_c I_c
     f = np.float32
@@ -140,9 +144,13 @@ def test_bound_covers_every_light_in_the_cluster(kind, mat, indirect, seed):
     wi, dist, G = incident_pairs(ls, kind, np.arange(n * L), np.repeat(x, L, 0).astype(f), 100.0)
     pmr = pm.take(rep)
     Nr, wor = N[rep].astype(f), wo[rep].astype(f)
-    if indirect:
+    if indirect and not exhausted:
         pmr.any_glossy = False  # VPL light: the diffuse lobe only
     m = material_term(pmr, Nr, wor, wi)
+    if exhausted:  # where VPL light does not reach the lobe (no diffuse layer), the diffuse one only
+        pmr.any_glossy = False
+        m = np.where((pmr.mis >= 0)[:, None], m * indirect_share(pmr, Nr, wor, wi)[:, None],
+                     material_term(pmr, Nr, wor, wi))
     Iflat = I.reshape(-1, 3)
     exact = ((m * G[:, None] * Iflat) @ LUMA).reshape(n, L)
     bound = ((wc[rep] * LUMA) * Iflat).sum(axis=1).reshape(n, L)
@@ -158,8 +166,13 @@ def test_bound_covers_every_light_in_the_cluster(kind, mat, indirect, seed):
     first = np.arange(n) * L  # the representative: the cluster's first light
     wi, dist, G = incident_at(ls, kind, first, c, cn, x.astype(f), 100.0)
     pmc = pm.take(np.arange(n))
-    pmc.any_glossy = pmc.any_glossy and not indirect  # VPL light: the diffuse lobe only
+    pmc.any_glossy = pmc.any_glossy and (not indirect or exhausted)  # VPL light: the diffuse lobe only
     m = material_term(pmc, N.astype(f), wo.astype(f), wi[:, None, :])[:, 0]
+    if exhausted:
+        share = indirect_share(pmc, N.astype(f), wo.astype(f), wi)[:, None]
+        pmc.any_glossy = False
+        m = np.where((pmc.mis >= 0)[:, None], m * share, material_term(pmc, N.astype(f), wo.astype(f),
+                                                                        wi[:, None, :])[:, 0])
     IC = I.sum(axis=1)  # the cluster's intensity
     est = (m * G[:, None] * IC) @ LUMA
     bound = ((wc * LUMA) * IC).sum(axis=1)
