@@ -62,7 +62,10 @@ MARGIN = np.float32(1 + 1e-4)
 P, N, R, KD, ALPHA, SPEC_K, NR = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12), 12, 13, slice(14, 17)
 ROUGH = 17
 SPEC_D, F0T, F0R, ETA, VIEW = 18, 19, 20, 21, 22
-POINT_ROWS = 23
+# where no glossy bounce is left, π (P_s/P_d) / (4 Nr·wo (1 + Λ(wo))) (materials.indirect_share),
+# 0 elsewhere: VPL light through the lobe is then also at most cos · F / (π P_s/P_d) — flat
+VPL_Q = 23
+POINT_ROWS = 24
 DIFFUSE_ROWS = 12  # the rows a bound without glossy lobes reads (P, N, R, KD): `receiver_columns`
 # rows of a node: box centre, half-extent, bounding-sphere radius, cone axis and half-angle,
 # intensity's luminance terms (LUMA_c I_c, RGB), least softening, largest clamp, 1 if every
@@ -72,10 +75,12 @@ SOFT2, CLAMP, INDIRECT, REACH = 14, 15, 16, 17
 NODE_ROWS = 18
 
 
-def point_rows(x, n, r, kd, alpha, spec_k, n_spec=None, rough=None, dielectric=None) -> np.ndarray:
+def point_rows(x, n, r, kd, alpha, spec_k, n_spec=None, rough=None, dielectric=None,
+               vpl_q=None) -> np.ndarray:
     """(POINT_ROWS, k) float32 rows of k receivers; kd (k, 3) diffuse albedo / π; n_spec
     defaults to n; rough (k,) bool, default none; `dielectric` (spec_d, f0t, f0_real, eta, view),
-    (k,) each, or None: the glossy lobe's Fresnel bounded by 1 over all of spec_k."""
+    (k,) each, or None: the glossy lobe's Fresnel bounded by 1 over all of spec_k; vpl_q (k,)
+    the VPL_Q row (default 0)."""
     k = len(x)
     out = np.zeros((POINT_ROWS, k), np.float32)
     if dielectric is not None:
@@ -86,6 +91,7 @@ def point_rows(x, n, r, kd, alpha, spec_k, n_spec=None, rough=None, dielectric=N
     out[ALPHA] = 0 if alpha is None else alpha
     out[SPEC_K] = 0 if spec_k is None else spec_k
     out[ROUGH] = 0 if rough is None else rough
+    out[VPL_Q] = 0 if vpl_q is None else vpl_q
     return out
 
 
@@ -94,7 +100,7 @@ def receiver_rows(x, n, r, pm) -> np.ndarray:
     (materials.PointMaterial)."""
     metal, dielectric = pm.lobe_bound_terms()
     return point_rows(x, n, r, pm.kd * np.float32(1 / np.pi), pm.alpha, metal, pm.n_spec, pm.vpl_lobe(),
-                      dielectric)
+                      dielectric, pm.vpl_q())
 
 
 def receiver_columns(table: np.ndarray, cols: np.ndarray, glossy: bool) -> np.ndarray:
@@ -248,6 +254,14 @@ def bound_rows(kind: str, X: np.ndarray, Cn: np.ndarray, glossy: bool, spots: bo
         fresnel = X[SPEC_K] + X[SPEC_D] * _fresnel_bound(np.cos(gamma * np.float32(0.5)), X)
         lobe = ggx_d(np.cos(theta_r * np.float32(0.5)), a2) * fresnel
         vpl_ok = (Cn[INDIRECT] == 0) | (X[ROUGH] > 0)  # VPL light reaches rough lobes only
+        # … and with no glossy bounce left by the diffuse draws' share m = p_d / (p_d + q p_s):
+        # f_s · m ≤ f_s p_d / (q p_s) = (cos/π) F G2 (1 + Λ(wo)) / q ≤ cos · F / (π q)
+        q = X[VPL_Q]
+        tight = (Cn[INDIRECT] > 0) & (q > 0)
+        if np.any(tight):
+            with np.errstate(divide="ignore", invalid="ignore"):
+                flat = cos_n * fresnel / q
+            lobe = np.where(tight, np.minimum(lobe, flat), lobe)
         M = M + np.where((cos_g > 0) & vpl_ok, lobe, np.float32(0)) * (iy[0] + iy[1] + iy[2])
     with np.errstate(invalid="ignore", over="ignore"):
         out = M * G * MARGIN
@@ -281,14 +295,15 @@ def whole_rows(kind: str, X: np.ndarray, Cn: np.ndarray) -> np.ndarray:
 
 
 def cluster_bound(kind: str, x, N, wo, R, kd, spec, lo, hi, axis, cos_cone, intensity, soft2, clamp,
-                  all_indirect, n_spec=None, reach=None, rough=None):
+                  all_indirect, n_spec=None, reach=None, rough=None, vpl_q=None):
     """`bound_rows` for (n, 3) inputs: x, N, wo, R receiver position, shading normal, view and
     mirror directions; kd (n, 3) diffuse albedo / π; spec None, or (alpha (n,), spec_k (n,)[,
     dielectric]) (`point_rows`);
     the rest are the nodes' fields (box lo/hi, cone, RGB intensity (n, 3), …); n_spec the
     specular lobes' normal (default N); reach the omni nodes' widest spot half-angle; rough (n,)
-    where VPL light reaches the specular lobes too (materials.PointMaterial.vpl_lobe)."""
+    where VPL light reaches the specular lobes too (materials.PointMaterial.vpl_lobe); vpl_q (n,)
+    the VPL_Q row (PointMaterial.vpl_q)."""
     alpha, k, dielectric = (tuple(spec) + (None,))[:3] if spec is not None else (None, None, None)
-    X = point_rows(x, N, R, kd, alpha, k, n_spec, rough=rough, dielectric=dielectric)
+    X = point_rows(x, N, R, kd, alpha, k, n_spec, rough=rough, dielectric=dielectric, vpl_q=vpl_q)
     Cn = node_rows(lo, hi, axis, cos_cone, intensity, soft2, clamp, all_indirect, reach=reach)
     return bound_rows(kind, X, Cn, spec is not None, spots=reach is not None)

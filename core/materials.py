@@ -427,6 +427,13 @@ class PointMaterial:
             self._packed = np.column_stack([np.asarray(c, f).reshape(len(self.kd), -1) for c in cols])
         return self._packed
 
+    def vpl_q(self) -> np.ndarray:
+        """(K,) bounds.VPL_Q: π (P_s/P_d) / (4 Nr·wo (1 + Λ(wo))) where no glossy bounce is left
+        and the specular layers have weight, else 0."""
+        lam_o = smith_lambda(self.cos_o, self.alpha * self.alpha)
+        four = 4 * np.maximum(self.cos_o, np.float32(1e-4)) * (1 + lam_o)
+        return np.where(self.mis > 0, np.float32(np.pi) * self.mis / four, 0).astype(np.float32)
+
     def vpl_lobe(self):
         """(K,) bool: indirect (VPL) light reaches the specular lobes — a rough lobe, or any lobe
         with no glossy bounce left (`indirect_share`)."""

@@ -200,12 +200,13 @@ def build_gather(pts, pm, weight, pix, keys, clusterable, tint=None) -> GatherTr
     table[:, :K] = leaf_rows
     inner = slice(K, count)
     centre, half = (LO + HI) / 2, (HI - LO) / 2
-    from .bounds import ALPHA, KD, NR, P as PR, R as RR, ROUGH, SPEC_D, SPEC_K, VIEW
+    from .bounds import ALPHA, KD, NR, P as PR, R as RR, ROUGH, SPEC_D, SPEC_K, VIEW, VPL_Q
     table[PR, inner], table[N, inner], table[RR, inner], table[NR, inner] = (
         centre[K:].T, AX[K:].T, AX[K:].T, AX[K:].T)
     table[KD, inner] = AL[K:].T
     table[ALPHA, inner], table[SPEC_K, inner], table[ROUGH, inner] = 1, 0, 0  # diffuse only
     table[SPEC_D:VIEW + 1, inner] = 0
+    table[VPL_Q, inner] = 0
     half32 = np.zeros((3, count), np.float32)
     half32[:, inner] = half[K:].T
     start, end = cat(run_lo), cat(run_hi)

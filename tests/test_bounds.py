@@ -87,7 +87,8 @@ def spot_fields(rng, n, L):
 @pytest.mark.parametrize("seed", range(3))
 def test_bound_covers_every_light_in_the_cluster(kind, mat, indirect, seed):
     """… "exhausted": VPLs at points with no glossy bounce left, whose light reaches the specular
-    lobe too, by the diffuse draws' share (materials.indirect_share)."""
+    lobe too, by the diffuse draws' share (materials.indirect_share), under the lobe's bound or
+    the flat one that share allows (bounds.VPL_Q), whichever is less."""
     if indirect and kind != "oriented":
         pytest.skip("only oriented lights are VPLs")
     exhausted = indirect == "exhausted"
@@ -123,7 +124,7 @@ def test_bound_covers_every_light_in_the_cluster(kind, mat, indirect, seed):
         wc.append(cluster_bound(kind, f32(x), f32(N), f32(wo), f32(R), f32(pm.kd / np.pi), spec, f32(lo),
                                 f32(hi),
                                 f32(ax), cosc, e, f32(s2), f32(cl), np.full(n, bool(indirect)),
-                                f32(pm.n_spec), reach=reach, rough=pm.vpl_lobe()))
+                                f32(pm.n_spec), reach=reach, rough=pm.vpl_lobe(), vpl_q=pm.vpl_q()))
     wc = np.stack(wc, axis=1)  # (n, 3)
     # exact contribution of each light, unshadowed: Y(M ⊙ G I) against Σ_c w_c LUMA_c I_c
     f = np.float32
@@ -298,3 +299,44 @@ def test_forest_bound_rows_are_the_inner_nodes_rows(kind):
         assert f.normal is None and np.allclose(f.one_normal, [0, 0, -1])
     elif kind == "oriented":
         assert np.allclose(f.normal, t.mean_normal)
+
+
+@pytest.mark.parametrize("mat", ["varnish", "tinted_dielectric", "high_ior", "plastic", "half_metal_ggx"])
+def test_the_flat_bound_of_vpl_light_holds_along_the_mirror_direction(mat):
+    """Where no glossy bounce is left, VPL light through the lobe is f_s · m ≤ cos · F / (π P_s/P_d)
+    (bounds.VPL_Q), nearly reached along the mirror direction of a dark, glossy material, where the
+    random clusters above seldom fall: one VPL there (and around it, 0.3 rad) facing the point,
+    against the bound of a cluster of that one light. Fails with 0.3 × the flat bound."""
+    rng = np.random.default_rng(zlib.crc32(mat.encode()))
+    n = 2000
+    Ng = unit(rng.normal(size=(n, 3)))
+    wo = unit(Ng * rng.random((n, 1)) + rng.normal(size=(n, 3)) * 0.5)
+    wo = np.where(np.sum(wo * Ng, 1, keepdims=True) < 0, -wo, wo)
+    N = Ng
+    x = rng.normal(size=(n, 3))
+    table = MaterialTable(ml.Materials.make([MATERIALS[mat]]))
+    table.exhausted = True
+    f = np.float32
+    pm = table.shading(np.zeros(n, np.int32), N.astype(f), wo.astype(f), Ng.astype(f))
+    R = reflect(wo, pm.n_spec.astype(np.float64))
+    d = unit(R + rng.normal(size=(n, 3)) * rng.uniform(0, 0.3, (n, 1)))
+    pos = x + d * rng.uniform(0.2, 2.0, (n, 1))
+    nrm = -d
+    metal, dielectric = pm.lobe_bound_terms()
+    spec = (f(pm.alpha), f(metal), tuple(np.asarray(v, f) for v in dielectric))
+    wc = []
+    for c in range(3):
+        e = np.zeros((n, 3))
+        e[:, c] = 1 / LUMA[c]
+        wc.append(cluster_bound("oriented", f(x), f(N), f(wo), f(R), f(pm.kd / np.pi), spec, f(pos), f(pos),
+                                f(nrm), np.ones(n), e, np.zeros(n, f), np.full(n, np.inf, f),
+                                np.ones(n, bool), f(pm.n_spec), rough=pm.vpl_lobe(), vpl_q=pm.vpl_q()))
+    wc = np.stack(wc, axis=1)
+    I = rng.random((n, 3)) + 0.01
+    ls = LightSet(ori_pos=f(pos), ori_normal=f(nrm), ori_I=f(I), ori_clamp=np.full(n, np.inf, f))
+    wi, dist, G = incident_pairs(ls, "oriented", np.arange(n), f(x), 100.0)
+    m = material_term(pm, f(N), f(wo), wi[:, None, :])[:, 0]
+    m = np.where((pm.mis >= 0)[:, None], m * indirect_share(pm, f(N), f(wo), wi)[:, None], m)
+    exact = (m * G[:, None] * I) @ LUMA
+    bound = ((wc * LUMA) * I).sum(axis=1)
+    assert np.all(bound >= exact * (1 - 1e-4) - 1e-7), np.count_nonzero(bound < exact * (1 - 1e-4) - 1e-7)
