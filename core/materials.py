@@ -430,14 +430,20 @@ class PointMaterial:
     def vpl_q(self) -> np.ndarray:
         """(K,) bounds.VPL_Q: π (P_s/P_d) / (4 Nr·wo (1 + Λ(wo))) where no glossy bounce is left
         and the specular layers have weight, else 0."""
-        lam_o = smith_lambda(self.cos_o, self.alpha * self.alpha)
-        four = 4 * np.maximum(self.cos_o, np.float32(1e-4)) * (1 + lam_o)
-        return np.where(self.mis > 0, np.float32(np.pi) * self.mis / four, 0).astype(np.float32)
+        return np.where(self.mis > 0, np.float32(np.pi) * self.mis / self._four(), 0).astype(np.float32)
 
     def vpl_lobe(self):
         """(K,) bool: indirect (VPL) light reaches the specular lobes — a rough lobe, or any lobe
-        with no glossy bounce left (`indirect_share`)."""
-        return self.rough | (self.mis >= 0)
+        with no glossy bounce left (`indirect_share`). Built once: the cut asks every round."""
+        if getattr(self, "_vpl_lobe", None) is None:
+            self._vpl_lobe = self.rough | (self.mis >= 0)
+        return self._vpl_lobe
+
+    def _four(self):
+        """4 Nr·wo (1 + Λ(wo)) per point (Nr·wo at least 1e-4): G2 ≤ 1 / (1 + Λ(wo)) over the
+        lobe's 4 Nr·wo, and the visible-normal pdf's denominator."""
+        lam_o = smith_lambda(self.cos_o, self.alpha * self.alpha)
+        return 4 * np.maximum(self.cos_o, np.float32(1e-4)) * (1 + lam_o)
 
     def take(self, idx):
         return PointMaterial(*(getattr(self, f)[idx] for f in self.FIELDS))
@@ -452,8 +458,7 @@ class PointMaterial:
         channel of f0t, the real F0 and η, from which the bound takes its Fresnel at the widest
         half-angle towards a cluster — with the angle between wo and the mirror direction. Smith's
         G2 = 1 / (1 + Λ(wi) + Λ(wo)) is bounded by 1 / (1 + Λ(wo)), fixed per point."""
-        lam_o = smith_lambda(self.cos_o, self.alpha * self.alpha)
-        four = 4 * np.maximum(self.cos_o, np.float32(1e-4)) * (1 + lam_o)
+        four = self._four()
         metal = np.where(self.glossy, self.w_metal.max(1) / four, 0)
         diel = np.where(self.glossy, self.w_dielectric.max(1) / four, 0)
         view = 2 * np.arccos(np.clip(self.cos_o, -1, 1))
