@@ -112,7 +112,8 @@ def block_terms(ctx, pts, pm, kind, sl):
     spec = None
     has_vpls = kind == "oriented" and np.any(ctx.lights.ori_indirect[sl] > 0)
     if pm.any_glossy:
-        spec = glossy_term(pm.take(glossy), pts.wo[glossy], wi[glossy])
+        pg = pm.take(glossy)
+        spec = glossy_term(pg, pts.wo[glossy], wi[glossy])
         spec *= G[glossy][..., None]
         if valid is not None:
             spec *= valid[glossy][..., None]
@@ -124,7 +125,7 @@ def block_terms(ctx, pts, pm, kind, sl):
             spec *= direct
             if pm.any_mis:  # (materials.indirect_share)
                 g = np.nonzero(glossy)[0]
-                share = indirect_share(pm.take(g), pts.N[g], pts.wo[g], wi[g])
+                share = indirect_share(pg, pts.N[g], pts.wo[g], wi[g])
                 share = np.where(ctx.lights.ori_indirect[sl][None, :] > 0, share, np.float32(1))
                 spec *= share[..., None]
                 W[g] *= share
